@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.18)
+project(seqloc VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SEQLOC_BUILD_TESTS "Build the unit tests" ON)
+option(SEQLOC_WERROR "Treat warnings in seqloc code as errors" OFF)
+
+# Warnings apply to our targets only (third-party headers are included as SYSTEM).
+add_library(seqloc_warnings INTERFACE)
+target_compile_options(seqloc_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(SEQLOC_WERROR)
+  target_compile_options(seqloc_warnings INTERFACE -Werror)
+endif()
+
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d highgui)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(Threads REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(benchmark REQUIRED)
+
+configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/seqloc/version.hpp @ONLY)
+
+# One library per module; dependencies point one way:
+# apps -> engine -> graph / hashing / maps -> features.
+add_subdirectory(features)
+add_subdirectory(maps)
+add_subdirectory(hashing)
+add_subdirectory(graph)
+add_subdirectory(engine)
+add_subdirectory(apps)
+
+if(SEQLOC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

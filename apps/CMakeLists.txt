@@ -1,0 +1,5 @@
+# apps/: the thin `seqloc` command line. Each subcommand lives in its own cmd_*.cpp.
+file(GLOB SEQLOC_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(seqloc ${SEQLOC_APP_SOURCES})
+target_link_libraries(seqloc PRIVATE seqloc_engine seqloc_features CLI11::CLI11
+                                     benchmark::benchmark yaml-cpp seqloc_warnings)

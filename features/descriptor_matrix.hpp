@@ -1,0 +1,92 @@
+#pragma once
+// The descriptor matrix: N descriptors of one kind, one row each, row-major and
+// contiguous (no padding between rows), the first row 64-byte aligned when owned.
+//
+// Binary rows are codes of `dims()` bits packed into ceil(bits/64) 64-bit words:
+// bit k of a code is bit (k % 64) of word (k / 64), least significant first. On a
+// little-endian machine that is byte k/8, bit k%8 - the layout of a uint8 .npy file
+// of packed codes - so such a file can be wrapped without copying when its row
+// length is a multiple of 8 bytes. Unused high bits of the last word are zero.
+//
+// Float rows are `dims()` float32 values.
+//
+// A matrix either owns its memory or wraps memory it does not own (a memory-mapped
+// file); `owner` keeps that memory alive for as long as the matrix exists. Matrices
+// are move-only: copying descriptors of a large map by accident is never cheap, so
+// a deep copy is explicit (`clone()`).
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace seqloc {
+
+enum class DescriptorKind : std::uint8_t { Binary, Float };
+
+std::string to_string(DescriptorKind kind);
+
+class DescriptorMatrix {
+ public:
+  DescriptorMatrix() = default;
+  DescriptorMatrix(DescriptorMatrix&&) noexcept = default;
+  DescriptorMatrix& operator=(DescriptorMatrix&&) noexcept = default;
+  DescriptorMatrix(const DescriptorMatrix&) = delete;
+  DescriptorMatrix& operator=(const DescriptorMatrix&) = delete;
+
+  // Owning, zero-filled.
+  static DescriptorMatrix binary(std::size_t rows, std::size_t bits);
+  static DescriptorMatrix floats(std::size_t rows, std::size_t dims);
+
+  // Non-owning views. `data` must stay valid while `owner` lives (owner may be null
+  // when the caller guarantees the lifetime). Binary rows must follow the layout above.
+  static DescriptorMatrix wrap_binary(const std::uint64_t* data, std::size_t rows,
+                                      std::size_t bits, std::shared_ptr<const void> owner);
+  static DescriptorMatrix wrap_floats(const float* data, std::size_t rows, std::size_t dims,
+                                      std::shared_ptr<const void> owner);
+
+  DescriptorKind kind() const { return kind_; }
+  bool is_binary() const { return kind_ == DescriptorKind::Binary; }
+  std::size_t rows() const { return rows_; }
+  // Bits for binary codes, floats for float vectors.
+  std::size_t dims() const { return dims_; }
+  bool empty() const { return rows_ == 0; }
+  // 64-bit words per binary row (0 for float matrices).
+  std::size_t words_per_row() const { return is_binary() ? (dims_ + 63) / 64 : 0; }
+  std::size_t row_bytes() const;
+  std::size_t size_bytes() const { return rows_ * row_bytes(); }
+  bool owns_memory() const { return owned_ != nullptr; }
+
+  // Row accessors; the kind must match (checked, throws seqloc::Error).
+  const std::uint64_t* code(std::size_t row) const;
+  const float* vec(std::size_t row) const;
+  // Writable rows exist only for owned matrices (checked).
+  std::uint64_t* mutable_code(std::size_t row);
+  float* mutable_vec(std::size_t row);
+
+  const void* data() const { return data_; }
+
+  DescriptorMatrix clone() const;
+  // Rows [first, first + count) as a new owned matrix.
+  DescriptorMatrix copy_rows(std::size_t first, std::size_t count) const;
+
+  // Binary codes only: bit `bit` of row `row`.
+  bool bit(std::size_t row, std::size_t bit) const;
+  void set_bit(std::size_t row, std::size_t bit, bool value);
+
+ private:
+  DescriptorMatrix(DescriptorKind kind, std::size_t rows, std::size_t dims);
+  void check_kind(DescriptorKind wanted, const char* what) const;
+  void check_row(std::size_t row) const;
+
+  DescriptorKind kind_ = DescriptorKind::Float;
+  std::size_t rows_ = 0;
+  std::size_t dims_ = 0;
+  const unsigned char* data_ = nullptr;
+  std::unique_ptr<unsigned char, void (*)(void*)> owned_{nullptr, nullptr};
+  std::shared_ptr<const void> owner_;
+};
+
+// Two matrices hold the same numbers (kind, shape and every row).
+bool same_contents(const DescriptorMatrix& a, const DescriptorMatrix& b);
+
+}  // namespace seqloc

@@ -1,0 +1,31 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+find_package(Python3 COMPONENTS Interpreter)
+
+# Python fixtures are made with Debian's interpreter (it has python3-numpy), never the
+# first python3 on PATH, which may not see Debian's packages.
+set(SEQLOC_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with numpy, for test fixtures")
+set(SEQLOC_SHARED_DIR ${PROJECT_SOURCE_DIR}/../shared CACHE PATH "The shared/ folder with real data")
+set(SEQLOC_FIXTURE_DIR ${CMAKE_CURRENT_BINARY_DIR}/fixtures)
+
+# One executable per test file, each a small program of its own.
+file(GLOB SEQLOC_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${SEQLOC_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE seqloc_engine seqloc_features GTest::gtest_main
+                                        GTest::gmock seqloc_warnings)
+  target_compile_definitions(${name} PRIVATE
+    SEQLOC_SHARED_DIR="${SEQLOC_SHARED_DIR}"
+    SEQLOC_FIXTURE_DIR="${SEQLOC_FIXTURE_DIR}"
+    SEQLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SEQLOC_BINARY="$<TARGET_FILE:seqloc>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES FIXTURES_REQUIRED seqloc_fixtures)
+endforeach()
+
+# Fixture files (e.g. .npy written by NumPy) made once before the tests run.
+add_test(NAME make_fixtures
+         COMMAND ${SEQLOC_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/fixtures/make_fixtures.py
+                 ${SEQLOC_FIXTURE_DIR})
+set_tests_properties(make_fixtures PROPERTIES FIXTURES_SETUP seqloc_fixtures)
