@@ -1,0 +1,190 @@
+#include "features/descriptor_config.hpp"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "features/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace seqloc {
+
+namespace {
+
+void check_keys(const YAML::Node& node, const std::string& where,
+                const std::set<std::string>& known) {
+  if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
+  for (const auto& kv : node) {
+    const std::string key = kv.first.as<std::string>();
+    if (!known.count(key)) {
+      std::string list;
+      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+      throw make_error(where, "unknown key '" + key + "' (known keys: " + list + ")");
+    }
+  }
+}
+
+YAML::Node require(const YAML::Node& node, const std::string& key, const std::string& where) {
+  if (!node[key]) throw make_error(where, "missing key '" + key + "'");
+  return node[key];
+}
+
+template <typename T>
+T scalar(const YAML::Node& node, const std::string& key, const std::string& where,
+         const char* expected) {
+  const YAML::Node v = require(node, key, where);
+  try {
+    if (!v.IsScalar()) throw YAML::Exception(YAML::Mark::null_mark(), "not a scalar");
+    return v.as<T>();
+  } catch (const YAML::Exception&) {
+    throw make_error(where + "." + key, std::string("expected ") + expected);
+  }
+}
+
+}  // namespace
+
+DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::string& where,
+                                         const std::string& base_dir) {
+  check_keys(node, where, {"method", "channels", "ldb_bits", "group", "thumbnail"});
+  DescriptorConfig c;
+  c.method = scalar<std::string>(node, "method", where, "ldb or thumbnail");
+  if (c.method != "ldb" && c.method != "thumbnail")
+    throw make_error(where + ".method",
+                     "unknown method '" + c.method + "' (expected ldb or thumbnail)");
+  const YAML::Node channels = require(node, "channels", where);
+  if (!channels.IsSequence() || channels.size() == 0)
+    throw make_error(where + ".channels", "expected a non-empty list, e.g. [grey, ii:0.48]");
+  c.channels.clear();
+  for (const auto& ch : channels) {
+    try {
+      c.channels.push_back(parse_channel(ch.as<std::string>()));
+    } catch (const Error& e) {
+      throw make_error(where + ".channels", e.what());
+    } catch (const YAML::Exception&) {
+      throw make_error(where + ".channels", "expected channel names");
+    }
+  }
+  c.group = scalar<int>(node, "group", where, "a whole number >= 1");
+  if (c.group < 1) throw make_error(where + ".group", "must be at least 1");
+  if (c.method == "ldb") {
+    const std::string bits = scalar<std::string>(node, "ldb_bits", where,
+                                                 "even256, full, or a selection file");
+    if (bits == "even256") {
+      c.ldb_selection = default_ldb_selection();
+    } else if (bits == "full") {
+      c.ldb_selection = full_ldb_selection();
+    } else {
+      fs::path p(bits);
+      if (p.is_relative() && !base_dir.empty()) p = fs::path(base_dir) / p;
+      try {
+        c.ldb_selection = read_ldb_selection(p.string());
+      } catch (const Error& e) {
+        throw make_error(where + ".ldb_bits", e.what());
+      }
+    }
+  } else if (node["ldb_bits"]) {
+    throw make_error(where + ".ldb_bits", "only meaningful with method ldb");
+  }
+  if (c.method == "thumbnail") {
+    const YAML::Node t = require(node, "thumbnail", where);
+    const std::string tw = where + ".thumbnail";
+    check_keys(t, tw, {"width", "height", "patch", "unit_norm"});
+    c.thumbnail.width = scalar<int>(t, "width", tw, "a whole number");
+    c.thumbnail.height = scalar<int>(t, "height", tw, "a whole number");
+    c.thumbnail.patch = scalar<int>(t, "patch", tw, "a whole number");
+    c.thumbnail.unit_norm = scalar<bool>(t, "unit_norm", tw, "true or false");
+    if (c.thumbnail.width < 1 || c.thumbnail.height < 1 || c.thumbnail.patch < 1)
+      throw make_error(tw, "width, height and patch must be at least 1");
+  } else if (node["thumbnail"]) {
+    throw make_error(where + ".thumbnail", "only meaningful with method thumbnail");
+  }
+  return c;
+}
+
+DescriptorConfig load_descriptor_config(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw make_error(path, "cannot open config file");
+  } catch (const YAML::Exception& e) {
+    throw make_error(path, std::string("not valid YAML: ") + e.what());
+  }
+  if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
+  if (!root["descriptor"]) throw make_error(path, "missing section 'descriptor'");
+  return parse_descriptor_config(root["descriptor"], path + ": descriptor",
+                                 fs::path(path).parent_path().string());
+}
+
+LdbSelection read_ldb_selection(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw make_error(path, "cannot open LDB selection file");
+  } catch (const YAML::Exception& e) {
+    throw make_error(path, std::string("not valid YAML: ") + e.what());
+  }
+  check_keys(root, path, {"name", "bits"});
+  const std::string name = scalar<std::string>(root, "name", path, "a name");
+  const YAML::Node bits = require(root, "bits", path);
+  if (!bits.IsSequence()) throw make_error(path + ": bits", "expected a list of bit indices");
+  std::vector<std::uint16_t> idx;
+  for (std::size_t k = 0; k < bits.size(); ++k) {
+    int v = -1;
+    try {
+      v = bits[k].as<int>();
+    } catch (const YAML::Exception&) {
+      throw make_error(path + ": bits", "entry " + std::to_string(k) + " is not a whole number");
+    }
+    if (v < 0 || v >= static_cast<int>(kLdbFullBits))
+      throw make_error(path + ": bits", "entry " + std::to_string(k) + " (" + std::to_string(v) +
+                                            ") is out of range 0..1385");
+    idx.push_back(static_cast<std::uint16_t>(v));
+  }
+  return make_ldb_selection(name, std::move(idx), path);
+}
+
+void write_ldb_selection(const std::string& path, const LdbSelection& selection) {
+  YAML::Emitter out;
+  out << YAML::BeginMap << YAML::Key << "name" << YAML::Value << selection.name;
+  out << YAML::Key << "bits" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (auto b : selection.bits) out << static_cast<int>(b);
+  out << YAML::EndSeq << YAML::EndMap;
+  write_file_atomically(path, std::string(out.c_str()) + "\n");
+}
+
+void write_file_atomically(const std::string& path, const std::string& text) {
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
+  const int fd = mkstemp(tmpl.data());
+  if (fd < 0) throw make_error(path, "cannot create a temporary file next to it");
+  ::fchmod(fd, 0644);  // mkstemp makes 0600; a config or selection is no secret
+  std::size_t written = 0;
+  while (written < text.size()) {
+    const ssize_t w = ::write(fd, text.data() + written, text.size() - written);
+    if (w <= 0) {
+      ::close(fd);
+      ::unlink(tmpl.c_str());
+      throw make_error(path, "write failed (disk full?)");
+    }
+    written += static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+    ::unlink(tmpl.c_str());
+    throw make_error(path, "cannot flush the file to disk");
+  }
+  if (std::rename(tmpl.c_str(), path.c_str()) != 0) {
+    ::unlink(tmpl.c_str());
+    throw make_error(path, "cannot rename the temporary file into place");
+  }
+}
+
+}  // namespace seqloc

@@ -1,0 +1,31 @@
+#pragma once
+// The `descriptor:` section of a seqloc YAML config, and LDB selection files.
+// Every key is documented in configs/default.yaml. Unknown keys are an error, and so
+// is a missing key: a config says what it means, it never falls back silently.
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+#include "features/describer.hpp"
+
+namespace seqloc {
+
+// `node` is the descriptor section; `where` names it in messages ("cfg.yaml: descriptor").
+// `base_dir` resolves a relative ldb_bits file path.
+DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::string& where,
+                                         const std::string& base_dir);
+
+// Reads the `descriptor` section of a config file (other top-level sections belong to
+// other modules and are not read here).
+DescriptorConfig load_descriptor_config(const std::string& path);
+
+// Selection file: YAML with `name` and `bits` (a list of indices into the full string).
+LdbSelection read_ldb_selection(const std::string& path);
+// Written atomically (temporary file, then rename).
+void write_ldb_selection(const std::string& path, const LdbSelection& selection);
+
+// Writes `text` to `path` through a temporary file in the same folder and a rename,
+// so `path` is either the old file or the whole new one, never half of it.
+void write_file_atomically(const std::string& path, const std::string& text);
+
+}  // namespace seqloc
