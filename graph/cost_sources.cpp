@@ -1,0 +1,131 @@
+#include "graph/cost_sources.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "features/error.hpp"
+#include "features/npy.hpp"
+#include "features/text_descriptors.hpp"
+
+namespace seqloc {
+
+DescriptorCosts::DescriptorCosts(std::vector<const DescriptorMatrix*> sequences,
+                                 FloatMetric metric)
+    : sequences_(std::move(sequences)), metric_(metric) {
+  if (sequences_.empty()) throw Error("descriptor costs: the map has no sequences");
+  kind_ = sequences_[0]->kind();
+  dims_ = sequences_[0]->dims();
+  for (std::size_t t = 0; t < sequences_.size(); ++t) {
+    if (sequences_[t]->kind() != kind_ || sequences_[t]->dims() != dims_)
+      throw Error("descriptor costs: sequence " + std::to_string(t) +
+                  " has descriptors of another kind or size than sequence 0");
+  }
+}
+
+void DescriptorCosts::set_query(const DescriptorMatrix& query, std::size_t row) {
+  if (query.kind() != kind_ || query.dims() != dims_)
+    throw Error("query descriptor is " + to_string(query.kind()) + " with " +
+                std::to_string(query.dims()) + " dims but the map holds " + to_string(kind_) +
+                " with " + std::to_string(dims_));
+  if (kind_ == DescriptorKind::Binary) {
+    code_ = query.code(row);
+  } else {
+    vec_ = query.vec(row);
+    for (std::size_t k = 0; k < dims_; ++k)
+      if (!std::isfinite(vec_[k]))
+        throw Error("query descriptor " + std::to_string(row) + " has a NaN or infinite value");
+  }
+}
+
+float DescriptorCosts::cost(std::uint32_t sequence, std::uint32_t frame) const {
+  const DescriptorMatrix& m = *sequences_[sequence];
+  if (kind_ == DescriptorKind::Binary)
+    return static_cast<float>(hamming_distance(code_, m.code(frame), m.words_per_row()));
+  return float_distance(vec_, m.vec(frame), dims_, metric_);
+}
+
+void DescriptorCosts::costs(std::uint32_t sequence, std::uint32_t first, std::uint32_t count,
+                            float* out) const {
+  if (count == 0) return;
+  const DescriptorMatrix& m = *sequences_[sequence];
+  if (kind_ == DescriptorKind::Binary) {
+    scratch_.resize(count);
+    hamming_one_to_many(code_, m.code(first), count, m.words_per_row(), scratch_.data());
+    for (std::uint32_t k = 0; k < count; ++k) out[k] = static_cast<float>(scratch_[k]);
+    return;
+  }
+  for (std::uint32_t k = 0; k < count; ++k)
+    out[k] = float_distance(vec_, m.vec(first + k), dims_, metric_);
+}
+
+std::vector<std::uint32_t> DescriptorCosts::lengths() const {
+  std::vector<std::uint32_t> l;
+  for (const auto* s : sequences_) l.push_back(static_cast<std::uint32_t>(s->rows()));
+  return l;
+}
+
+MatrixCosts::MatrixCosts(std::size_t rows, std::size_t cols, std::vector<float> values,
+                         Values kind)
+    : rows_(rows), cols_(cols), values_(std::move(values)) {
+  if (rows == 0 || cols == 0) throw Error("cost matrix is empty");
+  if (values_.size() != rows * cols)
+    throw Error("cost matrix has " + std::to_string(values_.size()) + " values, expected " +
+                std::to_string(rows) + " x " + std::to_string(cols));
+  for (std::size_t k = 0; k < values_.size(); ++k) {
+    if (!std::isfinite(values_[k]))
+      throw Error("cost matrix value at row " + std::to_string(k / cols) + ", column " +
+                  std::to_string(k % cols) + " is not a finite number");
+    if (kind == Values::Similarity) values_[k] = 1.0f - values_[k];
+  }
+}
+
+MatrixCosts MatrixCosts::load(const std::string& path, Values kind) {
+  const bool npy = path.size() >= 4 && path.compare(path.size() - 4, 4, ".npy") == 0;
+  FloatMatrix m = npy ? read_npy_float_matrix(path) : read_text_matrix(path);
+  try {
+    return MatrixCosts(m.rows, m.cols, std::move(m.values), kind);
+  } catch (const Error& e) {
+    throw make_error(path, e.what());
+  }
+}
+
+void MatrixCosts::set_query(std::size_t row) {
+  if (row >= rows_)
+    throw Error("cost matrix has " + std::to_string(rows_) + " query rows; row " +
+                std::to_string(row) + " asked for");
+  row_ = row;
+}
+
+float MatrixCosts::cost(std::uint32_t, std::uint32_t frame) const {
+  return values_[row_ * cols_ + frame];
+}
+
+void MatrixCosts::costs(std::uint32_t, std::uint32_t first, std::uint32_t count,
+                        float* out) const {
+  std::copy_n(values_.data() + row_ * cols_ + first, count, out);
+}
+
+std::vector<FrameRef> exhaustive_candidates(const QueryCosts& costs,
+                                            const ReferenceLayout& layout, std::size_t k) {
+  std::vector<std::pair<float, FrameRef>> all;
+  std::vector<float> row;
+  for (std::uint32_t t = 0; t < layout.sequence_count(); ++t) {
+    const std::uint32_t len = layout.sequence_length(t);
+    row.resize(len);
+    costs.costs(t, 0, len, row.data());
+    for (std::uint32_t j = 0; j < len; ++j) all.push_back({row[j], FrameRef{t, j}});
+  }
+  k = std::min(k, all.size());
+  auto less = [](const auto& a, const auto& b) {
+    if (a.first != b.first) return a.first < b.first;
+    if (a.second.sequence != b.second.sequence) return a.second.sequence < b.second.sequence;
+    return a.second.frame < b.second.frame;
+  };
+  std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end(), less);
+  std::vector<FrameRef> out;
+  for (std::size_t i = 0; i < k; ++i) out.push_back(all[i].second);
+  return out;
+}
+
+}  // namespace seqloc

@@ -1,0 +1,71 @@
+#pragma once
+// Cost sources the search can run on: descriptors of the current query against a map's
+// descriptors (any kind), and a precomputed cost or similarity matrix.
+#include <string>
+#include <vector>
+
+#include "features/descriptor_matrix.hpp"
+#include "features/distance.hpp"
+#include "graph/search_types.hpp"
+
+namespace seqloc {
+
+// Hamming distance (binary codes) or a float metric (float vectors), between the current
+// query descriptor and frame j of sequence t. The reference matrices must outlive it.
+class DescriptorCosts : public QueryCosts {
+ public:
+  DescriptorCosts(std::vector<const DescriptorMatrix*> sequences,
+                  FloatMetric metric = FloatMetric::L2);
+  // The query: one row of `query` (same kind and dims as the map; checked).
+  void set_query(const DescriptorMatrix& query, std::size_t row);
+
+  float cost(std::uint32_t sequence, std::uint32_t frame) const override;
+  void costs(std::uint32_t sequence, std::uint32_t first, std::uint32_t count,
+             float* out) const override;
+
+  DescriptorKind kind() const { return kind_; }
+  std::size_t dims() const { return dims_; }
+  std::vector<std::uint32_t> lengths() const;
+
+ private:
+  std::vector<const DescriptorMatrix*> sequences_;
+  FloatMetric metric_;
+  DescriptorKind kind_;
+  std::size_t dims_;
+  const std::uint64_t* code_ = nullptr;
+  const float* vec_ = nullptr;
+  mutable std::vector<std::uint32_t> scratch_;
+};
+
+// A precomputed matrix, rows = queries, columns = frames of one reference sequence.
+// Similarities (higher = more alike) become costs as 1 - s (cosine similarity -> cosine
+// distance); costs are used as they are.
+class MatrixCosts : public QueryCosts {
+ public:
+  enum class Values { Cost, Similarity };
+  MatrixCosts(std::size_t rows, std::size_t cols, std::vector<float> values, Values kind);
+  // Reads `.npy` (any float dtype) or the public tools' text format ("rows cols" then
+  // row-major values), chosen by the file's extension.
+  static MatrixCosts load(const std::string& path, Values kind);
+
+  void set_query(std::size_t row);
+  std::size_t rows() const { return rows_; }
+  std::size_t cols() const { return cols_; }
+  float cost(std::uint32_t sequence, std::uint32_t frame) const override;
+  void costs(std::uint32_t sequence, std::uint32_t first, std::uint32_t count,
+             float* out) const override;
+  // The current row (for an exhaustive candidate scan).
+  const float* row() const { return values_.data() + row_ * cols_; }
+
+ private:
+  std::size_t rows_, cols_;
+  std::vector<float> values_;  // converted to costs
+  std::size_t row_ = 0;
+};
+
+// The k lowest-cost frames of the current query over the whole map, by scanning every
+// frame (the plain candidate search the index issue replaces; also its oracle).
+std::vector<FrameRef> exhaustive_candidates(const QueryCosts& costs, const ReferenceLayout& layout,
+                                            std::size_t k);
+
+}  // namespace seqloc

@@ -1,0 +1,48 @@
+#pragma once
+// The exact online search: the same costs and transition rules as LazySearch, solved by
+// dynamic programming over every reference frame at every query (the ceiling the lazy
+// search approaches, and its test oracle: with an expansion rate near 0, no node cap and
+// every frame as candidate, the lazy search must give the same answers).
+// Cost per query: every frame of the map (O(N * fan-out)); memory: one back-pointer per
+// frame per query when the final path is kept.
+#include <cstdint>
+#include <vector>
+
+#include "graph/search_types.hpp"
+
+namespace seqloc {
+
+class ExactSearch {
+ public:
+  ExactSearch(const ReferenceLayout& layout, SearchConfig config, bool keep_path = true);
+
+  QueryAnswer step(const QueryCosts& costs);
+  // The best path over every query so far (needs keep_path).
+  std::vector<PathEntry> final_path() const;
+  std::size_t queries() const { return queries_; }
+
+ private:
+  static constexpr std::uint32_t kNone = 0xffffffffu;
+  std::size_t global(FrameRef r) const { return first_[r.sequence] + r.frame; }
+
+  const ReferenceLayout& layout_;
+  SearchConfig config_;
+  bool keep_path_;
+  std::vector<std::size_t> first_;
+  std::vector<FrameRef> refs_;
+  std::size_t total_ = 0;
+  std::size_t queries_ = 0;
+  float sigma_ = 1.0f;
+  bool sigma_known_ = false;
+  bool was_lost_ = false;
+  std::size_t best_ = 0;
+
+  std::vector<float> acc_, next_acc_, raw_, cost_, incoming_;
+  std::vector<std::uint32_t> hist_, next_hist_, parent_;
+  std::vector<std::uint8_t> len_, next_len_;
+  std::vector<std::vector<std::uint32_t>> back_;  // per query: parent of each frame
+  std::vector<std::vector<float>> path_cost_, path_raw_;  // per query, when keep_path
+  std::vector<float> window_;
+};
+
+}  // namespace seqloc

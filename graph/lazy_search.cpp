@@ -1,0 +1,411 @@
+#include "graph/lazy_search.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "features/error.hpp"
+
+namespace seqloc {
+
+float local_contrast(const float* window, std::size_t n, std::size_t center) {
+  if (n < 2) return 0.0f;
+  double sum = 0;
+  for (std::size_t k = 0; k < n; ++k) sum += window[k];
+  const double mean = sum / static_cast<double>(n);
+  double ss = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double d = window[k] - mean;
+    ss += d * d;
+  }
+  const double sd = std::sqrt(ss / static_cast<double>(n));
+  // A flat window (identical frames, a tunnel) carries no contrast: neither a match nor
+  // a mismatch, the cost is the window's mean level 0.
+  if (!(sd > 1e-9 * (std::abs(mean) + 1.0))) return 0.0f;
+  return static_cast<float>((window[center] - mean) / sd);
+}
+
+LazySearch::LazySearch(const ReferenceLayout& layout, SearchConfig config)
+    : layout_(layout), config_(config) {
+  config_.validate();
+  if (layout_.sequence_count() == 0) throw Error("search: the map has no sequences");
+  if (config_.sigma > 0) {
+    sigma_ = config_.sigma;
+    sigma_known_ = true;
+  } else if (config_.normalisation == CostNormalisation::LocalContrast) {
+    sigma_ = 1.0f;  // normalised costs are in units of their local spread
+    sigma_known_ = true;
+  }
+}
+
+bool LazySearch::is_lost(const Node& n) const {
+  if (n.hist_len == 0) return true;
+  const std::uint32_t mask = n.hist_len >= 32 ? ~0u : ((1u << n.hist_len) - 1u);
+  const int hidden = __builtin_popcount(n.hist & mask);
+  return static_cast<float>(hidden) > config_.lost_fraction * static_cast<float>(n.hist_len);
+}
+
+bool LazySearch::needs_candidates() const {
+  if (rows_.empty()) return true;
+  if (config_.relocalization_interval > 0 && next_query_ % config_.relocalization_interval == 0)
+    return true;
+  const Row& last = rows_.back();
+  return is_lost(last.nodes[last.best]);
+}
+
+void LazySearch::cost_children(const QueryCosts& costs) {
+  // Children sorted by frame form runs whose cost windows touch; each run's raw costs are
+  // asked of the source in one call, and each child's window is a slice of that buffer:
+  // every raw cost is evaluated once per query, and the node cost is computed by the same
+  // local_contrast() on the same values as the exact search.
+  const bool contrast = config_.normalisation == CostNormalisation::LocalContrast;
+  const std::int64_t half = contrast ? config_.normalisation_window / 2 : 0;
+  order_.resize(children_.size());
+  for (std::uint32_t k = 0; k < order_.size(); ++k) order_[k] = k;
+  std::sort(order_.begin(), order_.end(), [&](std::uint32_t a, std::uint32_t b) {
+    const FrameRef& x = children_[a].ref;
+    const FrameRef& y = children_[b].ref;
+    return x.sequence != y.sequence ? x.sequence < y.sequence : x.frame < y.frame;
+  });
+  cached_costs_.clear();
+  std::size_t i = 0;
+  while (i < order_.size()) {
+    const std::uint32_t seq = children_[order_[i]].ref.sequence;
+    const std::int64_t len = layout_.sequence_length(seq);
+    std::size_t e = i + 1;
+    while (e < order_.size() && children_[order_[e]].ref.sequence == seq &&
+           static_cast<std::int64_t>(children_[order_[e]].ref.frame) -
+                   static_cast<std::int64_t>(children_[order_[e - 1]].ref.frame) <=
+               2 * half + 1)
+      ++e;
+    const std::int64_t lo =
+        std::max<std::int64_t>(0, static_cast<std::int64_t>(children_[order_[i]].ref.frame) - half);
+    const std::int64_t hi = std::min<std::int64_t>(
+        len - 1, static_cast<std::int64_t>(children_[order_[e - 1]].ref.frame) + half);
+    const std::size_t base = cached_costs_.size();
+    cached_costs_.resize(base + static_cast<std::size_t>(hi - lo + 1));
+    float* run = cached_costs_.data() + base;
+    costs.costs(seq, static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(hi - lo + 1), run);
+    for (std::int64_t k = 0; k <= hi - lo; ++k)
+      if (!std::isfinite(run[k]))
+        throw Error("search: the cost source gave a non-finite cost for sequence " +
+                    std::to_string(seq) + ", frame " + std::to_string(lo + k));
+    for (std::size_t c = i; c < e; ++c) {
+      Node& n = children_[order_[c]];
+      const std::int64_t j = n.ref.frame;
+      n.raw = run[j - lo];
+      if (!contrast) {
+        n.cost = n.raw;
+        continue;
+      }
+      const std::int64_t wlo = std::max<std::int64_t>(0, j - half);
+      const std::int64_t whi = std::min<std::int64_t>(len - 1, j + half);
+      n.cost = local_contrast(run + (wlo - lo), static_cast<std::size_t>(whi - wlo + 1),
+                              static_cast<std::size_t>(j - wlo));
+    }
+    i = e;
+  }
+  evaluations_ = cached_costs_.size();
+}
+
+QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef>& candidates) {
+  const bool use_candidates = needs_candidates();
+  child_index_.clear();
+  children_.clear();
+  evaluations_ = 0;
+
+  const float sigma = sigma_;
+  const float margin = sigma * (1.0f / config_.expansion_rate - 1.0f);
+  const float pen = config_.transition_penalty * sigma;
+  Row* prev = rows_.empty() ? nullptr : &rows_.back();
+
+  auto relax = [&](FrameRef ref, float incoming, std::uint32_t parent, bool candidate) {
+    bool inserted = false;
+    const std::uint32_t idx =
+        child_index_.insert(ref, static_cast<std::uint32_t>(children_.size()), &inserted);
+    if (inserted) {
+      Node n;
+      n.ref = ref;
+      n.incoming = incoming;
+      n.parent = parent;
+      n.from_candidate = candidate;
+      children_.push_back(n);
+    } else if (incoming < children_[idx].incoming) {
+      children_[idx].incoming = incoming;
+      children_[idx].parent = parent;
+      children_[idx].from_candidate = candidate;
+    }
+  };
+
+  if (prev != nullptr) {
+    const float best_acc = prev->nodes[prev->best].acc;
+    for (std::uint32_t pi = 0; pi < prev->nodes.size(); ++pi) {
+      const Node& p = prev->nodes[pi];
+      if (p.acc > best_acc + margin) continue;  // not worth expanding
+      const float base = config_.decay * p.acc;
+      const std::int64_t len = layout_.sequence_length(p.ref.sequence);
+      for (int d = config_.step_min; d <= config_.step_max; ++d) {
+        const std::int64_t k = static_cast<std::int64_t>(p.ref.frame) + d;
+        if (k < 0 || k >= len) continue;
+        relax(FrameRef{p.ref.sequence, static_cast<std::uint32_t>(k)},
+              base + pen * static_cast<float>(std::abs(d - 1)), pi, false);
+      }
+      std::size_t ncorr = 0;
+      const FrameRef* corr = layout_.correspondences(p.ref.sequence, p.ref.frame, &ncorr);
+      for (std::size_t c = 0; c < ncorr; ++c) {
+        const std::int64_t clen = layout_.sequence_length(corr[c].sequence);
+        for (int d = config_.step_min; d <= config_.step_max; ++d) {
+          const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + d;
+          if (k < 0 || k >= clen) continue;
+          relax(FrameRef{corr[c].sequence, static_cast<std::uint32_t>(k)},
+                base + pen * static_cast<float>(std::abs(d - 1)) + config_.switch_cost * sigma,
+                pi, false);
+        }
+      }
+    }
+  }
+  if (use_candidates) {
+    for (const FrameRef& c : candidates) {
+      if (c.sequence >= layout_.sequence_count() ||
+          c.frame >= layout_.sequence_length(c.sequence))
+        throw Error("search: relocalization candidate (sequence " + std::to_string(c.sequence) +
+                    ", frame " + std::to_string(c.frame) + ") is not in the map");
+      if (prev != nullptr)
+        relax(c, config_.decay * prev->nodes[prev->best].acc + config_.relocalization_cost * sigma,
+              prev->best, true);
+      else
+        relax(c, 0.0f, kNone, true);
+    }
+  }
+
+  QueryAnswer answer;
+  answer.query = next_query_;
+  answer.used_candidates = use_candidates;
+  if (children_.empty()) {
+    // Nothing to stand on yet (no candidates for a first query): no answer, try again.
+    ++next_query_;
+    answer.lost = true;
+    return answer;
+  }
+
+  cost_children(costs);
+  const float m = config_.non_match_cost;
+  const std::uint32_t window = static_cast<std::uint32_t>(config_.lost_window);
+  const std::uint32_t wmask = window >= 32 ? ~0u : ((1u << window) - 1u);
+  for (Node& c : children_) {
+    const bool hidden = c.cost > m;
+    c.real = !hidden;
+    c.acc = c.incoming + (hidden ? m : c.cost);
+    if (c.parent != kNone) {
+      const Node& p = prev->nodes[c.parent];
+      c.hist = ((p.hist << 1) | (hidden ? 1u : 0u)) & wmask;
+      c.hist_len = static_cast<std::uint8_t>(std::min<std::uint32_t>(p.hist_len + 1u, window));
+    } else {
+      c.hist = hidden ? 1u : 0u;
+      c.hist_len = 1;
+    }
+  }
+  if (!sigma_known_ && cached_costs_.size() >= 2) {
+    // Raw costs with no given spread: estimate it from what this row evaluated.
+    double sum = 0, ss = 0;
+    for (float v : cached_costs_) sum += v;
+    const double mean = sum / static_cast<double>(cached_costs_.size());
+    for (float v : cached_costs_) ss += (v - mean) * (v - mean);
+    const double sd = std::sqrt(ss / static_cast<double>(cached_costs_.size()));
+    if (sd > 0) {
+      sigma_ = next_query_ == 0 || sigma_ <= 0 ? static_cast<float>(sd)
+                                               : 0.95f * sigma_ + 0.05f * static_cast<float>(sd);
+    }
+  }
+
+  // Keep the nodes worth expanding next time (within the margin of the best), at most
+  // max_nodes of them; order by cost then frame so ties break the same way every run.
+  auto better = [&](std::uint32_t a, std::uint32_t b) {
+    const Node& x = children_[a];
+    const Node& y = children_[b];
+    if (x.acc != y.acc) return x.acc < y.acc;
+    if (x.ref.sequence != y.ref.sequence) return x.ref.sequence < y.ref.sequence;
+    return x.ref.frame < y.ref.frame;
+  };
+  std::uint32_t best = 0;
+  for (std::uint32_t k = 1; k < children_.size(); ++k)
+    if (better(k, best)) best = k;
+  const float keep_below = children_[best].acc + margin;
+  order_.clear();
+  for (std::uint32_t k = 0; k < children_.size(); ++k)
+    if (children_[k].acc <= keep_below) order_.push_back(k);
+  std::sort(order_.begin(), order_.end(), better);
+  if (config_.hypothesis_radius > 0 || order_.size() > config_.max_nodes) {
+    // Keep distinct hypotheses: a node within hypothesis_radius frames of a better kept
+    // node of its sequence is the same hypothesis slightly shifted (the better one's
+    // fan-out reaches its frames next query), so it does not take one of the max_nodes
+    // places that a different hypothesis - a path elsewhere in the map - needs.
+    const std::int64_t r = config_.hypothesis_radius;
+    kept_index_.clear();
+    std::size_t out = 0;
+    for (std::size_t k = 0; k < order_.size() && out < config_.max_nodes; ++k) {
+      const FrameRef ref = children_[order_[k]].ref;
+      if (r > 0 && kept_index_.find(ref) != detail::FrameTable::kMissing) continue;
+      order_[out++] = order_[k];
+      if (r > 0) {
+        const std::int64_t len = layout_.sequence_length(ref.sequence);
+        bool inserted = false;
+        for (std::int64_t f = std::max<std::int64_t>(0, ref.frame - r);
+             f <= std::min<std::int64_t>(len - 1, ref.frame + r); ++f)
+          kept_index_.insert(FrameRef{ref.sequence, static_cast<std::uint32_t>(f)}, 0, &inserted);
+      }
+    }
+    order_.resize(out);
+  }
+
+  Row row;
+  row.query = next_query_;
+  if (!spare_.empty()) {
+    row.nodes.swap(spare_.back());
+    spare_.pop_back();
+    row.nodes.clear();
+  }
+  row.nodes.reserve(order_.size());
+  for (std::uint32_t k : order_) {
+    Node n = children_[k];
+    n.refs = 1;  // in the newest row
+    if (n.parent != kNone) prev->nodes[n.parent].refs++;
+    row.nodes.push_back(n);
+  }
+  row.live = row.nodes.size();
+  row.best = 0;  // sorted: the best comes first
+  if (prev != nullptr) {
+    const std::size_t prev_index = rows_.size() - 1;
+    for (std::uint32_t pi = 0; pi < prev->nodes.size(); ++pi) {
+      Node& p = prev->nodes[pi];
+      if (p.refs == 0) continue;
+      if (--p.refs == 0) release(prev_index, pi);
+    }
+  }
+  rows_.push_back(std::move(row));
+  commit_rows();
+
+  const Row& last = rows_.back();
+  const Node& head = last.nodes[last.best];
+  answer.has_node = true;
+  answer.match = head.ref;
+  answer.real = head.real;
+  answer.cost = head.cost;
+  answer.raw_cost = head.raw;
+  answer.accumulated = head.acc;
+  answer.lost = is_lost(head);
+  answer.relocalized = was_lost_ && !answer.lost;
+  answer.evaluations = evaluations_;
+  answer.nodes = last.nodes.size();
+  was_lost_ = answer.lost;
+  ++next_query_;
+  return answer;
+}
+
+void LazySearch::release(std::size_t row_index, std::uint32_t node) {
+  // Node `node` of rows_[row_index] has no live descendants left: free it, and its
+  // ancestors that it was the last live child of.
+  while (true) {
+    Row& row = rows_[row_index];
+    row.live--;
+    const std::uint32_t parent = row.nodes[node].parent;
+    if (parent == kNone || row_index == 0) return;
+    Node& p = rows_[row_index - 1].nodes[parent];
+    if (--p.refs != 0) return;
+    --row_index;
+    node = parent;
+  }
+}
+
+void LazySearch::emit(const Row& row, const Node& n) {
+  PathEntry e;
+  e.query = row.query;
+  e.match = n.ref;
+  e.real = n.real;
+  e.cost = n.cost;
+  e.raw_cost = n.raw;
+  committed_.push_back(e);
+}
+
+void LazySearch::commit_rows() {
+  auto pop_front = [&] {
+    spare_.push_back(std::move(rows_.front().nodes));
+    rows_.pop_front();
+    for (Node& n : rows_.front().nodes) n.parent = kNone;  // their parents are committed
+  };
+  while (rows_.size() >= 2 && rows_.front().live <= 1) {
+    const Row& front = rows_.front();
+    for (const Node& n : front.nodes) {
+      if (n.refs > 0) {
+        emit(front, n);
+        break;
+      }
+    }
+    pop_front();
+  }
+  while (rows_.size() > config_.max_lag) {
+    // Hypotheses have disagreed for max_lag rows: commit the oldest row along the current
+    // best path (a walk of max_lag steps, only while this goes on).
+    std::uint32_t idx = rows_.back().best;
+    std::size_t r = rows_.size() - 1;
+    while (r > 0 && rows_[r].nodes[idx].parent != kNone) {
+      idx = rows_[r].nodes[idx].parent;
+      --r;
+    }
+    const Row& front = rows_.front();
+    if (r == 0) {
+      emit(front, front.nodes[idx]);
+    } else {
+      // The best path began after the front row (a relocalization from the source):
+      // commit the front row's cheapest live node.
+      for (const Node& n : front.nodes)
+        if (n.refs > 0) {
+          emit(front, n);
+          break;
+        }
+    }
+    pop_front();
+  }
+}
+
+std::vector<PathEntry> LazySearch::take_committed() {
+  std::vector<PathEntry> out;
+  out.swap(committed_);
+  return out;
+}
+
+std::vector<PathEntry> LazySearch::finish() {
+  std::vector<PathEntry> tail;
+  if (!rows_.empty()) {
+    std::uint32_t idx = rows_.back().best;
+    std::size_t r = rows_.size() - 1;
+    while (true) {
+      const Row& row = rows_[r];
+      const Node& n = row.nodes[idx];
+      PathEntry e;
+      e.query = row.query;
+      e.match = n.ref;
+      e.real = n.real;
+      e.cost = n.cost;
+      e.raw_cost = n.raw;
+      tail.push_back(e);
+      if (r == 0 || n.parent == kNone) break;
+      idx = n.parent;
+      --r;
+    }
+    std::reverse(tail.begin(), tail.end());
+    for (auto& row : rows_) spare_.push_back(std::move(row.nodes));
+    rows_.clear();
+  }
+  std::vector<PathEntry> out = take_committed();
+  out.insert(out.end(), tail.begin(), tail.end());
+  was_lost_ = true;
+  return out;
+}
+
+std::size_t LazySearch::live_nodes() const {
+  std::size_t n = 0;
+  for (const auto& r : rows_) n += r.live;
+  return n;
+}
+
+}  // namespace seqloc

@@ -1,0 +1,111 @@
+#pragma once
+// The online search over the lazy data-association graph (paper 001; the public
+// single-sequence code's weak points in shared/docs/graph-search.md are what this avoids).
+//
+// One call per query. Nodes of the new query row are created only as children of the
+// previous row's nodes worth expanding (fan-out within a sequence E^X, through the map's
+// correspondences E^m), or, when the search is lost or starting, from relocalization
+// candidates (E^s at the start, E^l later: linked to the current best node, beside the
+// current paths, never replacing them). Costs are asked of the cost source only for the
+// nodes touched (and, with local-contrast normalisation, their window).
+//
+// Path cost (documented rule): acc(child) = e(child) + min over parents of
+//   [decay * acc(parent) + penalty * sigma * |step - 1| (+ switch or relocalization cost)]
+// with e = min(node cost, m): a hidden node (cost > m) enters with the constant m.
+//
+// Per query the work depends on the nodes kept (bounded by max_nodes), never on how long
+// the stream has run: running sums replace walks over the path, and rows of nodes that no
+// live hypothesis descends from are freed at once. Rows whose answer can no longer change
+// are committed (take_committed()) and forgotten, so memory stays bounded on an endless
+// stream; after max_lag rows a row is committed along the current best path even if
+// other hypotheses still disagree about it.
+#include <cstdint>
+#include <deque>
+#include <vector>
+
+#include "graph/frame_table.hpp"
+#include "graph/search_types.hpp"
+
+namespace seqloc {
+
+class LazySearch {
+ public:
+  // The layout must outlive the search.
+  LazySearch(const ReferenceLayout& layout, SearchConfig config);
+
+  const SearchConfig& config() const { return config_; }
+
+  // True when the next query should be given relocalization candidates: before the first
+  // node exists, and whenever the best path is lost.
+  bool needs_candidates() const;
+
+  // Processes the next query. `candidates` are used only when needs_candidates().
+  QueryAnswer step(const QueryCosts& costs, const std::vector<FrameRef>& candidates);
+
+  // Final-path entries that can no longer change, in query order, since the last call.
+  std::vector<PathEntry> take_committed();
+
+  // Ends the stream: commits the rest of the best path; returns what take_committed()
+  // would have returned plus those entries. The search can go on with the next query.
+  std::vector<PathEntry> finish();
+
+  std::size_t queries() const { return next_query_; }
+  // Nodes held in memory (live rows), and the rows they span.
+  std::size_t live_nodes() const;
+  std::size_t live_rows() const { return rows_.size(); }
+  // Current spread estimate (sigma) used for penalties and the expansion margin.
+  float sigma() const { return sigma_; }
+
+ private:
+  static constexpr std::uint32_t kNone = 0xffffffffu;
+
+  struct Node {
+    FrameRef ref;
+    float acc = 0;
+    float cost = 0;      // e: node cost after normalisation, before the hidden clamp
+    float raw = 0;       // cost source's value
+    float incoming = 0;  // best incoming edge value (decay * acc(parent) + transition)
+    std::uint32_t parent = kNone;  // index in the previous row
+    std::uint32_t refs = 0;        // live children + 1 while in the newest row
+    std::uint32_t hist = 0;        // hidden flags of the last path nodes, bit 0 = this
+    std::uint8_t hist_len = 0;
+    bool real = false;
+    bool from_candidate = false;
+  };
+  struct Row {
+    std::size_t query = 0;
+    std::vector<Node> nodes;
+    std::size_t live = 0;
+    std::uint32_t best = kNone;
+  };
+
+  void cost_children(const QueryCosts& costs);
+  bool is_lost(const Node& n) const;
+  void release(std::size_t row_index, std::uint32_t node);
+  void commit_rows();
+  void emit(const Row& row, const Node& n);
+
+  const ReferenceLayout& layout_;
+  SearchConfig config_;
+  std::deque<Row> rows_;
+  std::vector<std::vector<Node>> spare_;  // recycled node vectors of committed rows
+  std::vector<PathEntry> committed_;
+  std::size_t next_query_ = 0;
+  float sigma_ = 1.0f;
+  bool sigma_known_ = false;
+  bool was_lost_ = false;
+
+  // Per-row scratch, reused.
+  std::vector<float> cached_costs_;  // raw costs evaluated this row
+  detail::FrameTable child_index_;
+  detail::FrameTable kept_index_;
+  std::vector<Node> children_;
+  std::vector<std::uint32_t> order_;
+  std::size_t evaluations_ = 0;
+};
+
+// Shared by the lazy and the exact search so both compute bit-identical node costs:
+// local contrast of window[center] against window[0 .. n).
+float local_contrast(const float* window, std::size_t n, std::size_t center);
+
+}  // namespace seqloc

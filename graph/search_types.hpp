@@ -1,0 +1,170 @@
+#pragma once
+// The vocabulary of the data-association graph (paper 001): a node x(i, t, j) pairs
+// query frame i with frame j of reference sequence t. The graph knows nothing of images:
+// it asks a cost source for the cost of the current query against (t, j), and a
+// reference layout for sequence lengths and in-reference correspondences M(j, t).
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace seqloc {
+
+// A frame of the map: sequence t, frame j within it (0-based).
+struct FrameRef {
+  std::uint32_t sequence = 0;
+  std::uint32_t frame = 0;
+  bool operator==(const FrameRef& o) const { return sequence == o.sequence && frame == o.frame; }
+  bool operator!=(const FrameRef& o) const { return !(*this == o); }
+};
+
+// Costs of the current query against map frames (lower = more alike). Implementations:
+// descriptors of a query against a map's descriptors, a precomputed cost matrix, ...
+// Not thread-safe; the search calls it from one thread.
+class QueryCosts {
+ public:
+  virtual ~QueryCosts() = default;
+  // Cost of the current query against frame `frame` of sequence `sequence`. Must be finite.
+  virtual float cost(std::uint32_t sequence, std::uint32_t frame) const = 0;
+  // Costs of frames [first, first + count) of one sequence (a run is cache friendly);
+  // the default calls cost() for each.
+  virtual void costs(std::uint32_t sequence, std::uint32_t first, std::uint32_t count,
+                     float* out) const;
+};
+
+// What the search needs of a map: how long each sequence is, and which frames of other
+// sequences show the same place as frame j of sequence t (paper 001's M(j, t)).
+class ReferenceLayout {
+ public:
+  virtual ~ReferenceLayout() = default;
+  virtual std::uint32_t sequence_count() const = 0;
+  virtual std::uint32_t sequence_length(std::uint32_t sequence) const = 0;
+  // Frames of other sequences that show the same place as (sequence, frame); may be empty.
+  // The pointer stays valid while the layout lives.
+  virtual const FrameRef* correspondences(std::uint32_t sequence, std::uint32_t frame,
+                                          std::size_t* count) const = 0;
+  std::size_t total_frames() const;
+};
+
+// A layout of sequences without correspondences (a single reference drive, a matrix).
+class PlainLayout : public ReferenceLayout {
+ public:
+  explicit PlainLayout(std::vector<std::uint32_t> lengths) : lengths_(std::move(lengths)) {}
+  std::uint32_t sequence_count() const override {
+    return static_cast<std::uint32_t>(lengths_.size());
+  }
+  std::uint32_t sequence_length(std::uint32_t s) const override { return lengths_.at(s); }
+  const FrameRef* correspondences(std::uint32_t, std::uint32_t, std::size_t* count) const override {
+    *count = 0;
+    return nullptr;
+  }
+
+ private:
+  std::vector<std::uint32_t> lengths_;
+};
+
+// A layout with explicit correspondences, stored compactly (CSR per frame).
+class LinkedLayout : public ReferenceLayout {
+ public:
+  // `links` are symmetric pairs; each is stored in both directions.
+  LinkedLayout(std::vector<std::uint32_t> lengths,
+               const std::vector<std::pair<FrameRef, FrameRef>>& links);
+  std::uint32_t sequence_count() const override {
+    return static_cast<std::uint32_t>(lengths_.size());
+  }
+  std::uint32_t sequence_length(std::uint32_t s) const override { return lengths_.at(s); }
+  const FrameRef* correspondences(std::uint32_t sequence, std::uint32_t frame,
+                                  std::size_t* count) const override;
+
+ private:
+  std::vector<std::uint32_t> lengths_;
+  std::vector<std::size_t> first_frame_;  // global frame index of each sequence's frame 0
+  std::vector<std::size_t> offsets_;      // CSR offsets per global frame (+1)
+  std::vector<FrameRef> targets_;
+};
+
+// How the raw costs of a query row are turned into node costs.
+enum class CostNormalisation : std::uint8_t {
+  None,          // raw costs
+  LocalContrast  // SeqSLAM: (c - mean) / std over a window along the reference axis
+};
+
+std::string to_string(CostNormalisation n);
+CostNormalisation parse_cost_normalisation(const std::string& text);
+
+// Every parameter of the search; each is a config key of the Localizer. The defaults are
+// the values measured best on Nordland winter against summer with LDB 256 (see
+// docs/graph-search.md): online accuracy 0.975 within one frame, about 94 cost
+// evaluations a query, where the exact search over every frame gives 0.975.
+struct SearchConfig {
+  // Non-match cost m, in node-cost units (after normalisation): a node costlier than m is
+  // hidden ("no match") and enters path costs with the constant cost m.
+  float non_match_cost = 1.5f;
+  // Steps within a sequence, in frames, from one query to the next: min..max (fan-out).
+  int step_min = 0;
+  int step_max = 2;
+  // Transition cost per frame of speed change: penalty * sigma * |step - 1|.
+  float transition_penalty = 6.0f;
+  // sigma: the spread of node costs. 1 with LocalContrast; for raw costs either a fixed
+  // value (> 0) or 0 = estimated online from the costs the search evaluates.
+  float sigma = 0.0f;
+  CostNormalisation normalisation = CostNormalisation::LocalContrast;
+  int normalisation_window = 10;  // frames (window covers j - w/2 .. j + w/2)
+  // Accumulated cost decay: acc = node + transition + decay * acc(parent); 1 = plain sum.
+  float decay = 0.98f;
+  // Expansion rate in (0, 1]: nodes whose accumulated cost is within
+  // sigma * (1 / rate - 1) of the best are expanded; 1 = greedy, -> 0 = every node.
+  float expansion_rate = 0.1f;
+  // Hard bound on the nodes kept per query row (bounded time on ambiguous stretches).
+  std::size_t max_nodes = 16;
+  // Nodes closer than this many frames to a better kept node of the same sequence are
+  // dropped as the same hypothesis (0 = keep every node within the margin).
+  int hypothesis_radius = 2;
+  // Extra cost of an edge through a correspondence to another sequence.
+  float switch_cost = 0.0f;
+  // Lost when more than lost_fraction of the last lost_window path nodes are hidden.
+  int lost_window = 5;
+  float lost_fraction = 0.8f;
+  // Relocalization edges (E^l): candidates costed when lost, linked to the best node,
+  // with this extra cost (in sigma units).
+  std::size_t relocalization_candidates = 10;
+  float relocalization_cost = 12.0f;
+  // Also add candidates every this many queries while not lost (0 = only when lost):
+  // on weak descriptors a wrong start is never "lost" (its costs look ordinary), and
+  // fresh candidates beside the current paths let the costs correct it.
+  std::size_t relocalization_interval = 1;
+  // Rows kept for the final path before the oldest is committed even if hypotheses still
+  // disagree (bounds memory on an endless stream).
+  std::size_t max_lag = 500;
+
+  // Throws seqloc::Error naming the first bad field.
+  void validate() const;
+};
+
+// The answer for one query, as soon as it arrives.
+struct QueryAnswer {
+  std::size_t query = 0;
+  bool has_node = false;   // false only before any candidate was given
+  FrameRef match;          // head of the best path
+  bool real = false;       // real node (a match); false = hidden ("no match")
+  float cost = 0;          // node cost of the head (after normalisation)
+  float raw_cost = 0;      // the cost source's cost of the head
+  float accumulated = 0;   // accumulated path cost of the head
+  bool lost = false;       // the best path is lost after this query
+  bool relocalized = false;  // was lost before this query, is not now
+  bool used_candidates = false;  // relocalization candidates were added for this query
+  std::size_t evaluations = 0;   // cost evaluations for this query
+  std::size_t nodes = 0;         // nodes kept in this query's row
+};
+
+// One entry of the final best path (a query whose answer can no longer change).
+struct PathEntry {
+  std::size_t query = 0;
+  FrameRef match;
+  bool real = false;
+  float cost = 0;
+  float raw_cost = 0;
+};
+
+}  // namespace seqloc

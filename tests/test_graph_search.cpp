@@ -1,0 +1,310 @@
+// The lazy graph search on constructed cost matrices with known answers, frame by frame,
+// and against the exact dynamic-programming search as its oracle.
+#include <gtest/gtest.h>
+
+#include "features/error.hpp"
+#include "graph/cost_sources.hpp"
+#include "graph/exact_search.hpp"
+#include "graph/lazy_search.hpp"
+#include "graph_test_util.hpp"
+
+namespace seqloc {
+namespace {
+
+using test::TableCosts;
+
+void expect_match(const QueryAnswer& a, std::uint32_t t, std::uint32_t j) {
+  EXPECT_TRUE(a.real) << "query " << a.query << " hidden, expected (" << t << ", " << j << ")";
+  EXPECT_EQ(a.match.sequence, t) << "query " << a.query;
+  EXPECT_EQ(a.match.frame, j) << "query " << a.query;
+}
+
+TEST(GraphSearch, FollowsAStraightPath) {
+  TableCosts costs(100, {200}, 1);
+  for (std::uint32_t q = 0; q < 100; ++q) costs.plant(q, 0, 30 + q);
+  PlainLayout layout({200});
+  LazySearch search(layout, test::raw_config());
+  std::vector<PathEntry> path;
+  const auto answers = test::run_lazy(costs, search, layout, &path);
+  for (std::uint32_t q = 0; q < 100; ++q) expect_match(answers[q], 0, 30 + q);
+  ASSERT_EQ(path.size(), 100u);
+  for (std::uint32_t q = 0; q < 100; ++q) {
+    EXPECT_EQ(path[q].query, q);
+    EXPECT_EQ(path[q].match.frame, 30 + q);
+  }
+  EXPECT_TRUE(answers[0].used_candidates);
+  EXPECT_FALSE(answers[50].used_candidates);
+  EXPECT_FALSE(answers[50].lost);
+  // Lazy: a handful of costs per query, not the whole map.
+  EXPECT_LT(answers[50].evaluations, 40u);
+}
+
+TEST(GraphSearch, FollowsSpeedChangesAndStops) {
+  // Steps of 1, then a stop of 6 queries, then steps of 2, then 1 again.
+  std::vector<std::uint32_t> truth;
+  std::uint32_t j = 10;
+  for (int q = 0; q < 120; ++q) {
+    truth.push_back(j);
+    if (q < 30) j += 1;
+    else if (q < 36) j += 0;
+    else if (q < 70) j += 2;
+    else j += 1;
+  }
+  TableCosts costs(truth.size(), {300}, 2);
+  for (std::size_t q = 0; q < truth.size(); ++q) costs.plant(q, 0, truth[q]);
+  PlainLayout layout({300});
+  LazySearch search(layout, test::raw_config());
+  const auto answers = test::run_lazy(costs, search, layout);
+  for (std::size_t q = 0; q < truth.size(); ++q) expect_match(answers[q], 0, truth[q]);
+}
+
+TEST(GraphSearch, StartsInTheMiddleOfTheMap) {
+  TableCosts costs(80, {2000}, 3);
+  for (std::uint32_t q = 0; q < 80; ++q) costs.plant(q, 0, 1234 + q);
+  PlainLayout layout({2000});
+  LazySearch search(layout, test::raw_config());
+  const auto answers = test::run_lazy(costs, search, layout);
+  for (std::uint32_t q = 0; q < 80; ++q) expect_match(answers[q], 0, 1234 + q);
+}
+
+TEST(GraphSearch, DetourOffTheMapIsHiddenThenRelocalizes) {
+  // Queries 0..39 on frames 100.., 40..59 somewhere the map does not cover, 60.. back on
+  // the map at frame 700.
+  TableCosts costs(100, {1000}, 4);
+  for (std::uint32_t q = 0; q < 40; ++q) costs.plant(q, 0, 100 + q);
+  for (std::uint32_t q = 60; q < 100; ++q) costs.plant(q, 0, 700 + (q - 60));
+  PlainLayout layout({1000});
+  LazySearch search(layout, test::raw_config());
+  const auto answers = test::run_lazy(costs, search, layout);
+  for (std::uint32_t q = 0; q < 40; ++q) expect_match(answers[q], 0, 100 + q);
+  for (std::uint32_t q = 40; q < 60; ++q) EXPECT_FALSE(answers[q].real) << "query " << q;
+  EXPECT_TRUE(answers[45].lost);
+  for (std::uint32_t q = 60; q < 100; ++q) expect_match(answers[q], 0, 700 + (q - 60));
+  EXPECT_TRUE(answers[60].relocalized);
+  EXPECT_TRUE(answers[60].used_candidates);
+}
+
+TEST(GraphSearch, RepeatedLoopIsRelocalizedWithoutWrongAnswers) {
+  // The reference drove A (0..49), a loop B (50..99), then C (100..149). The query
+  // drives A, the loop twice, then C: after the first loop it jumps back from frame 99
+  // to 50, which no fan-out edge allows. Answers may turn hidden while it is lost, but
+  // never wrong, and it is back within lost_window + 2 queries.
+  std::vector<std::uint32_t> truth;
+  for (std::uint32_t j = 0; j < 100; ++j) truth.push_back(j);
+  for (std::uint32_t j = 50; j < 150; ++j) truth.push_back(j);
+  TableCosts costs(truth.size(), {150}, 5);
+  for (std::size_t q = 0; q < truth.size(); ++q) costs.plant(q, 0, truth[q]);
+  PlainLayout layout({150});
+  const SearchConfig cfg = test::raw_config();
+  LazySearch search(layout, cfg);
+  const auto answers = test::run_lazy(costs, search, layout);
+  std::size_t hidden_after_jump = 0;
+  for (std::size_t q = 0; q < truth.size(); ++q) {
+    if (!answers[q].real) {
+      EXPECT_GE(q, 100u) << "hidden before the jump";
+      EXPECT_LT(q, 100u + cfg.lost_window + 2) << "not back after the jump";
+      ++hidden_after_jump;
+      continue;
+    }
+    expect_match(answers[q], 0, truth[q]);
+  }
+  EXPECT_LE(hidden_after_jump, static_cast<std::size_t>(cfg.lost_window + 1));
+}
+
+TEST(GraphSearch, CrossesFromOneSequenceToAnotherThroughCorrespondences) {
+  // Places 0..149. Sequence 0 covers places 0..99 (frame = place), sequence 1 covers
+  // places 50..149 (frame = place - 50). The query drives every place once; where both
+  // sequences cover a place, either is right. Sequence 0 ends at place 99: only the
+  // correspondence edges let the path go on in sequence 1 without getting lost.
+  std::vector<std::pair<FrameRef, FrameRef>> links;
+  for (std::uint32_t p = 50; p < 100; ++p) links.push_back({{0, p}, {1, p - 50}});
+  LinkedLayout layout({100, 100}, links);
+  TableCosts costs(150, {100, 100}, 6);
+  for (std::uint32_t p = 0; p < 150; ++p) {
+    if (p < 100) costs.plant(p, 0, p, 0.1f);
+    if (p >= 50) costs.plant(p, 1, p - 50, 0.12f);
+  }
+  LazySearch search(layout, test::raw_config());
+  const auto answers = test::run_lazy(costs, search, layout);
+  for (std::uint32_t p = 0; p < 150; ++p) {
+    const QueryAnswer& a = answers[p];
+    ASSERT_TRUE(a.real) << "place " << p;
+    const std::uint32_t place = a.match.sequence == 0 ? a.match.frame : a.match.frame + 50;
+    EXPECT_EQ(place, p) << "query " << p << " answered (" << a.match.sequence << ", "
+                        << a.match.frame << ")";
+    if (p >= 100) {
+      EXPECT_EQ(a.match.sequence, 1u);
+    }
+    EXPECT_FALSE(a.used_candidates && p > 0) << "needed relocalization at place " << p;
+  }
+  // The same drive without the correspondences gets lost at the end of sequence 0.
+  PlainLayout unlinked({100, 100});
+  LazySearch blind(unlinked, test::raw_config());
+  const auto blind_answers = test::run_lazy(costs, blind, unlinked);
+  bool relocalized = false;
+  for (std::uint32_t p = 100; p < 150; ++p) relocalized |= blind_answers[p].used_candidates;
+  EXPECT_TRUE(relocalized);
+}
+
+TEST(GraphSearch, FollowsTheSequenceWhoseConditionMatches) {
+  // Two sequences of the same 120 places (summer, winter), linked frame to frame. The
+  // query matches summer well in its first half and winter well in its second half
+  // (the other sequence only weakly). Every answer is the right place; in each half the
+  // answers move to the better-matching sequence within three queries.
+  std::vector<std::pair<FrameRef, FrameRef>> links;
+  for (std::uint32_t p = 0; p < 120; ++p) links.push_back({{0, p}, {1, p}});
+  LinkedLayout layout({120, 120}, links);
+  TableCosts costs(120, {120, 120}, 7);
+  for (std::uint32_t p = 0; p < 120; ++p) {
+    const bool summer = p < 60;
+    costs.plant(p, 0, p, summer ? 0.05f : 0.25f, summer ? 0.4f : 0.5f);
+    costs.plant(p, 1, p, summer ? 0.25f : 0.05f, summer ? 0.5f : 0.4f);
+  }
+  LazySearch search(layout, test::raw_config());
+  const auto answers = test::run_lazy(costs, search, layout);
+  for (std::uint32_t p = 0; p < 120; ++p) {
+    ASSERT_TRUE(answers[p].real) << p;
+    EXPECT_EQ(answers[p].match.frame, p) << p;
+    if (p < 60) {
+      EXPECT_EQ(answers[p].match.sequence, 0u) << p;
+    }
+    if (p >= 63) {
+      EXPECT_EQ(answers[p].match.sequence, 1u) << p;
+    }
+  }
+}
+
+// The oracle: with nothing pruned (tiny expansion rate, no node cap, every frame a
+// candidate) the lazy search is the exact search, answer for answer.
+void expect_lazy_equals_exact(SearchConfig cfg, std::uint64_t seed) {
+  std::vector<std::pair<FrameRef, FrameRef>> links;
+  for (std::uint32_t p = 0; p < 60; p += 3) links.push_back({{0, p + 10}, {1, p}});
+  LinkedLayout layout({90, 70}, links);
+  TableCosts costs(80, {90, 70}, seed);
+  for (std::uint32_t q = 0; q < 40; ++q) costs.plant(q, 0, 5 + q, 0.3f, 0.5f);
+  for (std::uint32_t q = 50; q < 80; ++q) costs.plant(q, 1, 20 + q - 50, 0.3f, 0.5f);
+  cfg.expansion_rate = 1e-6f;
+  cfg.max_nodes = 1000000;
+  cfg.max_lag = 1000;
+  LazySearch lazy(layout, cfg);
+  ExactSearch exact(layout, cfg);
+  std::vector<FrameRef> all;
+  for (std::uint32_t t = 0; t < 2; ++t)
+    for (std::uint32_t j = 0; j < layout.sequence_length(t); ++j) all.push_back({t, j});
+  for (std::size_t q = 0; q < costs.queries(); ++q) {
+    costs.set_query(q);
+    const QueryAnswer a = lazy.step(costs, all);
+    const QueryAnswer b = exact.step(costs);
+    ASSERT_EQ(a.match, b.match) << "query " << q;
+    ASSERT_EQ(a.real, b.real) << "query " << q;
+    ASSERT_EQ(a.lost, b.lost) << "query " << q;
+    ASSERT_FLOAT_EQ(a.accumulated, b.accumulated) << "query " << q;
+  }
+  const auto lp = lazy.finish();
+  const auto ep = exact.final_path();
+  ASSERT_EQ(lp.size(), ep.size());
+  for (std::size_t q = 0; q < lp.size(); ++q) {
+    EXPECT_EQ(lp[q].query, ep[q].query);
+    EXPECT_EQ(lp[q].match, ep[q].match) << "final path at query " << q;
+  }
+}
+
+TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedRawCosts) {
+  expect_lazy_equals_exact(test::raw_config(), 11);
+}
+
+TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedLocalContrast) {
+  SearchConfig cfg = test::raw_config();
+  cfg.normalisation = CostNormalisation::LocalContrast;
+  cfg.sigma = 0;
+  cfg.non_match_cost = -1.0f;
+  cfg.step_min = -2;
+  cfg.step_max = 3;
+  expect_lazy_equals_exact(cfg, 12);
+}
+
+TEST(GraphSearch, FinalPathRevisesEarlierAnswers) {
+  // Query 20 alone looks best at a decoy far away; the path through it is expensive, so
+  // the final path keeps the true frame there even though the online answer may differ.
+  TableCosts costs(60, {400}, 8);
+  for (std::uint32_t q = 0; q < 60; ++q) costs.plant(q, 0, 100 + q, 0.15f);
+  costs.plant(20, 0, 300, 0.0f, 0.6f);
+  PlainLayout layout({400});
+  SearchConfig cfg = test::raw_config();
+  LazySearch search(layout, cfg);
+  std::vector<PathEntry> path;
+  test::run_lazy(costs, search, layout, &path);
+  ASSERT_EQ(path.size(), 60u);
+  for (std::uint32_t q = 0; q < 60; ++q) EXPECT_EQ(path[q].match.frame, 100 + q) << q;
+}
+
+TEST(GraphSearch, MemoryStaysBoundedOnALongStream) {
+  // 20000 queries over a 500-frame loop driven again and again: rows are committed as
+  // they become final, so the live rows and nodes stay small however long it runs.
+  const std::uint32_t len = 500;
+  PlainLayout layout({len});
+  SearchConfig cfg = test::raw_config();
+  LazySearch search(layout, cfg);
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<float> u(0.6f, 1.0f);
+  class LoopCosts : public QueryCosts {
+   public:
+    std::uint32_t truth = 0;
+    std::mt19937_64* rng = nullptr;
+    float cost(std::uint32_t, std::uint32_t j) const override {
+      const std::uint32_t d = j > truth ? j - truth : truth - j;
+      if (d == 0) return 0.1f;
+      if (d == 1) return 0.4f;
+      return 0.6f + 0.4f * static_cast<float>((j * 2654435761u + truth * 40503u) % 1000) / 1000.f;
+    }
+  } costs;
+  std::size_t committed = 0, max_rows = 0, max_nodes = 0, correct = 0;
+  std::size_t next_expected = 0;
+  for (std::size_t q = 0; q < 20000; ++q) {
+    costs.truth = static_cast<std::uint32_t>(q % len);
+    std::vector<FrameRef> cands;
+    if (search.needs_candidates()) cands = exhaustive_candidates(costs, layout, 10);
+    const QueryAnswer a = search.step(costs, cands);
+    correct += a.real && a.match.frame == costs.truth;
+    for (const PathEntry& e : search.take_committed()) {
+      ASSERT_EQ(e.query, next_expected++);  // every query once, in order
+      ++committed;
+    }
+    max_rows = std::max(max_rows, search.live_rows());
+    max_nodes = std::max(max_nodes, search.live_nodes());
+  }
+  const auto tail = search.finish();
+  for (const PathEntry& e : tail) ASSERT_EQ(e.query, next_expected++);
+  EXPECT_EQ(next_expected, 20000u);
+  EXPECT_LT(max_rows, 50u);
+  EXPECT_LT(max_nodes, 500u);
+  EXPECT_GT(committed, 19900u);
+  // Each wrap from frame 499 to 0 costs a few queries of relocalization; all else right.
+  EXPECT_GT(correct, 20000u * 9 / 10);
+}
+
+TEST(GraphSearch, BadInputIsAnError) {
+  PlainLayout layout({10});
+  SearchConfig bad = test::raw_config();
+  bad.expansion_rate = 0;
+  EXPECT_THROW(LazySearch(layout, bad), Error);
+  bad = test::raw_config();
+  bad.step_min = 3;
+  bad.step_max = 1;
+  EXPECT_THROW(LazySearch(layout, bad), Error);
+  LazySearch search(layout, test::raw_config());
+  TableCosts costs(1, {10}, 1);
+  EXPECT_THROW(search.step(costs, {FrameRef{0, 10}}), Error);
+  EXPECT_THROW(search.step(costs, {FrameRef{1, 0}}), Error);
+  // No candidates for the first query: no answer yet, and it asks again.
+  const QueryAnswer a = search.step(costs, {});
+  EXPECT_FALSE(a.has_node);
+  EXPECT_TRUE(search.needs_candidates());
+  class NanCosts : public QueryCosts {
+    float cost(std::uint32_t, std::uint32_t) const override { return NAN; }
+  } nan_costs;
+  EXPECT_THROW(search.step(nan_costs, {FrameRef{0, 1}}), Error);
+}
+
+}  // namespace
+}  // namespace seqloc
