@@ -1,0 +1,592 @@
+// `seqloc bench <suite>`: Google Benchmark suites of the engine's hot paths. A suite is a set
+// of benchmarks plus the targets it is measured against; the harness below (running,
+// collecting, the PASS/MISS table, --json) is shared, so a new suite (`bench map`,
+// `bench graph`, ...) is one make_*_suite() function added to bench_suites(). A command file
+// of its own can also hang a subcommand under `bench` by registering with an order above 90
+// and calling app.get_subcommand("bench")->add_subcommand(...).
+//
+// Targets are informational: the command exits 0 whenever the benchmarks ran, MISS or not.
+#include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+
+#include "apps/command_registry.hpp"
+#include "features/distance.hpp"
+#include "features/error.hpp"
+#include "features/ldb.hpp"
+#include "features/sequence_distance.hpp"
+
+namespace seqloc::app {
+namespace {
+
+// ------------------------------------------------------------------ shared harness
+
+struct Measurement {
+  std::string name;       // benchmark name without the aggregate suffix
+  std::string aggregate;  // "" for a plain run, else "mean", "median", ...
+  double real_ns = 0;     // wall time per iteration
+  double cpu_ns = 0;
+  std::int64_t iterations = 0;
+  double items_per_second = 0;  // 0 when the benchmark counts no items
+  std::string label;
+};
+
+double to_ns(benchmark::TimeUnit unit) {
+  switch (unit) {
+    case benchmark::kNanosecond:
+      return 1.0;
+    case benchmark::kMicrosecond:
+      return 1e3;
+    case benchmark::kMillisecond:
+      return 1e6;
+    case benchmark::kSecond:
+      return 1e9;
+  }
+  return 1.0;
+}
+
+// Prints as the console reporter does and keeps every run for the tables and the JSON.
+class CollectingReporter : public benchmark::ConsoleReporter {
+ public:
+  using benchmark::ConsoleReporter::ConsoleReporter;
+
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& run : runs) {
+      if (run.error_occurred) {
+        errors_.push_back(run.benchmark_name() + ": " + run.error_message);
+        continue;
+      }
+      Measurement m;
+      m.name = run.run_name.function_name;  // without /min_time:... and such suffixes
+      m.aggregate = run.run_type == Run::RT_Aggregate ? run.aggregate_name : "";
+      m.real_ns = run.GetAdjustedRealTime() * to_ns(run.time_unit);
+      m.cpu_ns = run.GetAdjustedCPUTime() * to_ns(run.time_unit);
+      m.iterations = run.iterations;
+      m.label = run.report_label;
+      const auto items = run.counters.find("items_per_second");
+      if (items != run.counters.end()) m.items_per_second = items->second.value;
+      results_.push_back(m);
+    }
+    benchmark::ConsoleReporter::ReportRuns(runs);
+  }
+
+  const std::vector<Measurement>& results() const { return results_; }
+  const std::vector<std::string>& errors() const { return errors_; }
+
+ private:
+  std::vector<Measurement> results_;
+  std::vector<std::string> errors_;
+};
+
+// The measurement of one benchmark: the median over repetitions when there were some.
+class Results {
+ public:
+  explicit Results(std::vector<Measurement> all) : all_(std::move(all)) {}
+
+  const Measurement* find(const std::string& name) const {
+    const Measurement* plain = nullptr;
+    for (const Measurement& m : all_) {
+      if (m.name != name) continue;
+      if (m.aggregate == "median") return &m;
+      if (m.aggregate.empty()) plain = &m;
+    }
+    return plain;
+  }
+  const std::vector<Measurement>& all() const { return all_; }
+
+ private:
+  std::vector<Measurement> all_;
+};
+
+struct Target {
+  enum class Kind { Speedup, Rate };
+  std::string what;
+  Kind kind;
+  std::string fast;  // Speedup: time(slow) / time(fast); Rate: items per second of `fast`
+  std::string slow;
+  double wanted;
+  std::string unit;  // printed after the numbers ("x", "images/s")
+};
+
+struct TargetOutcome {
+  const Target* target;
+  bool measured;
+  double value;
+  bool pass;
+};
+
+TargetOutcome evaluate(const Target& t, const Results& results) {
+  TargetOutcome o{&t, false, 0.0, false};
+  const Measurement* fast = results.find(t.fast);
+  if (fast == nullptr) return o;
+  if (t.kind == Target::Kind::Rate) {
+    o.value = fast->items_per_second;
+  } else {
+    const Measurement* slow = results.find(t.slow);
+    if (slow == nullptr || fast->cpu_ns <= 0) return o;
+    o.value = slow->cpu_ns / fast->cpu_ns;
+  }
+  o.measured = true;
+  o.pass = o.value >= t.wanted;
+  return o;
+}
+
+struct BenchSuite {
+  std::string name;
+  std::string description;
+  // Registers the suite's benchmarks (with benchmark::RegisterBenchmark) for one run.
+  std::function<void()> register_benchmarks;
+  // Prints the suite's own tables from the results (may be empty).
+  std::function<void(const Results&, std::ostream&)> summary;
+  std::vector<Target> targets;
+};
+
+std::string json_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+void write_json(const std::string& path, const BenchSuite& suite, const Results& results,
+                const std::vector<TargetOutcome>& outcomes) {
+  std::ofstream out(path);
+  if (!out) throw make_error(path, "cannot open the JSON file for writing");
+  out << "{\n  \"suite\": \"" << json_escape(suite.name) << "\",\n";
+  out << "  \"hamming_kernels\": [";
+  const auto kernels = available_hamming_kernels();
+  for (std::size_t i = 0; i < kernels.size(); ++i)
+    out << (i ? ", " : "") << '"' << to_string(kernels[i]) << '"';
+  out << "],\n  \"hamming_auto\": \"" << to_string(resolve_hamming_kernel(HammingKernel::Auto))
+      << "\",\n  \"benchmarks\": [\n";
+  for (std::size_t i = 0; i < results.all().size(); ++i) {
+    const Measurement& m = results.all()[i];
+    out << "    {\"name\": \"" << json_escape(m.name) << "\", \"aggregate\": \""
+        << json_escape(m.aggregate) << "\", \"label\": \"" << json_escape(m.label)
+        << "\", \"iterations\": " << m.iterations
+        << ", \"real_time_ns\": " << json_number(m.real_ns)
+        << ", \"cpu_time_ns\": " << json_number(m.cpu_ns)
+        << ", \"items_per_second\": " << json_number(m.items_per_second) << "}"
+        << (i + 1 < results.all().size() ? "," : "") << "\n";
+  }
+  out << "  ],\n  \"targets\": [\n";
+  for (std::size_t i = 0; i < outcomes.size(); ++i) {
+    const TargetOutcome& o = outcomes[i];
+    out << "    {\"target\": \"" << json_escape(o.target->what) << "\", \"unit\": \""
+        << json_escape(o.target->unit) << "\", \"wanted\": " << json_number(o.target->wanted)
+        << ", \"measured\": " << (o.measured ? json_number(o.value) : "null") << ", \"result\": \""
+        << (o.measured ? (o.pass ? "PASS" : "MISS") : "NOT RUN") << "\"}"
+        << (i + 1 < outcomes.size() ? "," : "") << "\n";
+  }
+  out << "  ]\n}\n";
+  if (!out) throw make_error(path, "writing the JSON file failed");
+}
+
+void print_targets(const std::vector<TargetOutcome>& outcomes, std::ostream& os) {
+  os << "\nTargets (informational)\n";
+  char line[256];
+  std::snprintf(line, sizeof line, "  %-62s %12s %12s  %s\n", "target", "measured", "wanted",
+                "result");
+  os << line;
+  for (const TargetOutcome& o : outcomes) {
+    const bool ratio = o.target->kind == Target::Kind::Speedup;
+    char measured[32], wanted[32];
+    if (o.measured)
+      std::snprintf(measured, sizeof measured, ratio ? "%.1f%s" : "%.0f %s", o.value,
+                    o.target->unit.c_str());
+    else
+      std::snprintf(measured, sizeof measured, "-");
+    std::snprintf(wanted, sizeof wanted, ratio ? ">= %g%s" : ">= %g", o.target->wanted,
+                  ratio ? o.target->unit.c_str() : "");
+    std::snprintf(line, sizeof line, "  %-62s %12s %12s  %s\n", o.target->what.c_str(), measured,
+                  wanted, o.measured ? (o.pass ? "PASS" : "MISS") : "NOT RUN");
+    os << line;
+  }
+}
+
+// Default minimum time per benchmark, seconds: the whole kernels suite stays well under a
+// minute. A --benchmark_min_time given by the user comes later on the line and wins.
+constexpr const char* kDefaultMinTime = "--benchmark_min_time=0.2";
+
+void run_suite(const BenchSuite& suite, const std::vector<std::string>& passthrough,
+               const std::string& json_path) {
+  for (const std::string& arg : passthrough)
+    if (arg.rfind("--benchmark_", 0) != 0)
+      throw Error("unexpected argument '" + arg +
+                  "' (only Google Benchmark flags such as --benchmark_filter=REGEX pass through)");
+  std::vector<std::string> args{"seqloc bench " + suite.name, kDefaultMinTime};
+  args.insert(args.end(), passthrough.begin(), passthrough.end());
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  int argc = static_cast<int>(args.size());
+  benchmark::Initialize(&argc, argv.data());
+  if (benchmark::ReportUnrecognizedArguments(argc, argv.data()))
+    throw Error("unrecognised Google Benchmark flag");
+
+  suite.register_benchmarks();
+  CollectingReporter reporter(isatty(STDOUT_FILENO) ? benchmark::ConsoleReporter::OO_ColorTabular
+                                                    : benchmark::ConsoleReporter::OO_Tabular);
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::ClearRegisteredBenchmarks();  // frees the data the benchmarks hold
+  benchmark::Shutdown();
+
+  const Results results(reporter.results());
+  if (suite.summary) suite.summary(results, std::cout);
+  std::vector<TargetOutcome> outcomes;
+  for (const Target& t : suite.targets) outcomes.push_back(evaluate(t, results));
+  print_targets(outcomes, std::cout);
+  if (!json_path.empty()) {
+    write_json(json_path, suite, results, outcomes);
+    std::cout << "\nResults written to " << json_path << "\n";
+  }
+  if (!reporter.errors().empty()) {
+    std::string all;
+    for (const std::string& e : reporter.errors()) all += "\n  " + e;
+    throw Error("some benchmarks failed:" + all);
+  }
+}
+
+// ------------------------------------------------------------------ bench kernels
+
+constexpr std::size_t kCodeBits = 256;
+constexpr std::size_t kHammingSizes[] = {10'000, 100'000, 1'000'000};
+constexpr std::size_t kSequenceRefs = 10'000;
+constexpr std::size_t kSequenceLengths[] = {10, 100, 300};
+constexpr int kBfMatcherRows = 1 << 17;
+
+DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  DescriptorMatrix m = DescriptorMatrix::binary(rows, bits);
+  const std::size_t words = m.words_per_row();
+  auto* data = rows > 0 ? m.mutable_code(0) : nullptr;
+  for (std::size_t i = 0; i < rows * words; ++i) data[i] = rng();
+  if (bits % 64 != 0)
+    for (std::size_t r = 0; r < rows; ++r) data[r * words + words - 1] &= (1ULL << (bits % 64)) - 1;
+  return m;
+}
+
+// Data shared by the kernel benchmarks, made on first use (Google Benchmark calls each
+// benchmark function several times while it finds an iteration count) and freed with them.
+class KernelData {
+ public:
+  const DescriptorMatrix& query() { return get(query_, 1, 1); }
+  const DescriptorMatrix& refs(std::size_t n) { return get(refs_[n], n, 1000 + n); }
+  // The same codes as a CV_8U matrix (zero-copy: the packing is OpenCV's byte layout).
+  cv::Mat as_mat(const DescriptorMatrix& m) {
+    return cv::Mat(static_cast<int>(m.rows()), static_cast<int>(m.row_bytes()), CV_8U,
+                   const_cast<void*>(m.data()));
+  }
+  const DescriptorMatrix& sequence_queries() { return get(seq_queries_, 2000, 7); }
+  const DescriptorMatrix& sequence_refs() { return get(seq_refs_, kSequenceRefs, 8); }
+  const DescriptorMatrix& concatenated_refs(std::size_t length) {
+    auto& slot = concatenated_[length];
+    if (!slot)
+      slot = std::make_unique<DescriptorMatrix>(concatenate_sequences(sequence_refs(), length));
+    return *slot;
+  }
+
+ private:
+  static const DescriptorMatrix& get(std::unique_ptr<DescriptorMatrix>& slot, std::size_t rows,
+                                     std::uint64_t seed) {
+    if (!slot) slot = std::make_unique<DescriptorMatrix>(random_codes(rows, kCodeBits, seed));
+    return *slot;
+  }
+  std::unique_ptr<DescriptorMatrix> query_, seq_queries_, seq_refs_;
+  std::map<std::size_t, std::unique_ptr<DescriptorMatrix>> refs_;
+  std::map<std::size_t, std::unique_ptr<DescriptorMatrix>> concatenated_;
+};
+
+// Index of the smallest distance, first on ties: the minimum of each block of 256 (a loop
+// over signed values that plain SSE2 vectorises; std::min_element does not and measured
+// 3x slower), then a search inside the first block holding the overall minimum.
+std::size_t nearest(const std::vector<std::uint32_t>& d) {
+  constexpr std::size_t kBlock = 256;
+  std::int32_t best = std::numeric_limits<std::int32_t>::max();  // distances are < 2^31
+  std::size_t best_block = 0;
+  for (std::size_t first = 0; first < d.size(); first += kBlock) {
+    const std::size_t last = std::min(d.size(), first + kBlock);
+    std::int32_t m = std::numeric_limits<std::int32_t>::max();
+    for (std::size_t i = first; i < last; ++i) m = std::min(m, static_cast<std::int32_t>(d[i]));
+    if (m < best) {
+      best = m;
+      best_block = first;
+    }
+  }
+  const auto begin = d.begin() + static_cast<std::ptrdiff_t>(best_block);
+  return static_cast<std::size_t>(std::find(begin, d.end(), static_cast<std::uint32_t>(best)) -
+                                  d.begin());
+}
+
+std::string hamming_name(const std::string& variant, std::size_t n) {
+  return "hamming/" + variant + "/" + std::to_string(n);
+}
+std::string nearest_name(const std::string& variant, std::size_t n) {
+  return "nearest/" + variant + "/" + std::to_string(n);
+}
+std::string sequence_name(const std::string& method, std::size_t length) {
+  return "sequence/" + method + "/L:" + std::to_string(length);
+}
+const char* const kLdbName = "ldb/describe_64x64";
+
+void register_kernel_benchmarks() {
+  cv::setNumThreads(1);  // every benchmark here is one core
+  auto data = std::make_shared<KernelData>();
+  // CPU time, not wall time: every benchmark is single-threaded, and on a shared machine the
+  // wall time also counts the other processes' turns.
+  auto configure = [](benchmark::internal::Benchmark* b) { b->Unit(benchmark::kMicrosecond); };
+
+  std::vector<HammingKernel> kernels = available_hamming_kernels();
+  kernels.push_back(HammingKernel::Auto);
+  for (std::size_t n : kHammingSizes) {
+    for (HammingKernel k : kernels) {
+      configure(benchmark::RegisterBenchmark(
+          hamming_name(to_string(k), n).c_str(), [data, n, k](benchmark::State& st) {
+            const DescriptorMatrix& refs = data->refs(n);
+            const std::uint64_t* q = data->query().code(0);
+            std::vector<std::uint32_t> out(n);
+            for (auto _ : st) {
+              hamming_one_to_many(q, refs, out.data(), k);
+              benchmark::DoNotOptimize(out.data());
+              benchmark::ClobberMemory();
+            }
+            st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(n));
+            st.SetLabel(to_string(resolve_hamming_kernel(k)));
+          }));
+    }
+    // OpenCV's own all-distances call, the same output as ours.
+    configure(benchmark::RegisterBenchmark(
+        hamming_name("opencv_batch_distance", n).c_str(), [data, n](benchmark::State& st) {
+          const cv::Mat refs = data->as_mat(data->refs(n));
+          const cv::Mat q = data->as_mat(data->query());
+          cv::Mat dist;
+          for (auto _ : st) {
+            cv::batchDistance(q, refs, dist, CV_32S, cv::noArray(), cv::NORM_HAMMING);
+            benchmark::DoNotOptimize(dist.data);
+          }
+          st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(n));
+        }));
+    // The nearest reference, the task BFMatcher::match does: our distances plus an argmin
+    // against BFMatcher with the references added and trained once (as a map would be).
+    configure(benchmark::RegisterBenchmark(
+        nearest_name("auto", n).c_str(), [data, n](benchmark::State& st) {
+          const DescriptorMatrix& refs = data->refs(n);
+          const std::uint64_t* q = data->query().code(0);
+          std::vector<std::uint32_t> out(n);
+          for (auto _ : st) {
+            hamming_one_to_many(q, refs, out.data());
+            benchmark::DoNotOptimize(nearest(out));
+          }
+          st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(n));
+        }));
+    configure(benchmark::RegisterBenchmark(
+        nearest_name("opencv_bfmatcher", n).c_str(), [data, n](benchmark::State& st) {
+          // BFMatcher takes at most 2^18 - 1 rows per train image, so larger sets are given
+          // as a collection of images; match() returns the best over all of them.
+          cv::BFMatcher matcher(cv::NORM_HAMMING, false);
+          const cv::Mat all = data->as_mat(data->refs(n));
+          std::vector<cv::Mat> parts;
+          for (int first = 0; first < all.rows; first += kBfMatcherRows)
+            parts.push_back(all.rowRange(first, std::min(all.rows, first + kBfMatcherRows)));
+          matcher.add(parts);
+          matcher.train();
+          const cv::Mat q = data->as_mat(data->query());
+          std::vector<cv::DMatch> matches;
+          for (auto _ : st) {
+            matcher.match(q, matches);
+            benchmark::DoNotOptimize(matches.data());
+          }
+          st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(n));
+        }));
+  }
+
+  configure(benchmark::RegisterBenchmark(kLdbName, [](benchmark::State& st) {
+    const Ldb ldb;
+    cv::RNG rng(42);
+    std::vector<cv::Mat> images(16);
+    for (cv::Mat& img : images) {
+      img.create(64, 64, CV_8UC1);
+      rng.fill(img, cv::RNG::UNIFORM, 0, 256);
+    }
+    std::vector<std::uint64_t> code(ldb.words());
+    std::size_t i = 0;
+    for (auto _ : st) {
+      ldb.describe(images[i++ % images.size()], code.data());
+      benchmark::DoNotOptimize(code.data());
+      benchmark::ClobberMemory();
+    }
+    st.SetItemsProcessed(st.iterations());
+    st.SetLabel(ldb.selection().name + ", " + std::to_string(ldb.bits()) + " bits");
+  }));
+
+  for (std::size_t length : kSequenceLengths) {
+    configure(benchmark::RegisterBenchmark(
+        sequence_name("diagonal", length).c_str(), [data, length](benchmark::State& st) {
+          const DescriptorMatrix& queries = data->sequence_queries();
+          SequenceDistanceStream stream(data->sequence_refs(), length);
+          std::size_t i = 0;
+          for (; i < length; ++i) stream.push(queries.code(i % queries.rows()));  // steady state
+          for (auto _ : st) {
+            const auto& row = stream.push(queries.code(i++ % queries.rows()));
+            benchmark::DoNotOptimize(row.data());
+          }
+          st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(kSequenceRefs));
+        }));
+    configure(benchmark::RegisterBenchmark(
+        sequence_name("concatenation", length).c_str(), [data, length](benchmark::State& st) {
+          const DescriptorMatrix& queries = data->sequence_queries();
+          const DescriptorMatrix& refs = data->concatenated_refs(length);  // made once, untimed
+          const std::size_t words = queries.words_per_row();
+          std::vector<std::uint64_t> query(length * words);
+          std::vector<std::uint32_t> out(refs.rows());
+          const std::size_t frames = queries.rows() - length + 1;
+          std::size_t i = 0;
+          for (auto _ : st) {
+            // The plain way per query: concatenate its last L codes, then one Hamming scan.
+            const std::size_t first = i++ % frames;
+            for (std::size_t f = 0; f < length; ++f)
+              std::memcpy(query.data() + f * words, queries.code(first + f),
+                          words * sizeof(std::uint64_t));
+            hamming_one_to_many(query.data(), refs, out.data());
+            benchmark::DoNotOptimize(out.data());
+          }
+          st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(kSequenceRefs));
+        }));
+  }
+}
+
+std::string format_us(const Results& r, const std::string& name) {
+  const Measurement* m = r.find(name);
+  if (m == nullptr) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", m->cpu_ns / 1e3);
+  return buf;
+}
+
+void kernel_summary(const Results& r, std::ostream& os) {
+  char line[256];
+  os << "\nOne " << kCodeBits
+     << "-bit query against N random codes, microseconds (CPU) per query\n";
+  std::snprintf(line, sizeof line, "  %-44s %10s %10s %10s\n", "variant", "10k", "100k", "1M");
+  os << line;
+  auto row = [&](const std::string& label, auto name_of) {
+    std::snprintf(line, sizeof line, "  %-44s %10s %10s %10s\n", label.c_str(),
+                  format_us(r, name_of(kHammingSizes[0])).c_str(),
+                  format_us(r, name_of(kHammingSizes[1])).c_str(),
+                  format_us(r, name_of(kHammingSizes[2])).c_str());
+    os << line;
+  };
+  for (HammingKernel k : available_hamming_kernels()) {
+    const std::string label = k == HammingKernel::Scalar ? "scalar (bit-trick popcount, plain loop)"
+                                                         : "seqloc " + to_string(k);
+    row(label, [&](std::size_t n) { return hamming_name(to_string(k), n); });
+  }
+  row("seqloc auto (= " + to_string(resolve_hamming_kernel(HammingKernel::Auto)) + ")",
+      [&](std::size_t n) { return hamming_name("auto", n); });
+  row("OpenCV cv::batchDistance NORM_HAMMING",
+      [&](std::size_t n) { return hamming_name("opencv_batch_distance", n); });
+  row("nearest: seqloc auto + argmin", [&](std::size_t n) { return nearest_name("auto", n); });
+  row("nearest: OpenCV BFMatcher::match (trained)",
+      [&](std::size_t n) { return nearest_name("opencv_bfmatcher", n); });
+
+  os << "\nSequence distance, one query against " << kSequenceRefs
+     << " references, microseconds (CPU) per query\n";
+  std::snprintf(line, sizeof line, "  %-8s %14s %14s %10s\n", "L", "diagonal", "concatenation",
+                "speed-up");
+  os << line;
+  for (std::size_t length : kSequenceLengths) {
+    const Measurement* d = r.find(sequence_name("diagonal", length));
+    const Measurement* c = r.find(sequence_name("concatenation", length));
+    char ratio[32] = "-";
+    if (d != nullptr && c != nullptr)
+      std::snprintf(ratio, sizeof ratio, "%.1fx", c->cpu_ns / d->cpu_ns);
+    std::snprintf(line, sizeof line, "  %-8zu %14s %14s %10s\n", length,
+                  format_us(r, sequence_name("diagonal", length)).c_str(),
+                  format_us(r, sequence_name("concatenation", length)).c_str(), ratio);
+    os << line;
+  }
+
+  if (const Measurement* m = r.find(kLdbName)) {
+    std::snprintf(line, sizeof line,
+                  "\nLDB (%s) on 64x64 grey images, one core: %.1f us per image, %.0f images/s\n",
+                  m->label.c_str(), m->cpu_ns / 1e3, m->items_per_second);
+    os << line;
+  }
+}
+
+BenchSuite make_kernels_suite() {
+  BenchSuite s;
+  s.name = "kernels";
+  s.description =
+      "Distance kernels (Hamming variants vs OpenCV), LDB per image, sequence distances";
+  s.register_benchmarks = register_kernel_benchmarks;
+  s.summary = kernel_summary;
+  s.targets = {
+      {"Hamming nearest, seqloc auto vs BFMatcher::match, 100k x 256 b", Target::Kind::Speedup,
+       nearest_name("auto", 100'000), nearest_name("opencv_bfmatcher", 100'000), 2.5, "x"},
+      {"Sequence distance, diagonal sums vs concatenation, L=300", Target::Kind::Speedup,
+       sequence_name("diagonal", 300), sequence_name("concatenation", 300), 20.0, "x"},
+      {"LDB descriptors on 64x64 input, one core", Target::Kind::Rate, kLdbName, "", 30'000.0,
+       "images/s"},
+  };
+  return s;
+}
+
+std::vector<BenchSuite> bench_suites() { return {make_kernels_suite()}; }
+
+void add_bench_command(CLI::App& app) {
+  CLI::App* bench = app.add_subcommand("bench", "Benchmarks of the engine's hot paths");
+  bench->require_subcommand(1);
+  for (BenchSuite& suite : bench_suites()) {
+    auto json_path = std::make_shared<std::string>();
+    auto shared_suite = std::make_shared<BenchSuite>(std::move(suite));
+    CLI::App* sub = bench->add_subcommand(shared_suite->name, shared_suite->description);
+    sub->add_option("--json", *json_path, "Also write the results as JSON to this file");
+    sub->allow_extras();  // --benchmark_filter=REGEX and other Google Benchmark flags
+    sub->footer(
+        "Google Benchmark flags pass through in --flag=value form, e.g. "
+        "--benchmark_filter=hamming --benchmark_repetitions=3 --benchmark_min_time=1 (default 0.2 "
+        "s per benchmark).");
+    sub->callback(
+        [sub, json_path, shared_suite] { run_suite(*shared_suite, sub->remaining(), *json_path); });
+  }
+}
+
+const RegisterCommand registration("bench", 90, add_bench_command);
+
+}  // namespace
+}  // namespace seqloc::app
