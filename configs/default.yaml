@@ -16,3 +16,57 @@ descriptor:
   ldb_bits: even256
   # Frames per place descriptor (paper 002's grouping): 1 = every frame on its own.
   group: 1
+
+map:
+  # Correspondences M(j, t) between a map's sequences from positions (build-map and map add
+  # with --correspondences positions, the default): each frame is paired with the nearest
+  # frame of every other sequence if that one lies within this many metres, and vice versa.
+  # Metres in the map's local frame: x/y as the pose files give them, or lat/lon projected
+  # about the map's first position (maps/positions.hpp).
+  correspondence_radius_m: 25
+
+localizer:
+  # The graph search (paper 001) and what the measurements on weak descriptors showed it
+  # needs (docs/graph-search.md). Defaults measured on Nordland winter vs summer, LDB 256.
+  #
+  # Node costs: `none` uses the raw cost (Hamming bits, L2...), `local_contrast` the
+  # SeqSLAM local contrast of the cost along the reference axis, (c - mean) / std over
+  # `normalisation_window` frames (helps on Nordland, hurts on the Corridor: measure).
+  normalisation: local_contrast
+  normalisation_window: 10
+  # Non-match cost m, in node-cost units: a node costlier than m is hidden ("no match")
+  # and enters the path with the constant cost m.
+  non_match_cost: 1.5
+  # Fan-out within a sequence: steps of step_min..step_max frames per query (negative =
+  # backwards), each charged transition_penalty * sigma * |step - 1|. Assumes query and map
+  # frames are taken at similar spacing (true when frames are taken per distance).
+  step_min: 0
+  step_max: 2
+  transition_penalty: 6.0
+  # sigma, the spread of node costs: 0 = 1 with local_contrast, estimated online for raw
+  # costs; or a fixed positive number.
+  sigma: 0
+  # Accumulated cost: acc = node + transition + decay * acc(parent); 1 = plain sum.
+  decay: 0.98
+  # Nodes within sigma * (1 / expansion_rate - 1) of the best are expanded (1 = greedy).
+  expansion_rate: 0.1
+  # At most this many nodes per query row; nodes within hypothesis_radius frames of a
+  # better one of the same sequence count as the same hypothesis and are dropped.
+  max_nodes: 16
+  hypothesis_radius: 2
+  # Extra cost (sigma units) of moving to another sequence through a correspondence.
+  switch_cost: 0.0
+  # Lost when more than lost_fraction of the last lost_window path nodes are hidden.
+  lost_window: 5
+  lost_fraction: 0.8
+  # Relocalization: this many candidates from the candidate index, linked to the current
+  # best node at relocalization_cost (sigma units) beside the current paths, when lost and
+  # also every relocalization_interval queries (0 = only when lost).
+  relocalization_candidates: 10
+  relocalization_cost: 12.0
+  relocalization_interval: 1
+  candidate_index: exact
+  # Rows kept before the oldest answer is made final even if hypotheses disagree.
+  max_lag: 500
+  # Cost of float descriptors: l2, cosine or l1.
+  float_metric: l2

@@ -53,6 +53,11 @@ class LazySearch {
   // Nodes held in memory (live rows), and the rows they span.
   std::size_t live_nodes() const;
   std::size_t live_rows() const { return rows_.size(); }
+  // The frames the last step made nodes of (costed), in no particular order.
+  void explored(std::vector<FrameRef>& out) const {
+    out.clear();
+    for (const Node& n : children_) out.push_back(n.ref);
+  }
   // Current spread estimate (sigma) used for penalties and the expansion margin.
   float sigma() const { return sigma_; }
 

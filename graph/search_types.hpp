@@ -9,15 +9,9 @@
 #include <string>
 #include <vector>
 
-namespace seqloc {
+#include "features/frame_ref.hpp"
 
-// A frame of the map: sequence t, frame j within it (0-based).
-struct FrameRef {
-  std::uint32_t sequence = 0;
-  std::uint32_t frame = 0;
-  bool operator==(const FrameRef& o) const { return sequence == o.sequence && frame == o.frame; }
-  bool operator!=(const FrameRef& o) const { return !(*this == o); }
-};
+namespace seqloc {
 
 // Costs of the current query against map frames (lower = more alike). Implementations:
 // descriptors of a query against a map's descriptors, a precomputed cost matrix, ...
