@@ -70,3 +70,11 @@ localizer:
   max_lag: 500
   # Cost of float descriptors: l2, cosine or l1.
   float_metric: l2
+
+map:
+  # Correspondences M(j, t) between a map's sequences from positions (build-map and map add
+  # with --correspondences positions, the default): each frame is paired with the nearest
+  # frame of every other sequence if that one lies within this many metres, and vice versa.
+  # Metres in the map's local frame: x/y as the pose files give them, or lat/lon projected
+  # about the map's first position (maps/positions.hpp).
+  correspondence_radius_m: 25

@@ -1,0 +1,463 @@
+#include "maps/build.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <mutex>
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "features/error.hpp"
+#include "features/image_list.hpp"
+#include "features/npy.hpp"
+#include "maps/positions.hpp"
+#include "seqloc/version.hpp"
+
+namespace fs = std::filesystem;
+
+namespace seqloc {
+
+namespace {
+
+bool has_extension(const std::string& path, std::initializer_list<const char*> exts) {
+  std::string e = fs::path(path).extension().string();
+  std::transform(e.begin(), e.end(), e.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  for (const char* x : exts)
+    if (e == x) return true;
+  return false;
+}
+
+bool is_video_path(const std::string& p) {
+  return has_extension(p, {".mp4", ".avi", ".mkv", ".mov", ".webm", ".mpg", ".mpeg", ".m4v", ".wmv",
+                           ".mjpeg", ".mjpg", ".ogv"});
+}
+
+std::string absolute(const std::string& p) {
+  std::error_code ec;
+  const fs::path a = fs::absolute(p, ec);
+  return (ec ? fs::path(p) : a).lexically_normal().string();
+}
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+void copy_row(const DescriptorMatrix& src, std::size_t r, DescriptorMatrix& dst, std::size_t to) {
+  if (src.is_binary())
+    std::memcpy(dst.mutable_code(to), src.code(r), src.row_bytes());
+  else
+    std::memcpy(dst.mutable_vec(to), src.vec(r), src.row_bytes());
+}
+
+DescriptorMatrix empty_like(DescriptorKind kind, std::size_t rows, std::size_t dims) {
+  return kind == DescriptorKind::Binary ? DescriptorMatrix::binary(rows, dims)
+                                        : DescriptorMatrix::floats(rows, dims);
+}
+
+// A drive's frames before they become a Sequence: one entry per map frame.
+struct DriveFrames {
+  SourceKind kind = SourceKind::Images;
+  DescriptorMatrix descriptors;
+  std::vector<std::size_t> indices;  // input number of each map frame
+  std::vector<double> times;         // video only
+  std::vector<std::string> paths;    // images only
+  std::string video;
+  std::size_t input_frames = 0;  // frames the source has (rows a pose file may name)
+  std::vector<BadImage> skipped;
+};
+
+// Per-input rows (`kept` = input number of each) -> map frames, grouped as configured.
+void group_into(const Describer& describer, DescriptorMatrix rows,
+                const std::vector<std::size_t>& kept, DriveFrames& out) {
+  const auto n = static_cast<std::size_t>(describer.config().group);
+  out.descriptors = n > 1 ? describer.group(rows) : std::move(rows);
+  out.indices.clear();
+  for (std::size_t g = 0; g * n < kept.size(); ++g) out.indices.push_back(kept[g * n]);
+}
+
+DescriptorMatrix read_precomputed(const std::string& path, const DescriptorSpec& spec,
+                                  std::size_t expected_rows, const std::string& what) {
+  NpyReadOptions ro;
+  if (spec.kind == DescriptorKind::Binary) ro.bits = spec.dims;
+  DescriptorMatrix m = read_npy_descriptors(path, ro);
+  if (m.kind() != spec.kind || m.dims() != spec.dims)
+    throw make_error(path, "holds " + to_string(m.kind()) + " descriptors of " +
+                               std::to_string(m.dims()) + ", the map's descriptor is " +
+                               spec.summary());
+  if (expected_rows != 0 && m.rows() != expected_rows)
+    throw make_error(path, "has " + std::to_string(m.rows()) + " rows, but the drive has " +
+                               std::to_string(expected_rows) + " " + what);
+  return m;
+}
+
+DriveFrames read_images(const Describer* describer, const DescriptorSpec& spec, const DriveInput& d,
+                        const BuildOptions& options, std::vector<std::string> paths) {
+  DriveFrames out;
+  out.kind = SourceKind::Images;
+  out.input_frames = paths.size();
+  for (auto& p : paths) p = absolute(p);
+  if (!d.descriptors.empty()) {
+    const auto n = static_cast<std::size_t>(spec.group);
+    const std::size_t groups = (paths.size() + n - 1) / n;
+    out.descriptors =
+        read_precomputed(d.descriptors, spec, groups,
+                         n > 1 ? "groups of " + std::to_string(n) + " images" : "images");
+    for (std::size_t g = 0; g < groups; ++g) out.indices.push_back(g * n);
+  } else {
+    DescribeOptions o;
+    o.skip_unreadable = options.skip_unreadable;
+    if (options.progress)
+      o.progress = [&](std::size_t done, std::size_t total) {
+        options.progress({d.name, done, total});
+      };
+    DescribedImages got = describe_images(*describer, paths, o);
+    out.skipped = std::move(got.skipped);
+    group_into(*describer, std::move(got.descriptors), got.kept, out);
+  }
+  for (std::size_t i : out.indices) out.paths.push_back(paths[i]);
+  return out;
+}
+
+DriveFrames read_video(const Describer* describer, const DescriptorSpec& spec, const DriveInput& d,
+                       const BuildOptions& options) {
+  DriveFrames out;
+  out.kind = SourceKind::Video;
+  out.video = absolute(d.path);
+  if (d.video_step < 1) throw make_error(d.path, "video step must be at least 1");
+  cv::VideoCapture cap(d.path);
+  if (!cap.isOpened())
+    throw make_error(d.path, "cannot open the video (corrupt, or a format OpenCV cannot read)");
+  const double fps = cap.get(cv::CAP_PROP_FPS);
+  const double count = cap.get(cv::CAP_PROP_FRAME_COUNT);
+  std::size_t total =
+      count > 0 ? static_cast<std::size_t>(std::ceil(count / static_cast<double>(d.video_step)))
+                : 0;
+  // Timestamps from the frame number and the container's frame rate: exact for constant
+  // frame rates and independent of how a backend reports positions while seeking.
+  auto time_of = [&](std::size_t frame) {
+    return fps > 0 ? static_cast<double>(frame) / fps : std::nan("");
+  };
+  const bool precomputed = !d.descriptors.empty();
+  std::vector<DescriptorMatrix> parts;
+  std::vector<std::size_t> kept;
+  std::vector<std::string> problems;
+  std::vector<cv::Mat> batch;
+  std::vector<std::size_t> batch_no;
+  std::size_t done = 0;
+  std::mutex progress_mutex;
+  auto flush = [&] {
+    if (batch.empty()) return;
+    DescriptorMatrix m = empty_like(spec.kind, batch.size(), spec.dims);
+    std::vector<std::string> bad(batch.size());
+    cv::parallel_for_(cv::Range(0, static_cast<int>(batch.size())), [&](const cv::Range& r) {
+      for (int i = r.start; i < r.end; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        try {
+          if (batch[k].empty())
+            bad[k] = "cannot decode the frame";
+          else
+            describer->describe(batch[k], m, k);
+        } catch (const std::exception& e) {
+          bad[k] = e.what();
+        }
+        if (options.progress) {
+          std::lock_guard<std::mutex> lock(progress_mutex);
+          ++done;
+          total = std::max(total, done);
+          options.progress({d.name, done, total});
+        }
+      }
+    });
+    std::size_t good = 0;
+    for (const auto& b : bad) good += b.empty();
+    DescriptorMatrix g = empty_like(spec.kind, good, spec.dims);
+    std::size_t r = 0;
+    for (std::size_t k = 0; k < batch.size(); ++k) {
+      if (!bad[k].empty()) {
+        out.skipped.push_back({batch_no[k], out.video + "#" + std::to_string(batch_no[k]), bad[k]});
+        continue;
+      }
+      copy_row(m, k, g, r++);
+      kept.push_back(batch_no[k]);
+    }
+    if (good > 0) parts.push_back(std::move(g));
+    batch.clear();
+    batch_no.clear();
+  };
+  std::size_t frame = 0;
+  while (cap.grab()) {
+    if (frame % d.video_step == 0) {
+      if (precomputed) {
+        kept.push_back(frame);
+      } else {
+        cv::Mat img;
+        cap.retrieve(img);
+        batch.push_back(img.clone());  // the backend may reuse its buffer
+        batch_no.push_back(frame);
+        if (batch.size() >= 64) flush();
+      }
+    }
+    ++frame;
+  }
+  flush();
+  out.input_frames = frame;
+  if (frame == 0) throw make_error(d.path, "the video has no frames (empty or unreadable)");
+  if (precomputed) {
+    const auto n = static_cast<std::size_t>(spec.group);
+    const std::size_t groups = (kept.size() + n - 1) / n;
+    out.descriptors = read_precomputed(d.descriptors, spec, groups, "video frames (after step)");
+    for (std::size_t g = 0; g < groups; ++g) out.indices.push_back(kept[g * n]);
+  } else {
+    if (!out.skipped.empty() && !options.skip_unreadable) {
+      std::string msg =
+          std::to_string(out.skipped.size()) + " video frames could not be described:";
+      for (std::size_t k = 0; k < out.skipped.size() && k < 20; ++k)
+        msg += "\n  " + out.skipped[k].path + ": " + out.skipped[k].problem;
+      throw make_error(d.path, msg);
+    }
+    if (kept.empty()) throw make_error(d.path, "no frame of the video could be described");
+    DescriptorMatrix all = empty_like(spec.kind, kept.size(), spec.dims);
+    std::size_t r = 0;
+    for (const auto& p : parts)
+      for (std::size_t i = 0; i < p.rows(); ++i) copy_row(p, i, all, r++);
+    group_into(*describer, std::move(all), kept, out);
+  }
+  for (std::size_t i : out.indices) out.times.push_back(time_of(i));
+  return out;
+}
+
+DriveFrames read_descriptor_drive(const DescriptorSpec& spec, const DriveInput& d) {
+  DriveFrames out;
+  out.kind = SourceKind::Descriptors;
+  out.descriptors = read_precomputed(d.path, spec, 0, "");
+  out.input_frames = out.descriptors.rows();
+  out.indices.resize(out.descriptors.rows());
+  for (std::size_t i = 0; i < out.indices.size(); ++i) out.indices[i] = i;
+  return out;
+}
+
+// Positions (and pose-file timestamps) for the frames; `frame` is the map's position
+// frame, set here by the first drive with positions.
+void assign_positions(const DriveInput& d, const DriveFrames& f, PositionFrame& frame,
+                      SequenceParts& parts) {
+  FramePoses fp;
+  std::string from;
+  if (!d.poses.empty()) {
+    fp = poses_for_frames(read_pose_table(d.poses), f.indices, f.times, f.input_frames);
+    from = d.poses;
+  } else if (f.kind == SourceKind::Images && !f.paths.empty() &&
+             fs::path(f.paths[0]).filename().string().rfind('@', 0) == 0) {
+    fp.kind = PositionKind::Metric;
+    for (const auto& p : f.paths) {
+      const auto pos = utm_from_file_name(p);
+      if (!pos)
+        throw make_error(p,
+                         "the name does not start with @<utm_east>@<utm_north>@ like the "
+                         "drive's other image names");
+      fp.values.push_back(*pos);
+    }
+    from = "its image names (@utm_east@utm_north@...)";
+  } else {
+    return;
+  }
+  if (!fp.timestamps.empty()) {
+    parts.timestamps = fp.timestamps;
+    for (std::size_t i = 0; i < parts.timestamps.size() && i < f.times.size(); ++i)
+      if (!std::isfinite(parts.timestamps[i])) parts.timestamps[i] = f.times[i];
+  }
+  const auto first =
+      std::find_if(fp.values.begin(), fp.values.end(), [](const Position& p) { return p.known(); });
+  if (first == fp.values.end()) return;  // a pose file without a single position
+  const char* kind_text = fp.kind == PositionKind::LatLon ? "lat/lon" : "x/y metres";
+  if (frame.kind == PositionKind::None) {
+    frame.kind = fp.kind;
+    if (fp.kind == PositionKind::LatLon) {
+      frame.origin_lat = first->x;
+      frame.origin_lon = first->y;
+    }
+  } else if (frame.kind != fp.kind) {
+    throw Error(std::string("positions from ") + from + " are " + kind_text +
+                ", but the map's positions are " +
+                (frame.kind == PositionKind::LatLon ? "lat/lon" : "x/y metres") +
+                ": a map holds one kind");
+  }
+  if (fp.kind == PositionKind::LatLon) {
+    const LocalProjection proj(frame.origin_lat, frame.origin_lon);
+    for (auto& p : fp.values)
+      if (p.known()) p = proj.to_local(p.x, p.y);
+  }
+  for (const auto& p : fp.values)
+    if (p.known() && (std::fabs(p.x) > 1e9 || std::fabs(p.y) > 1e9))
+      throw Error("positions from " + from + " are more than 10^9 m from the map's origin");
+  parts.positions = std::move(fp.values);
+}
+
+// `describer` is null for a map of external descriptors: every drive then brings its own.
+Sequence read_drive(const Describer* describer, const DescriptorSpec& spec, const DriveInput& d,
+                    const BuildOptions& options, PositionFrame& frame) {
+  const std::string kind = drive_input_kind(d.path);
+  DriveFrames f;
+  if (kind == "descriptors") {
+    if (!d.descriptors.empty())
+      throw Error("the drive is a descriptor file; a second descriptor file has nothing to add");
+    f = read_descriptor_drive(spec, d);
+  } else if (kind == "video") {
+    f = read_video(describer, spec, d, options);
+  } else {
+    std::vector<std::string> paths = resolve_images(d.path);
+    if (paths.empty()) throw make_error(d.path, "no images");
+    f = read_images(describer, spec, d, options, std::move(paths));
+  }
+  SequenceParts parts;
+  parts.name = d.name;
+  parts.condition = d.condition;
+  parts.source_kind = f.kind;
+  parts.video = f.video;
+  parts.indices = f.indices;
+  parts.timestamps = f.times;
+  if (f.kind == SourceKind::Images) parts.sources = PathPool::build(f.paths);
+  parts.skipped = std::move(f.skipped);
+  assign_positions(d, f, frame, parts);
+  parts.descriptors = std::move(f.descriptors);
+  return Sequence(std::move(parts));
+}
+
+}  // namespace
+
+std::string drive_input_kind(const std::string& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) return "images";
+  if (!fs::exists(path, ec)) throw make_error(path, "no such folder or file");
+  if (has_extension(path, {".npy"})) return "descriptors";
+  if (is_video_path(path)) return "video";
+  return "list";
+}
+
+DescriptorSpec external_descriptor_spec(DescriptorKind kind, std::size_t dims) {
+  DescriptorSpec s;
+  s.kind = kind;
+  s.dims = dims;
+  s.method = "external";
+  s.group = 1;
+  return s;
+}
+
+namespace {
+
+void append(Map& map, const Describer* describer, const std::vector<DriveInput>& drives,
+            const BuildOptions& options) {
+  if (drives.empty()) throw Error("no drives given");
+  const DescriptorSpec& spec = map.descriptor_spec();
+  if (describer) {
+    const std::string diff = describer->spec().mismatch(spec);
+    if (!diff.empty())
+      throw Error("the configured descriptor is not the map's: " + diff + " (config vs map)");
+  } else if (spec.method != "external") {
+    throw Error("the map's descriptor is " + spec.summary() +
+                ", not external: its drives are described with the configured descriptor");
+  }
+  // Cheap checks for every drive before the expensive describing of any.
+  std::size_t frames = map.frame_count();
+  for (std::size_t i = 0; i < drives.size(); ++i) {
+    const DriveInput& d = drives[i];
+    const std::string where = "drive '" + d.name + "'";
+    try {
+      check_sequence_name(d.name);
+      const std::string kind = drive_input_kind(d.path);
+      std::error_code ec;
+      if (!d.poses.empty() && !fs::is_regular_file(d.poses, ec))
+        throw make_error(d.poses, "no such pose file");
+      if (!d.descriptors.empty() && !fs::is_regular_file(d.descriptors, ec))
+        throw make_error(d.descriptors, "no such descriptor file");
+      if (!describer && kind != "descriptors" && d.descriptors.empty())
+        throw Error("the map holds external descriptors: give the drive's descriptors (.npy)");
+    } catch (const Error& e) {
+      throw make_error(where, e.what());
+    }
+    if (map.find_sequence(d.name))
+      throw make_error(where, "the map already has a sequence of that name");
+    for (std::size_t k = 0; k < i; ++k)
+      if (drives[k].name == d.name) throw make_error(where, "given twice");
+  }
+  if (map.sequence_count() + drives.size() > 65535)
+    throw Error("a map holds at most 65535 sequences");
+
+  PositionFrame frame = map.position_frame();
+  std::vector<Sequence> sequences;
+  for (const auto& d : drives) {
+    try {
+      sequences.push_back(read_drive(describer, spec, d, options, frame));
+    } catch (const Error& e) {
+      throw make_error("drive '" + d.name + "'", e.what());
+    }
+    frames += sequences.back().size();
+    if (frames >= std::numeric_limits<FrameId>::max())
+      throw Error("the map would exceed 2^32 - 2 frames");
+  }
+
+  // Commit: nothing below fails for a reason the checks above did not rule out.
+  map.set_position_frame(frame);
+  std::vector<std::size_t> added;
+  for (auto& s : sequences) {
+    added.push_back(map.sequence_count());
+    map.add_sequence(std::move(s));
+  }
+  map.add_correspondences(correspondences_for(map, added, options.correspondences, options.radius_m,
+                                              options.spatial_index));
+  map.metadata()["modified"] = utc_now();
+}
+
+void stamp_created(Map& map) {
+  map.metadata().erase("modified");
+  map.metadata()["created"] = utc_now();
+  map.metadata()["seqloc_version"] = SEQLOC_VERSION_STRING;
+}
+
+}  // namespace
+
+void append_drives(Map& map, const Describer& describer, const std::vector<DriveInput>& drives,
+                   const BuildOptions& options) {
+  append(map, &describer, drives, options);
+}
+
+void append_external_drives(Map& map, const std::vector<DriveInput>& drives,
+                            const BuildOptions& options) {
+  append(map, nullptr, drives, options);
+}
+
+Map build_map(const Describer& describer, const std::vector<DriveInput>& drives,
+              const BuildOptions& options) {
+  Map map(describer.spec());
+  append(map, &describer, drives, options);
+  stamp_created(map);
+  return map;
+}
+
+Map build_external_map(const std::vector<DriveInput>& drives, const BuildOptions& options) {
+  if (drives.empty()) throw Error("no drives given");
+  // The spec is the first descriptor file's kind and size; the others must agree.
+  const DriveInput& d = drives[0];
+  const std::string file = !d.descriptors.empty()
+                               ? d.descriptors
+                               : (drive_input_kind(d.path) == "descriptors" ? d.path : "");
+  if (file.empty())
+    throw make_error("drive '" + d.name + "'",
+                     "external descriptors need the drive's descriptors (.npy)");
+  DescriptorMatrix probe = read_npy_descriptors(file, NpyReadOptions{0, true});
+  Map map(external_descriptor_spec(probe.kind(), probe.dims()));
+  append(map, nullptr, drives, options);
+  stamp_created(map);
+  return map;
+}
+
+}  // namespace seqloc

@@ -1,0 +1,46 @@
+#include "maps/map_config.hpp"
+
+#include <cmath>
+
+#include "features/error.hpp"
+
+namespace seqloc {
+
+MapConfig parse_map_config(const YAML::Node& node, const std::string& where) {
+  if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
+  for (const auto& kv : node) {
+    const std::string key = kv.first.as<std::string>();
+    if (key != "correspondence_radius_m")
+      throw make_error(where, "unknown key '" + key + "' (known keys: correspondence_radius_m)");
+  }
+  if (!node["correspondence_radius_m"])
+    throw make_error(where, "missing key 'correspondence_radius_m'");
+  MapConfig c;
+  const std::string w = where + ".correspondence_radius_m";
+  try {
+    if (!node["correspondence_radius_m"].IsScalar())
+      throw YAML::Exception(YAML::Mark::null_mark(), "");
+    c.correspondence_radius_m = node["correspondence_radius_m"].as<double>();
+  } catch (const YAML::Exception&) {
+    throw make_error(w, "expected a number of metres");
+  }
+  if (!(c.correspondence_radius_m > 0) || !std::isfinite(c.correspondence_radius_m))
+    throw make_error(w, "must be a positive number of metres");
+  return c;
+}
+
+MapConfig load_map_config(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw make_error(path, "cannot open config file");
+  } catch (const YAML::Exception& e) {
+    throw make_error(path, std::string("not valid YAML: ") + e.what());
+  }
+  if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
+  if (!root["map"]) throw make_error(path, "missing section 'map'");
+  return parse_map_config(root["map"], path + ": map");
+}
+
+}  // namespace seqloc

@@ -1,0 +1,788 @@
+#include "maps/map_io.hpp"
+
+#include <fcntl.h>
+#include <stdio.h>  // renameat2, RENAME_EXCHANGE (glibc >= 2.28)
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <initializer_list>
+#include <unordered_map>
+
+#include <yaml-cpp/yaml.h>
+
+#include "features/error.hpp"
+#include "features/npy.hpp"
+#include "maps/csv.hpp"
+
+namespace fs = std::filesystem;
+
+namespace seqloc {
+
+namespace {
+
+constexpr const char* kManifest = "manifest.yaml";
+constexpr const char* kFormat = "seqloc-map";
+constexpr const char* kCorrespondences = "correspondences.csv";
+constexpr const char* kFramesHeader = "index,timestamp,source,x,y";
+constexpr const char* kCorrHeader = "sequence,frame,other_sequence,other_frame";
+
+// --- manifest model ----------------------------------------------------------------------
+
+struct ManifestFile {
+  std::string name;
+  std::uint64_t bytes = 0;
+  std::uint32_t crc32 = 0;
+};
+
+struct ManifestSequence {
+  std::string name;
+  std::string condition;
+  SourceKind source = SourceKind::Descriptors;
+  std::string video;
+  std::size_t frames = 0;
+  std::size_t positions = 0;
+  ManifestFile descriptors;
+  ManifestFile frames_file;
+  std::vector<BadImage> skipped;
+};
+
+struct Manifest {
+  std::map<std::string, std::string> metadata;
+  std::vector<std::pair<std::string, std::string>> descriptor;
+  PositionFrame positions;
+  std::vector<ManifestSequence> sequences;
+  ManifestFile correspondences;
+  std::size_t pairs = 0;
+};
+
+std::string hex32(std::uint32_t v) {
+  char buf[9];
+  std::snprintf(buf, sizeof buf, "%08x", v);
+  return buf;
+}
+
+// --- strict YAML reading -----------------------------------------------------------------
+
+void check_keys(const YAML::Node& node, const std::string& where,
+                std::initializer_list<const char*> known) {
+  if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
+  for (const auto& kv : node) {
+    const std::string key = kv.first.as<std::string>();
+    bool ok = false;
+    for (const char* k : known) ok = ok || key == k;
+    if (!ok) {
+      std::string list;
+      for (const char* k : known) list += (list.empty() ? "" : ", ") + std::string(k);
+      throw make_error(where, "unknown key '" + key + "' (known keys: " + list + ")");
+    }
+  }
+}
+
+YAML::Node require(const YAML::Node& node, const char* key, const std::string& where) {
+  if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
+  const YAML::Node v = node[key];
+  if (!v) throw make_error(where, std::string("missing key '") + key + "'");
+  return v;
+}
+
+template <typename T>
+T get(const YAML::Node& node, const char* key, const std::string& where, const char* expected) {
+  const YAML::Node v = require(node, key, where);
+  try {
+    if (!v.IsScalar()) throw YAML::Exception(YAML::Mark::null_mark(), "not a scalar");
+    return v.as<T>();
+  } catch (const YAML::Exception&) {
+    throw make_error(where + "." + key, std::string("expected ") + expected);
+  }
+}
+
+// `n` is the entry's node, `w` names it in messages.
+ManifestFile read_file_entry(const YAML::Node& n, const std::string& w,
+                             std::initializer_list<const char*> keys = {"file", "bytes", "crc32"}) {
+  check_keys(n, w, keys);
+  ManifestFile f;
+  f.name = get<std::string>(n, "file", w, "a file name");
+  if (f.name.empty() || f.name.find('/') != std::string::npos || f.name[0] == '.')
+    throw make_error(w + ".file", "'" + f.name + "' is not a plain file name in the map folder");
+  f.bytes = get<std::uint64_t>(n, "bytes", w, "a size in bytes");
+  const std::string crc = get<std::string>(n, "crc32", w, "8 hex digits");
+  char* end = nullptr;
+  const unsigned long v = std::strtoul(crc.c_str(), &end, 16);
+  if (crc.size() != 8 || end != crc.c_str() + crc.size())
+    throw make_error(w + ".crc32", "'" + crc + "' is not 8 hex digits");
+  f.crc32 = static_cast<std::uint32_t>(v);
+  return f;
+}
+
+SourceKind parse_source(const std::string& s, const std::string& where) {
+  if (s == "images") return SourceKind::Images;
+  if (s == "video") return SourceKind::Video;
+  if (s == "descriptors") return SourceKind::Descriptors;
+  throw make_error(where, "source '" + s + "': expected images, video or descriptors");
+}
+
+Manifest read_manifest(const std::string& dir) {
+  const std::string path = (fs::path(dir) / kManifest).string();
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) throw make_error(dir, "no such map folder");
+  if (!fs::is_directory(dir, ec)) throw make_error(dir, "not a map folder (a map is a directory)");
+  if (!fs::exists(path, ec)) throw make_error(dir, "not a seqloc map: no manifest.yaml in it");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw make_error(path, std::string("not valid YAML: ") + e.what());
+  }
+  if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
+  // Format and version first, so that a newer map is refused with the right reason
+  // rather than with a complaint about a key this version does not know.
+  const std::string format = get<std::string>(root, "format", path, "seqloc-map");
+  if (format != kFormat)
+    throw make_error(path,
+                     "format '" + format + "' is not a seqloc map (expected " + kFormat + ")");
+  const int version = get<int>(root, "format_version", path, "a whole number");
+  if (version != kMapFormatVersion)
+    throw make_error(path, "format_version " + std::to_string(version) +
+                               ", but this seqloc reads only version " +
+                               std::to_string(kMapFormatVersion));
+  check_keys(root, path,
+             {"format", "format_version", "metadata", "descriptor", "positions", "sequences",
+              "correspondences"});
+  Manifest m;
+  const YAML::Node meta = require(root, "metadata", path);
+  if (!meta.IsMap()) throw make_error(path + ": metadata", "expected a mapping of keys");
+  for (const auto& kv : meta) {
+    const std::string key = kv.first.as<std::string>();
+    if (!kv.second.IsScalar())
+      throw make_error(path + ": metadata." + key, "expected a single value");
+    m.metadata[key] = kv.second.as<std::string>();
+  }
+  const YAML::Node desc = require(root, "descriptor", path);
+  if (!desc.IsMap()) throw make_error(path + ": descriptor", "expected a mapping of keys");
+  for (const auto& kv : desc) {
+    const std::string key = kv.first.as<std::string>();
+    if (!kv.second.IsScalar())
+      throw make_error(path + ": descriptor." + key, "expected a single value");
+    m.descriptor.emplace_back(key, kv.second.as<std::string>());
+  }
+
+  const std::string pw = path + ": positions";
+  const YAML::Node pos = require(root, "positions", path);
+  const std::string kind = get<std::string>(pos, "kind", pw, "none, metric or latlon");
+  if (kind == "none" || kind == "metric") {
+    check_keys(pos, pw, {"kind"});
+    m.positions.kind = kind == "none" ? PositionKind::None : PositionKind::Metric;
+  } else if (kind == "latlon") {
+    check_keys(pos, pw, {"kind", "origin_lat", "origin_lon"});
+    m.positions.kind = PositionKind::LatLon;
+    m.positions.origin_lat = get<double>(pos, "origin_lat", pw, "degrees");
+    m.positions.origin_lon = get<double>(pos, "origin_lon", pw, "degrees");
+  } else {
+    throw make_error(pw + ".kind", "'" + kind + "': expected none, metric or latlon");
+  }
+
+  const YAML::Node seqs = require(root, "sequences", path);
+  if (!seqs.IsSequence() || seqs.size() == 0)
+    throw make_error(path + ": sequences", "expected a non-empty list");
+  for (std::size_t i = 0; i < seqs.size(); ++i) {
+    const std::string w = path + ": sequences[" + std::to_string(i) + "]";
+    const YAML::Node s = seqs[i];
+    ManifestSequence q;
+    q.source = parse_source(get<std::string>(s, "source", w, "images, video or descriptors"),
+                            w + ".source");
+    if (q.source == SourceKind::Video)
+      check_keys(s, w,
+                 {"name", "condition", "source", "video", "frames", "positions", "descriptors",
+                  "frames_file", "skipped"});
+    else
+      check_keys(s, w,
+                 {"name", "condition", "source", "frames", "positions", "descriptors",
+                  "frames_file", "skipped"});
+    q.name = get<std::string>(s, "name", w, "a name");
+    try {
+      check_sequence_name(q.name);
+    } catch (const Error& e) {
+      throw make_error(w + ".name", e.what());
+    }
+    q.condition = get<std::string>(s, "condition", w, "a label (may be empty)");
+    if (q.source == SourceKind::Video) q.video = get<std::string>(s, "video", w, "a video path");
+    q.frames = get<std::size_t>(s, "frames", w, "a frame count");
+    q.positions = get<std::size_t>(s, "positions", w, "a count of known positions");
+    q.descriptors = read_file_entry(require(s, "descriptors", w), w + ".descriptors");
+    q.frames_file = read_file_entry(require(s, "frames_file", w), w + ".frames_file");
+    const YAML::Node sk = require(s, "skipped", w);
+    if (!sk.IsSequence()) throw make_error(w + ".skipped", "expected a list (may be empty)");
+    for (std::size_t k = 0; k < sk.size(); ++k) {
+      const std::string kw = w + ".skipped[" + std::to_string(k) + "]";
+      check_keys(sk[k], kw, {"index", "path", "problem"});
+      q.skipped.push_back({get<std::size_t>(sk[k], "index", kw, "an input index"),
+                           get<std::string>(sk[k], "path", kw, "a path"),
+                           get<std::string>(sk[k], "problem", kw, "a message")});
+    }
+    for (const auto& other : m.sequences)
+      if (other.name == q.name) throw make_error(w + ".name", "'" + q.name + "' appears twice");
+    m.sequences.push_back(std::move(q));
+  }
+  const std::string cw = path + ": correspondences";
+  const YAML::Node corr = require(root, "correspondences", path);
+  m.correspondences = read_file_entry(corr, cw, {"file", "bytes", "crc32", "pairs"});
+  m.pairs = get<std::size_t>(corr, "pairs", cw, "a count");
+  return m;
+}
+
+// --- checksums and file helpers -----------------------------------------------------------
+
+std::uint32_t crc_update(std::uint32_t crc, const void* data, std::size_t bytes) {
+  const auto* p = static_cast<const Bytef*>(data);
+  uLong c = crc;
+  while (bytes > 0) {
+    const auto n = static_cast<uInt>(std::min<std::size_t>(bytes, 1u << 30));
+    c = ::crc32(c, p, n);
+    p += n;
+    bytes -= n;
+  }
+  return static_cast<std::uint32_t>(c);
+}
+
+void fsync_dir(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd < 0) return;  // best effort: the files themselves are already synced
+  ::fsync(fd);
+  ::close(fd);
+}
+
+// A temporary directory beside the target, removed unless released.
+class TempDir {
+ public:
+  TempDir(const fs::path& parent, const std::string& name) {
+    std::string tmpl = (parent / ("." + name + ".tmp-XXXXXX")).string();
+    if (::mkdtemp(tmpl.data()) == nullptr)
+      throw make_error(
+          (parent / name).string(),
+          std::string("cannot create a temporary folder beside it: ") + std::strerror(errno));
+    ::chmod(tmpl.c_str(), 0755);  // mkdtemp makes 0700; a map is no secret
+    path_ = tmpl;
+  }
+  ~TempDir() {
+    if (!path_.empty()) {
+      std::error_code ec;
+      fs::remove_all(path_, ec);
+    }
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const fs::path& path() const { return path_; }
+  void release() { path_.clear(); }
+  void reset(fs::path p) { path_ = std::move(p); }
+
+ private:
+  fs::path path_;
+};
+
+// Writes a text file in chunks (a million-frame CSV never exists as one string), and
+// returns its size and CRC32.
+class CsvFileWriter {
+ public:
+  explicit CsvFileWriter(const std::string& path) : path_(path), writer_(path) {
+    buf_.reserve(kChunk + 4096);
+  }
+  std::string& buffer() { return buf_; }
+  void maybe_flush() {
+    if (buf_.size() >= kChunk) flush();
+  }
+  ManifestFile commit(const std::string& name) {
+    flush();
+    writer_.commit();
+    return {name, bytes_, crc_};
+  }
+
+ private:
+  static constexpr std::size_t kChunk = 1 << 20;
+  void flush() {
+    writer_.write(buf_.data(), buf_.size());
+    crc_ = crc_update(crc_, buf_.data(), buf_.size());
+    bytes_ += buf_.size();
+    buf_.clear();
+  }
+  std::string path_;
+  AtomicFileWriter writer_;
+  std::string buf_;
+  std::uint64_t bytes_ = 0;
+  std::uint32_t crc_ = 0;
+};
+
+void append_uint(std::string& out, std::size_t v) {
+  char buf[24];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+ManifestFile write_frames(const Sequence& s, const fs::path& dir, const std::string& name) {
+  CsvFileWriter w((dir / name).string());
+  std::string& b = w.buffer();
+  b.append(kFramesHeader).push_back('\n');
+  std::string scratch;
+  const PathPool& pool = s.sources();
+  for (std::size_t r = 0; r < s.size(); ++r) {
+    append_uint(b, s.index(r));
+    b.push_back(',');
+    const double t = s.timestamp(r);
+    if (std::isfinite(t)) append_double(b, t);
+    b.push_back(',');
+    if (s.source_kind() == SourceKind::Images) {
+      scratch.assign(pool.prefix()).append(pool.middle(r)).append(pool.suffix());
+      append_field(b, scratch);
+    }
+    b.push_back(',');
+    const Position p = s.position(r);
+    if (p.known()) {
+      append_double(b, p.x);
+      b.push_back(',');
+      append_double(b, p.y);
+    } else {
+      b.push_back(',');
+    }
+    b.push_back('\n');
+    w.maybe_flush();
+  }
+  return w.commit(name);
+}
+
+ManifestFile write_correspondences(const Map& map, const fs::path& dir) {
+  CsvFileWriter w((dir / kCorrespondences).string());
+  std::string& b = w.buffer();
+  b.append(kCorrHeader).push_back('\n');
+  for (FrameId a = 0; a < map.frame_count(); ++a) {
+    for (FrameId c : map.corresponding(a)) {
+      if (c < a) continue;
+      const FrameRef ra = map.ref(a), rc = map.ref(c);
+      b.append(map.sequence(ra.sequence).name()).push_back(',');
+      append_uint(b, ra.frame);
+      b.push_back(',');
+      b.append(map.sequence(rc.sequence).name()).push_back(',');
+      append_uint(b, rc.frame);
+      b.push_back('\n');
+    }
+    w.maybe_flush();
+  }
+  return w.commit(kCorrespondences);
+}
+
+// Links a loaded sequence's file into the new directory when it is still the file that
+// was loaded (same size); false when it is not there or links are not possible.
+bool link_stored(const StoredFile& stored, const fs::path& to) {
+  std::error_code ec;
+  if (stored.path.empty() || fs::file_size(stored.path, ec) != stored.bytes || ec) return false;
+  return ::link(stored.path.c_str(), to.c_str()) == 0;
+}
+
+void emit_file(YAML::Emitter& out, const char* key, const ManifestFile& f) {
+  out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap;
+  out << YAML::Key << "file" << YAML::Value << f.name;
+  out << YAML::Key << "bytes" << YAML::Value << f.bytes;
+  out << YAML::Key << "crc32" << YAML::Value << YAML::DoubleQuoted << hex32(f.crc32);
+  out << YAML::EndMap;
+}
+
+std::string double_text(double v) {
+  std::string s;
+  append_double(s, v);
+  return s;
+}
+
+// Moves `from` to `to`, replacing an existing map at `to` (see the header for why this way).
+void swap_into_place(TempDir& from, const fs::path& to, bool exists) {
+  const fs::path parent = to.has_parent_path() ? to.parent_path() : fs::path(".");
+  if (!exists) {
+    if (std::rename(from.path().c_str(), to.c_str()) != 0)
+      throw make_error(to.string(), std::string("cannot rename the new map into place: ") +
+                                        std::strerror(errno));
+    from.release();
+    fsync_dir(parent);
+    return;
+  }
+  if (::renameat2(AT_FDCWD, from.path().c_str(), AT_FDCWD, to.c_str(), RENAME_EXCHANGE) == 0) {
+    fsync_dir(parent);
+    return;  // `from` now holds the old map; TempDir removes it
+  }
+  // No atomic exchange here (EINVAL on some file systems): aside, in, remove.
+  std::string aside = (parent / ("." + to.filename().string() + ".old-XXXXXX")).string();
+  if (::mkdtemp(aside.data()) == nullptr || ::rmdir(aside.c_str()) != 0)
+    throw make_error(to.string(), "cannot reserve a name to move the old map aside");
+  if (std::rename(to.c_str(), aside.c_str()) != 0)
+    throw make_error(to.string(),
+                     std::string("cannot move the old map aside: ") + std::strerror(errno));
+  if (std::rename(from.path().c_str(), to.c_str()) != 0) {
+    const int err = errno;
+    std::rename(aside.c_str(), to.c_str());  // put the old one back
+    throw make_error(to.string(),
+                     std::string("cannot rename the new map into place: ") + std::strerror(err));
+  }
+  from.reset(aside);  // removes the old map
+  fsync_dir(parent);
+}
+
+bool is_map_dir(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_directory(p, ec) && fs::is_regular_file(p / kManifest, ec);
+}
+
+}  // namespace
+
+// --- public -------------------------------------------------------------------------------
+
+std::uint32_t file_crc32(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) throw make_error(path, "cannot open the file");
+  std::vector<unsigned char> buf(4 << 20);
+  std::uint32_t crc = 0;
+  while (true) {
+    const ssize_t n = ::read(fd, buf.data(), buf.size());
+    if (n < 0) {
+      ::close(fd);
+      throw make_error(path, "cannot read the file");
+    }
+    if (n == 0) break;
+    crc = crc_update(crc, buf.data(), static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  return crc;
+}
+
+DescriptorSpec spec_from_fields(const std::vector<std::pair<std::string, std::string>>& fields,
+                                const std::string& where) {
+  std::map<std::string, std::string> f(fields.begin(), fields.end());
+  if (f.size() != fields.size()) throw make_error(where, "a field appears twice");
+  auto take = [&](const char* key) {
+    const auto it = f.find(key);
+    if (it == f.end()) throw make_error(where, std::string("missing key '") + key + "'");
+    std::string v = it->second;
+    f.erase(it);
+    return v;
+  };
+  auto number = [&](const char* key) {
+    const std::string v = take(key);
+    std::size_t n = 0;
+    if (!parse_size(v, n)) throw make_error(where + "." + key, "'" + v + "' is not a whole number");
+    return n;
+  };
+  DescriptorSpec s;
+  const std::string kind = take("kind");
+  if (kind == "binary")
+    s.kind = DescriptorKind::Binary;
+  else if (kind == "float")
+    s.kind = DescriptorKind::Float;
+  else
+    throw make_error(where + ".kind", "'" + kind + "': expected binary or float");
+  s.dims = number("dims");
+  if (s.dims == 0) throw make_error(where + ".dims", "must be at least 1");
+  s.method = take("method");
+  const std::string channels = take("channels");
+  for (std::size_t p = 0; p < channels.size();) {
+    const std::size_t q = std::min(channels.find(' ', p), channels.size());
+    if (q > p) s.channels.push_back(channels.substr(p, q - p));
+    p = q + 1;
+  }
+  if (s.method == "ldb") {
+    s.ldb_selection = take("ldb_selection");
+    const std::string fp = take("ldb_fingerprint");
+    char* end = nullptr;
+    s.ldb_fingerprint = std::strtoull(fp.c_str(), &end, 16);
+    if (fp.empty() || fp.size() > 16 || end != fp.c_str() + fp.size())
+      throw make_error(where + ".ldb_fingerprint", "'" + fp + "' is not a hex number");
+  }
+  if (s.method == "thumbnail") {
+    s.thumbnail.width = static_cast<int>(number("thumbnail_width"));
+    s.thumbnail.height = static_cast<int>(number("thumbnail_height"));
+    s.thumbnail.patch = static_cast<int>(number("thumbnail_patch"));
+    const std::string un = take("thumbnail_unit_norm");
+    if (un != "true" && un != "false")
+      throw make_error(where + ".thumbnail_unit_norm", "'" + un + "': expected true or false");
+    s.thumbnail.unit_norm = un == "true";
+  }
+  s.group = static_cast<int>(number("group"));
+  if (!f.empty()) throw make_error(where, "unknown key '" + f.begin()->first + "'");
+  return s;
+}
+
+std::vector<MapFile> map_files(const std::string& dir) {
+  const Manifest m = read_manifest(dir);
+  std::vector<MapFile> out;
+  std::error_code ec;
+  const auto msize = fs::file_size(fs::path(dir) / kManifest, ec);
+  out.push_back({kManifest, ec ? 0 : static_cast<std::uint64_t>(msize), 0});
+  for (const auto& s : m.sequences) {
+    out.push_back({s.descriptors.name, s.descriptors.bytes, s.descriptors.crc32});
+    out.push_back({s.frames_file.name, s.frames_file.bytes, s.frames_file.crc32});
+  }
+  out.push_back({m.correspondences.name, m.correspondences.bytes, m.correspondences.crc32});
+  return out;
+}
+
+void save_map(const Map& map, const std::string& dir, const SaveMapOptions& options) {
+  fs::path target = fs::path(dir).lexically_normal();
+  if (target.filename().empty()) target = target.parent_path();  // "maps/m/" -> "maps/m"
+  if (target.empty() || target == "." || target == "..")
+    throw make_error(dir, "not a usable map folder name");
+  if (map.sequence_count() == 0) throw make_error(dir, "a map needs at least one sequence");
+  const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(parent, ec))
+    throw make_error(target.string(), "its folder " + parent.string() + " does not exist");
+  bool exists = fs::exists(fs::symlink_status(target, ec));
+  if (exists) {
+    if (!is_map_dir(target)) {
+      const bool empty_dir = fs::is_directory(target, ec) && fs::is_empty(target, ec);
+      if (!empty_dir)
+        throw make_error(target.string(), "exists and is not a seqloc map; refusing to replace it");
+    } else if (!options.replace) {
+      throw make_error(target.string(), "a map already exists here (replace it explicitly)");
+    }
+  }
+
+  TempDir tmp(parent, target.filename().string());
+  std::vector<ManifestFile> desc_files, frame_files;
+  for (const auto& s : map.sequences()) {
+    const std::string dname = s.name() + ".descriptors.npy";
+    const std::string fname = s.name() + ".frames.csv";
+    const auto& st = s.storage();
+    if (st && link_stored(st->descriptors, tmp.path() / dname)) {
+      desc_files.push_back({dname, st->descriptors.bytes, st->descriptors.crc32});
+    } else {
+      const std::string p = (tmp.path() / dname).string();
+      write_npy(p, s.descriptors());
+      desc_files.push_back({dname, static_cast<std::uint64_t>(fs::file_size(p)), file_crc32(p)});
+    }
+    if (st && link_stored(st->frames, tmp.path() / fname))
+      frame_files.push_back({fname, st->frames.bytes, st->frames.crc32});
+    else
+      frame_files.push_back(write_frames(s, tmp.path(), fname));
+  }
+  const ManifestFile corr = write_correspondences(map, tmp.path());
+
+  YAML::Emitter out;
+  out << YAML::Comment("seqloc map: descriptors (.npy), frames and correspondences (CSV)");
+  out << YAML::BeginMap;
+  out << YAML::Key << "format" << YAML::Value << kFormat;
+  out << YAML::Key << "format_version" << YAML::Value << kMapFormatVersion;
+  out << YAML::Key << "metadata" << YAML::Value << YAML::BeginMap;
+  for (const auto& [k, v] : map.metadata()) out << YAML::Key << k << YAML::Value << v;
+  out << YAML::EndMap;
+  out << YAML::Key << "descriptor" << YAML::Value << YAML::BeginMap;
+  for (const auto& [k, v] : map.descriptor_spec().fields())
+    out << YAML::Key << k << YAML::Value << YAML::DoubleQuoted << v;
+  out << YAML::EndMap;
+  out << YAML::Key << "positions" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "kind" << YAML::Value << to_string(map.position_frame().kind);
+  if (map.position_frame().kind == PositionKind::LatLon) {
+    out << YAML::Key << "origin_lat" << YAML::Value << double_text(map.position_frame().origin_lat);
+    out << YAML::Key << "origin_lon" << YAML::Value << double_text(map.position_frame().origin_lon);
+  }
+  out << YAML::EndMap;
+  out << YAML::Key << "sequences" << YAML::Value << YAML::BeginSeq;
+  for (std::size_t t = 0; t < map.sequence_count(); ++t) {
+    const Sequence& s = map.sequence(t);
+    out << YAML::BeginMap;
+    out << YAML::Key << "name" << YAML::Value << s.name();
+    out << YAML::Key << "condition" << YAML::Value << YAML::DoubleQuoted << s.condition();
+    out << YAML::Key << "source" << YAML::Value << to_string(s.source_kind());
+    if (s.source_kind() == SourceKind::Video)
+      out << YAML::Key << "video" << YAML::Value << s.video();
+    out << YAML::Key << "frames" << YAML::Value << s.size();
+    out << YAML::Key << "positions" << YAML::Value << s.known_positions();
+    emit_file(out, "descriptors", desc_files[t]);
+    emit_file(out, "frames_file", frame_files[t]);
+    out << YAML::Key << "skipped" << YAML::Value;
+    if (s.skipped().empty()) out << YAML::Flow;
+    out << YAML::BeginSeq;
+    for (const auto& b : s.skipped()) {
+      out << YAML::Flow << YAML::BeginMap;
+      out << YAML::Key << "index" << YAML::Value << b.index;
+      out << YAML::Key << "path" << YAML::Value << b.path;
+      out << YAML::Key << "problem" << YAML::Value << b.problem;
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+    out << YAML::EndMap;
+  }
+  out << YAML::EndSeq;
+  out << YAML::Key << "correspondences" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "file" << YAML::Value << corr.name;
+  out << YAML::Key << "bytes" << YAML::Value << corr.bytes;
+  out << YAML::Key << "crc32" << YAML::Value << YAML::DoubleQuoted << hex32(corr.crc32);
+  out << YAML::Key << "pairs" << YAML::Value << map.correspondence_count();
+  out << YAML::EndMap;
+  out << YAML::EndMap;
+  if (!out.good())
+    throw make_error(dir, std::string("cannot write the manifest: ") + out.GetLastError());
+  {
+    AtomicFileWriter w((tmp.path() / kManifest).string());
+    w.write(std::string(out.c_str()) + "\n");
+    w.commit();
+  }
+  fsync_dir(tmp.path());
+  swap_into_place(tmp, target, exists);
+}
+
+Map load_map(const std::string& dir, const LoadMapOptions& options) {
+  const Manifest m = read_manifest(dir);
+  const fs::path root(dir);
+  const std::string mpath = (root / kManifest).string();
+  const DescriptorSpec spec = spec_from_fields(m.descriptor, mpath + ": descriptor");
+  if (options.expected_spec) {
+    const std::string diff = spec.mismatch(*options.expected_spec);
+    if (!diff.empty())
+      throw make_error(dir, "the map's descriptor is not the one the config asks for: " + diff +
+                                " (map vs config)");
+  }
+
+  // Sizes always, checksums unless told not to, before anything is parsed.
+  auto check_file = [&](const ManifestFile& f) {
+    const fs::path p = root / f.name;
+    std::error_code ec;
+    if (!fs::is_regular_file(p, ec))
+      throw make_error(p.string(), "missing (the manifest lists it)");
+    const auto size = fs::file_size(p, ec);
+    if (ec || size != f.bytes)
+      throw make_error(p.string(), "is " + std::to_string(size) + " bytes, the manifest says " +
+                                       std::to_string(f.bytes) + " (truncated or replaced)");
+    if (options.verify_checksums) {
+      const std::uint32_t crc = file_crc32(p.string());
+      if (crc != f.crc32)
+        throw make_error(p.string(), "checksum mismatch: CRC32 " + hex32(crc) +
+                                         ", the manifest says " + hex32(f.crc32) +
+                                         " (the file is corrupt or was changed)");
+    }
+  };
+  for (const auto& s : m.sequences) {
+    check_file(s.descriptors);
+    check_file(s.frames_file);
+  }
+  check_file(m.correspondences);
+
+  Map map(spec, m.positions);
+  map.metadata() = m.metadata;
+  std::vector<std::string_view> f;
+  for (const auto& ms : m.sequences) {
+    SequenceParts parts;
+    parts.name = ms.name;
+    parts.condition = ms.condition;
+    parts.source_kind = ms.source;
+    parts.video = ms.video;
+    parts.skipped = ms.skipped;
+    const std::string dpath = (root / ms.descriptors.name).string();
+    NpyReadOptions ro;
+    ro.memory_map = options.memory_map;
+    if (spec.kind == DescriptorKind::Binary) ro.bits = spec.dims;
+    parts.descriptors = read_npy_descriptors(dpath, ro);
+    if (parts.descriptors.kind() != spec.kind || parts.descriptors.dims() != spec.dims)
+      throw make_error(dpath, "holds " + to_string(parts.descriptors.kind()) + " descriptors of " +
+                                  std::to_string(parts.descriptors.dims()) +
+                                  ", the manifest says " + to_string(spec.kind) + " " +
+                                  std::to_string(spec.dims));
+    if (parts.descriptors.rows() != ms.frames)
+      throw make_error(dpath, "has " + std::to_string(parts.descriptors.rows()) +
+                                  " rows, the manifest says " + std::to_string(ms.frames) +
+                                  " frames");
+
+    const std::string fpath = (root / ms.frames_file.name).string();
+    CsvReader csv(fpath);
+    if (!csv.next(f) || f.size() != 5 || f[0] != "index" || f[1] != "timestamp" ||
+        f[2] != "source" || f[3] != "x" || f[4] != "y")
+      throw make_error(fpath, std::string("expected the header ") + kFramesHeader);
+    parts.indices.reserve(ms.frames);
+    parts.timestamps.reserve(ms.frames);
+    parts.positions.reserve(ms.frames);
+    std::vector<std::string_view> sources;
+    if (ms.source == SourceKind::Images) sources.reserve(ms.frames);
+    while (csv.next(f)) {
+      if (parts.indices.size() == ms.frames)
+        throw make_error(csv.where(), "more rows than the " + std::to_string(ms.frames) +
+                                          " frames the manifest says");
+      if (f.size() != 5)
+        throw make_error(csv.where(), std::to_string(f.size()) + " fields, expected 5");
+      std::size_t index = 0;
+      if (!parse_size(f[0], index))
+        throw make_error(csv.where(), "index '" + std::string(f[0]) + "' is not a whole number");
+      parts.indices.push_back(index);
+      double t = std::nan("");
+      if (!f[1].empty() && !parse_double(f[1], t))
+        throw make_error(csv.where(), "timestamp '" + std::string(f[1]) + "' is not a number");
+      parts.timestamps.push_back(t);
+      if (ms.source == SourceKind::Images) {
+        if (f[2].empty()) throw make_error(csv.where(), "empty source path for an image frame");
+        sources.push_back(f[2]);
+      } else if (!f[2].empty()) {
+        throw make_error(csv.where(), "a source path in a sequence of " + to_string(ms.source));
+      }
+      Position p;
+      if (!f[3].empty() || !f[4].empty()) {
+        if (!parse_double(f[3], p.x) || !parse_double(f[4], p.y))
+          throw make_error(csv.where(), "position '" + std::string(f[3]) + "," + std::string(f[4]) +
+                                            "' is not two numbers");
+      }
+      parts.positions.push_back(p);
+    }
+    if (parts.indices.size() != ms.frames)
+      throw make_error(fpath, "has " + std::to_string(parts.indices.size()) +
+                                  " frames, the manifest says " + std::to_string(ms.frames));
+    if (ms.source == SourceKind::Images) parts.sources = PathPool::build(sources);
+    Sequence seq = [&] {
+      try {
+        return Sequence(std::move(parts));
+      } catch (const Error& e) {
+        throw make_error(fpath, e.what());
+      }
+    }();
+    if (seq.known_positions() != ms.positions)
+      throw make_error(fpath, "has " + std::to_string(seq.known_positions()) +
+                                  " known positions, the manifest says " +
+                                  std::to_string(ms.positions));
+    seq.set_storage({{dpath, ms.descriptors.bytes, ms.descriptors.crc32},
+                     {fpath, ms.frames_file.bytes, ms.frames_file.crc32}});
+    map.add_sequence(std::move(seq));
+  }
+
+  const std::string cpath = (root / m.correspondences.name).string();
+  CsvReader csv(cpath);
+  if (!csv.next(f) || f.size() != 4 || f[0] != "sequence" || f[1] != "frame" ||
+      f[2] != "other_sequence" || f[3] != "other_frame")
+    throw make_error(cpath, std::string("expected the header ") + kCorrHeader);
+  std::unordered_map<std::string_view, std::uint32_t> ids;
+  for (std::size_t t = 0; t < map.sequence_count(); ++t)
+    ids.emplace(map.sequence(t).name(), static_cast<std::uint32_t>(t));
+  std::vector<Correspondence> pairs;
+  pairs.reserve(m.pairs);
+  while (csv.next(f)) {
+    if (f.size() != 4)
+      throw make_error(csv.where(), std::to_string(f.size()) + " fields, expected 4");
+    FrameRef r[2];
+    for (int k = 0; k < 2; ++k) {
+      const auto it = ids.find(f[2 * k]);
+      if (it == ids.end())
+        throw make_error(csv.where(), "no sequence '" + std::string(f[2 * k]) + "' in the map");
+      std::size_t row = 0;
+      if (!parse_size(f[2 * k + 1], row) || row >= map.sequence(it->second).size())
+        throw make_error(csv.where(), "frame '" + std::string(f[2 * k + 1]) +
+                                          "' is not a frame of '" + std::string(f[2 * k]) + "'");
+      r[k] = {it->second, static_cast<std::uint32_t>(row)};
+    }
+    if (r[0].sequence == r[1].sequence)
+      throw make_error(csv.where(), "a correspondence within one sequence");
+    pairs.push_back({r[0], r[1]});
+  }
+  map.add_correspondences(pairs);
+  if (pairs.size() != m.pairs || map.correspondence_count() != m.pairs)
+    throw make_error(cpath, "has " + std::to_string(pairs.size()) + " pairs (" +
+                                std::to_string(map.correspondence_count()) +
+                                " distinct), the manifest says " + std::to_string(m.pairs));
+  return map;
+}
+
+}  // namespace seqloc

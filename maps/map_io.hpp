@@ -1,0 +1,76 @@
+#pragma once
+// A map on disk: one directory.
+//
+//   MAP/manifest.yaml             format + version, metadata, descriptor spec (every field
+//                                 of DescriptorSpec::fields()), position frame, and per
+//                                 sequence: name, condition, source, frame and position
+//                                 counts, skipped images, and for every data file its name,
+//                                 size in bytes and CRC32
+//   MAP/<seq>.descriptors.npy     the descriptors, one row per frame (features/npy.hpp:
+//                                 '|u1' packed codes or '<f4'; numpy.load reads it), loaded
+//                                 memory-mapped
+//   MAP/<seq>.frames.csv          index,timestamp,source,x,y (empty = unknown; x/y metres in
+//                                 the map's local frame; doubles in shortest round-trip form)
+//   MAP/correspondences.csv       sequence,frame,other_sequence,other_frame - each pair once,
+//                                 frames as rows of their sequence
+//
+// Saving is atomic: the whole directory is written as MAP/../.MAP.tmp-XXXXXX (files
+// fsync'ed, manifest last) and renamed to MAP. An existing map is swapped out in one step
+// with renameat2(RENAME_EXCHANGE), then removed; where the file system cannot exchange, it
+// is renamed aside (.MAP.old-XXXXXX), the new one renamed in, and the old one removed - a
+// crash between those two renames leaves both complete maps on disk, never a mixed one.
+// A failure at any point removes the temporary directory and leaves MAP as it was.
+// Sequences loaded from the map being replaced are hard-linked into the new directory
+// instead of rewritten (files are never changed in place, so sharing them is safe), which
+// makes `map add` cost the new drive, not the whole map.
+//
+// Loading checks, in order: the manifest (format, version - another version is refused -,
+// every key present, no unknown key), the descriptor spec against the one the caller asks
+// for (the message names the differing field), every data file's size (always) and CRC32
+// (unless verify_checksums is off), then the contents: npy shape and code length, CSV header,
+// row counts and every number. Errors name the file (and line) and the problem.
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "maps/map.hpp"
+
+namespace seqloc {
+
+inline constexpr int kMapFormatVersion = 1;
+
+struct LoadMapOptions {
+  bool verify_checksums = true;  // false skips the CRC32 pass, never the size checks
+  bool memory_map = true;        // descriptors mapped read-only instead of copied
+  // When set, a map whose descriptor spec differs is refused.
+  const DescriptorSpec* expected_spec = nullptr;
+};
+
+Map load_map(const std::string& dir, const LoadMapOptions& options = {});
+
+struct SaveMapOptions {
+  // Replace an existing map at `dir` (a directory that is not a seqloc map is never
+  // replaced). Without it, an existing `dir` is an error.
+  bool replace = false;
+};
+
+void save_map(const Map& map, const std::string& dir, const SaveMapOptions& options = {});
+
+// The inverse of DescriptorSpec::fields(); throws naming `where` and the field.
+DescriptorSpec spec_from_fields(const std::vector<std::pair<std::string, std::string>>& fields,
+                                const std::string& where);
+
+// One data file of a saved map, as the manifest lists it.
+struct MapFile {
+  std::string name;
+  std::uint64_t bytes = 0;
+  std::uint32_t crc32 = 0;
+};
+// The files of the map at `dir` (manifest first), read from its manifest only.
+std::vector<MapFile> map_files(const std::string& dir);
+
+// CRC32 (zlib's, as `python -c "import zlib; zlib.crc32(open(f,'rb').read())"`).
+std::uint32_t file_crc32(const std::string& path);
+
+}  // namespace seqloc
