@@ -10,6 +10,7 @@
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/videoio.hpp>
+#include <opencv2/videoio/registry.hpp>
 
 #include "features/error.hpp"
 #include "features/image_list.hpp"
@@ -134,7 +135,16 @@ DriveFrames read_video(const Describer* describer, const DescriptorSpec& spec, c
   out.kind = SourceKind::Video;
   out.video = absolute(d.path);
   if (d.video_step < 1) throw make_error(d.path, "video step must be at least 1");
-  cv::VideoCapture cap(d.path);
+  std::error_code ec;
+  if (fs::file_size(d.path, ec) == 0 || ec)
+    throw make_error(d.path, "cannot open the video (empty file)");
+  // FFmpeg reads every common container; asking for it directly also keeps OpenCV from
+  // trying (and logging about) GStreamer and image-sequence backends first.
+  cv::VideoCapture cap;
+  if (cv::videoio_registry::hasBackend(cv::CAP_FFMPEG))
+    cap.open(d.path, cv::CAP_FFMPEG);
+  else
+    cap.open(d.path);
   if (!cap.isOpened())
     throw make_error(d.path, "cannot open the video (corrupt, or a format OpenCV cannot read)");
   const double fps = cap.get(cv::CAP_PROP_FPS);

@@ -2,7 +2,12 @@
 
 #include <charconv>
 #include <cmath>
-#include <fstream>
+#include <cstring>
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "features/error.hpp"
 
@@ -37,85 +42,148 @@ char detect_separator(std::string_view line) {
 }  // namespace
 
 CsvReader::CsvReader(const std::string& path) : path_(path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw make_error(path, "cannot open the file");
-  const std::streamoff size = in.tellg();
-  if (size < 0) throw make_error(path, "cannot read the file");
-  text_.resize(static_cast<std::size_t>(size));
-  in.seekg(0);
-  if (!in.read(text_.data(), size)) throw make_error(path, "cannot read the file");
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) throw make_error(path, "cannot open the file");
+  struct stat st {};
+  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size >= (1 << 20)) {
+    size_ = static_cast<std::size_t>(st.st_size);
+    void* p = ::mmap(nullptr, size_, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
+    if (p != MAP_FAILED) {
+      data_ = static_cast<const char*>(p);
+      mapped_ = true;
+      ::close(fd);
+      return;
+    }
+  }
+  // Not mappable (a pipe, an empty file): read it.
+  std::string text;
+  char buf[1 << 16];
+  while (true) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0) {
+      ::close(fd);
+      throw make_error(path, "cannot read the file");
+    }
+    if (n == 0) break;
+    text.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  text_ = std::move(text);
+  data_ = text_.data();
+  size_ = text_.size();
+}
+
+CsvReader::~CsvReader() {
+  if (mapped_) ::munmap(const_cast<char*>(data_), size_);
 }
 
 bool CsvReader::next(std::vector<std::string_view>& fields) {
   fields.clear();
-  while (pos_ < text_.size()) {
-    // One record. A quoted field may hold line breaks, so the record ends at the first
-    // newline outside quotes.
-    const std::size_t start = pos_;
-    std::size_t end = start;
+  const char* const file_end = data_ + size_;
+  while (pos_ < size_) {
+    const char* const start = data_ + pos_;
+    line_ = next_line_;
+    // One pass to the end of the line, splitting at the separator on the way: the common
+    // case (no quotes) costs one look at every byte and nothing else.
+    const char sep = detected_ && separator_ != 0 ? separator_ : '\n';
     bool quoted = false;
+    const char* field = start;
+    const char* p = start;
+    for (; p < file_end && *p != '\n'; ++p) {
+      const char c = *p;
+      if (c == sep) {
+        fields.push_back(trim(std::string_view(field, static_cast<std::size_t>(p - field)), false));
+        field = p + 1;
+      } else if (c == '"') {
+        quoted = true;
+        break;
+      }
+    }
+    if (!quoted && detected_ && separator_ != 0) {
+      fields.push_back(trim(std::string_view(field, static_cast<std::size_t>(p - field)), false));
+      pos_ = p < file_end ? static_cast<std::size_t>(p - data_) + 1 : size_;
+      ++next_line_;
+      const std::string_view first = fields.front();
+      if (fields.size() == 1 && first.empty()) {
+        fields.clear();
+        continue;  // blank line
+      }
+      if (!first.empty() && first.front() == '#') {
+        fields.clear();
+        continue;  // comment
+      }
+      return true;
+    }
+    fields.clear();
+    // The general case: quotes (a quoted field may hold line breaks, so the record ends at
+    // the first newline outside quotes), the first line, or space-separated files.
+    const char* end = start;
     std::size_t breaks = 0;
-    while (end < text_.size()) {
-      const char c = text_[end];
-      if (c == '"') quoted = !quoted;
-      if (c == '\n') {
-        if (!quoted) break;
+    bool in = false;
+    while (end < file_end) {
+      if (*end == '"') in = !in;
+      if (*end == '\n') {
+        if (!in) break;
         ++breaks;
       }
       ++end;
     }
-    pos_ = end < text_.size() ? end + 1 : end;
-    line_ = next_line_;
+    pos_ = end < file_end ? static_cast<std::size_t>(end - data_) + 1 : size_;
     next_line_ += 1 + breaks;
-    std::string_view rec(text_.data() + start, end - start);
+    const std::string_view rec(start, static_cast<std::size_t>(end - start));
     const std::string_view content = trim(rec, true);
     if (content.empty() || content.front() == '#') continue;
     if (!detected_) {
       separator_ = detect_separator(rec);
       detected_ = true;
     }
-    // Split in place; quoted fields are unescaped into the same bytes (they only shrink).
-    char* p = text_.data() + start;
-    char* const stop = text_.data() + end;
-    const bool spaces = separator_ == 0;
-    while (true) {
-      while (p < stop && (spaces ? is_space(*p) : (*p == ' ' || *p == '\r'))) ++p;
-      if (spaces && p == stop) break;
-      if (p < stop && *p == '"') {
-        char* out = p;
-        char* in = p + 1;
-        const char* begin = out;
-        while (in < stop) {
-          if (*in == '"') {
-            if (in + 1 < stop && in[1] == '"') {
-              *out++ = '"';
-              in += 2;
-              continue;
-            }
-            ++in;
-            break;
-          }
-          *out++ = *in++;
-        }
-        fields.emplace_back(begin, static_cast<std::size_t>(out - begin));
-        while (in < stop && !(spaces ? is_space(*in) : *in == separator_)) ++in;  // junk
-        p = in;
-      } else {
-        char* q = p;
-        while (q < stop && !(spaces ? is_space(*q) : *q == separator_)) ++q;
-        fields.push_back(trim(std::string_view(p, static_cast<std::size_t>(q - p)), spaces));
-        p = q;
-      }
-      if (p >= stop) break;
-      ++p;  // the separator
-      if (!spaces && p == stop) {
-        fields.emplace_back();  // a trailing separator: one more, empty field
-        break;
-      }
-    }
+    // Unescaped in a copy of the record: the file itself is read-only.
+    std::string& copy = unquoted_.emplace_back(rec);
+    split_quoted(copy.data(), copy.data() + copy.size(), fields);
     return true;
   }
   return false;
+}
+
+void CsvReader::split_quoted(char* p, char* const stop,
+                             std::vector<std::string_view>& fields) const {
+  // Quoted fields are unescaped into the same bytes (they only shrink).
+  const bool spaces = separator_ == 0;
+  while (true) {
+    while (p < stop && (spaces ? is_space(*p) : (*p == ' ' || *p == '\r'))) ++p;
+    if (spaces && p == stop) break;
+    if (p < stop && *p == '"') {
+      char* out = p;
+      char* in = p + 1;
+      const char* begin = out;
+      while (in < stop) {
+        if (*in == '"') {
+          if (in + 1 < stop && in[1] == '"') {
+            *out++ = '"';
+            in += 2;
+            continue;
+          }
+          ++in;
+          break;
+        }
+        *out++ = *in++;
+      }
+      fields.emplace_back(begin, static_cast<std::size_t>(out - begin));
+      while (in < stop && !(spaces ? is_space(*in) : *in == separator_)) ++in;  // junk
+      p = in;
+    } else {
+      char* q = p;
+      while (q < stop && !(spaces ? is_space(*q) : *q == separator_)) ++q;
+      fields.push_back(trim(std::string_view(p, static_cast<std::size_t>(q - p)), spaces));
+      p = q;
+    }
+    if (p >= stop) break;
+    ++p;  // the separator
+    if (!spaces && p == stop) {
+      fields.emplace_back();  // a trailing separator: one more, empty field
+      break;
+    }
+  }
 }
 
 bool parse_double(std::string_view s, double& value) {

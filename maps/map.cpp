@@ -251,7 +251,8 @@ void Map::add_correspondences(const std::vector<Correspondence>& pairs) {
 }
 
 void Map::rebuild_correspondences(std::vector<std::uint64_t> keys) {
-  std::sort(keys.begin(), keys.end());
+  // A loaded map's pairs arrive sorted (they are written in this order).
+  if (!std::is_sorted(keys.begin(), keys.end())) std::sort(keys.begin(), keys.end());
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
   if (keys.size() > std::numeric_limits<std::uint32_t>::max() / 2)
     throw Error("more than 2^31 correspondences");
@@ -264,16 +265,15 @@ void Map::rebuild_correspondences(std::vector<std::uint64_t> keys) {
   for (std::size_t i = 0; i < n; ++i) offsets[i + 1] += offsets[i];
   std::vector<FrameId> targets(offsets[n]);
   std::vector<std::uint32_t> fill(offsets.begin(), offsets.end() - 1);
-  // Keys ascend by (low, high): each frame's "high" partners arrive in ascending order;
-  // its "low" partners (smaller ids) arrive ascending too but interleaved, so every row is
-  // sorted afterwards to make M(j, t) ascending.
+  // Keys ascend by (low, high), so every row comes out ascending without a sort: frame x
+  // first receives its smaller partners a (from keys (a, x), which all precede the keys
+  // (x, .)) in ascending order of a, then its larger partners b from the keys (x, b), in
+  // ascending order of b.
   for (std::uint64_t k : keys) {
     const auto a = static_cast<FrameId>(k >> 32), b = static_cast<FrameId>(k & 0xFFFFFFFFu);
     targets[fill[a]++] = b;
     targets[fill[b]++] = a;
   }
-  for (std::size_t i = 0; i < n; ++i)
-    std::sort(targets.begin() + offsets[i], targets.begin() + offsets[i + 1]);
   offsets_ = std::move(offsets);
   targets_ = std::move(targets);
 }

@@ -11,6 +11,7 @@
 
 #include "features/error.hpp"
 #include "features/npy.hpp"
+#include "maps/csv.hpp"
 #include "maps/map_io.hpp"
 #include "test_util.hpp"
 
@@ -166,6 +167,68 @@ std::vector<std::string> leftovers(const fs::path& parent) {
       out.push_back(n);
   }
   return out;
+}
+
+TEST(CsvReader, QuotesCommentsBlankLinesAndLineNumbers) {
+  TempDir tmp;
+  const std::string text =
+      "a,b,c\r\n"
+      "\n"
+      "# a comment, with a comma\n"
+      "1, two ,\"th,ree\"\r\n"
+      "\"multi\nline\",\"say \"\"hi\"\"\",\n"
+      "  last ,x,y";
+  for (std::size_t pad : {std::size_t{0}, std::size_t{2} << 20}) {
+    // Small files are read, files of a megabyte or more are mapped: both the same.
+    std::string t = text;
+    if (pad) t = std::string("# ") + std::string(pad, 'p') + "\n" + text;
+    std::ofstream(tmp.file("t.csv"), std::ios::binary) << t;
+    CsvReader csv(tmp.file("t.csv"));
+    std::vector<std::string_view> f;
+    const std::size_t first = pad ? 1 : 0;
+    ASSERT_TRUE(csv.next(f));
+    EXPECT_EQ(csv.line(), first + 1);
+    EXPECT_EQ(std::vector<std::string>(f.begin(), f.end()),
+              (std::vector<std::string>{"a", "b", "c"}));
+    ASSERT_TRUE(csv.next(f));
+    EXPECT_EQ(csv.line(), first + 4);
+    EXPECT_EQ(std::vector<std::string>(f.begin(), f.end()),
+              (std::vector<std::string>{"1", "two", "th,ree"}));
+    ASSERT_TRUE(csv.next(f));
+    EXPECT_EQ(csv.line(), first + 5);
+    EXPECT_EQ(std::vector<std::string>(f.begin(), f.end()),
+              (std::vector<std::string>{"multi\nline", "say \"hi\"", ""}));
+    const std::vector<std::string_view> kept = f;  // fields outlive the next call
+    ASSERT_TRUE(csv.next(f));
+    EXPECT_EQ(csv.line(), first + 7);
+    EXPECT_EQ(std::vector<std::string>(f.begin(), f.end()),
+              (std::vector<std::string>{"last", "x", "y"}));
+    EXPECT_EQ(kept[1], "say \"hi\"");
+    EXPECT_FALSE(csv.next(f));
+  }
+}
+
+TEST(MapIo, LargeFramesFilesWithQuotedPathsRoundTrip) {
+  // Over a megabyte of frames, so the loader maps the file; every 100th path needs quotes.
+  Map map(ldb_spec());
+  SequenceParts p;
+  p.name = "big";
+  const std::size_t n = 30000;
+  p.descriptors = random_codes(n, 256, 11);
+  std::vector<std::string> paths(n);
+  p.positions.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    paths[i] = "/data/a long folder name/drive/frame_" + std::to_string(i) +
+               (i % 100 ? "" : ",\"q\"") + ".png";
+    p.positions[i] = {0.1 * static_cast<double>(i), -1.0 / static_cast<double>(i + 1)};
+  }
+  p.source_kind = SourceKind::Images;
+  p.sources = PathPool::build(paths);
+  map.add_sequence(Sequence(std::move(p)));
+  TempDir tmp;
+  save_map(map, tmp.file("m"));
+  ASSERT_GT(fs::file_size(tmp.file("m/big.frames.csv")), std::uintmax_t{1} << 20);
+  expect_same_map(map, load_map(tmp.file("m")));
 }
 
 TEST(MapIo, RoundTripKeepsEverything) {
