@@ -1,0 +1,198 @@
+// The `seqloc build-map` and `seqloc map add|info` commands, run as a user runs them:
+// exit codes, messages, and that nothing is written when a command fails.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "maps/map_io.hpp"
+#include "test_util.hpp"
+
+namespace seqloc {
+namespace {
+
+namespace fs = std::filesystem;
+using test::TempDir;
+
+struct Result {
+  int code = -1;
+  std::string output;  // stdout and stderr
+};
+
+Result seqloc(const std::string& args) {
+  Result r;
+  const std::string cmd = std::string(SEQLOC_BINARY) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, p)) r.output += buf;
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string config() { return std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml"; }
+
+void write_images(const fs::path& dir, std::size_t n, std::uint64_t seed) {
+  fs::create_directories(dir);
+  for (std::size_t i = 0; i < n; ++i)
+    cv::imwrite((dir / ("img" + std::to_string(i) + ".png")).string(),
+                test::random_image(48, 64, CV_8UC3, seed * 100 + i));
+}
+
+void write_poses(const std::string& path, std::size_t n, double x0) {
+  std::ofstream out(path);
+  out << "frame,x,y\n";
+  for (std::size_t i = 0; i < n; ++i) out << i << "," << x0 + 2.0 * i << ",0\n";
+}
+
+bool has_leftovers(const fs::path& parent) {
+  for (const auto& e : fs::directory_iterator(parent)) {
+    const std::string n = e.path().filename().string();
+    if (n.find(".tmp-") != std::string::npos || n.find(".old-") != std::string::npos) return true;
+  }
+  return false;
+}
+
+class MapCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    write_images(tmp_.path() / "a", 6, 1);
+    write_images(tmp_.path() / "b", 5, 2);
+    write_poses(tmp_.file("a.csv"), 6, 0.0);
+    write_poses(tmp_.file("b.csv"), 5, 1.0);
+  }
+  std::string drives() const {
+    return "--drive a=" + tmp_.file("a") + " --poses " + tmp_.file("a.csv") +
+           " --condition day --drive b=" + tmp_.file("b") + " --poses " + tmp_.file("b.csv");
+  }
+  TempDir tmp_;
+};
+
+TEST_F(MapCli, BuildInfoAndAdd) {
+  const std::string out = tmp_.file("m");
+  Result r = seqloc("build-map --config " + config() + " " + drives() + " --out " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("built map"), std::string::npos) << r.output;
+  r = seqloc("map info " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* s : {"descriptor: ldb 256 bits", "sequences: 2, frames: 11", "day",
+                        "correspondences:", "manifest.yaml", "memory-mapped"})
+    EXPECT_NE(r.output.find(s), std::string::npos) << s << " in\n" << r.output;
+
+  write_images(tmp_.path() / "c", 3, 3);
+  r = seqloc("map add " + out + " --config " + config() + " --drive c=" + tmp_.file("c") +
+             " --poses " + tmp_.file("a.csv") + " --condition night");
+  ASSERT_NE(r.code, 0) << "a.csv names frames 3..5, which drive c does not have";
+  EXPECT_NE(r.output.find("a.csv:5"), std::string::npos) << r.output;
+  write_poses(tmp_.file("c.csv"), 3, 0.5);
+  r = seqloc("map add " + out + " --config " + config() + " --drive c=" + tmp_.file("c") +
+             " --poses " + tmp_.file("c.csv") + " --condition night");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("appended 1 drive"), std::string::npos) << r.output;
+  const Map map = load_map(out);
+  ASSERT_EQ(map.sequence_count(), 3u);
+  EXPECT_EQ(map.sequence(2).condition(), "night");
+  EXPECT_FALSE(has_leftovers(tmp_.path()));
+}
+
+TEST_F(MapCli, FailedBuildWritesNothing) {
+  std::ofstream(tmp_.file("b/img3.png")) << "garbage";
+  const std::string out = tmp_.file("m");
+  const Result r = seqloc("build-map --config " + config() + " " + drives() + " --out " + out);
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("drive 'b'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("img3.png"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(has_leftovers(tmp_.path()));
+}
+
+TEST_F(MapCli, SkipUnreadableRecordsTheSkippedImages) {
+  std::ofstream(tmp_.file("b/img3.png")) << "garbage";
+  const std::string out = tmp_.file("m");
+  Result r = seqloc("build-map --config " + config() + " " + drives() + " --out " + out +
+                    " --skip-unreadable");
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = seqloc("map info " + out);
+  EXPECT_NE(r.output.find("skipped"), std::string::npos);
+  EXPECT_NE(r.output.find("img3.png"), std::string::npos) << r.output;
+  EXPECT_EQ(load_map(out).sequence(1).size(), 4u);
+}
+
+TEST_F(MapCli, AddWithAnotherDescriptorIsRefusedAndChangesNothing) {
+  const std::string out = tmp_.file("m");
+  ASSERT_EQ(seqloc("build-map --config " + config() + " " + drives() + " --out " + out).code, 0);
+  const std::uint32_t before = file_crc32(out + "/manifest.yaml");
+  std::ifstream in(config());
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  text.replace(text.find("ldb_bits: even256"), 17, "ldb_bits: full");
+  std::ofstream(tmp_.file("full.yaml")) << text;
+  write_images(tmp_.path() / "c", 2, 3);
+  const Result r = seqloc("map add " + out + " --config " + tmp_.file("full.yaml") +
+                          " --drive c=" + tmp_.file("c"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("differs"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("1386"), std::string::npos) << r.output;
+  EXPECT_EQ(file_crc32(out + "/manifest.yaml"), before);
+}
+
+TEST_F(MapCli, ExistingMapNeedsForce) {
+  const std::string out = tmp_.file("m");
+  ASSERT_EQ(seqloc("build-map --config " + config() + " " + drives() + " --out " + out).code, 0);
+  Result r =
+      seqloc("build-map --config " + config() + " --drive a=" + tmp_.file("a") + " --out " + out);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
+  r = seqloc("build-map --config " + config() + " --drive a=" + tmp_.file("a") + " --out " + out +
+             " --force");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(load_map(out).sequence_count(), 1u);
+  EXPECT_FALSE(has_leftovers(tmp_.path()));
+}
+
+TEST_F(MapCli, PerDriveOptionsFollowTheirDrive) {
+  const Result r = seqloc("build-map --config " + config() + " --poses " + tmp_.file("a.csv") +
+                          " --drive a=" + tmp_.file("a") + " --out " + tmp_.file("m"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("--poses comes before any --drive"), std::string::npos) << r.output;
+  const Result twice =
+      seqloc("build-map --config " + config() + " --drive a=" + tmp_.file("a") + " --poses " +
+             tmp_.file("a.csv") + " --poses " + tmp_.file("b.csv") + " --out " + tmp_.file("m"));
+  EXPECT_EQ(twice.code, 1);
+  EXPECT_NE(twice.output.find("given twice for drive 'a'"), std::string::npos) << twice.output;
+  const Result bad = seqloc("build-map --config " + config() + " --drive " + tmp_.file("a") +
+                            " --out " + tmp_.file("m"));
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.output.find("expected NAME=PATH"), std::string::npos) << bad.output;
+}
+
+TEST_F(MapCli, ConfigWithoutTheMapKeyIsAnError) {
+  std::ofstream(tmp_.file("c.yaml")) << "descriptor:\n  method: ldb\n  channels: [grey]\n"
+                                        "  ldb_bits: even256\n  group: 1\nmap:\n  radius: 3\n";
+  const Result r = seqloc("build-map --config " + tmp_.file("c.yaml") +
+                          " --drive a=" + tmp_.file("a") + " --out " + tmp_.file("m"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("c.yaml: map"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("unknown key 'radius'"), std::string::npos) << r.output;
+}
+
+TEST_F(MapCli, InfoVerifiesChecksumsUnlessTold) {
+  const std::string out = tmp_.file("m");
+  ASSERT_EQ(seqloc("build-map --config " + config() + " " + drives() + " --out " + out).code, 0);
+  {
+    std::fstream io(out + "/a.frames.csv", std::ios::in | std::ios::out | std::ios::binary);
+    io.seekp(30);
+    io.put('#');
+  }
+  Result r = seqloc("map info " + out);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("a.frames.csv: checksum mismatch"), std::string::npos) << r.output;
+  r = seqloc("map info " + out + " --no-verify");
+  EXPECT_EQ(r.code, 0) << r.output;  // the changed byte is inside a path
+  EXPECT_NE(r.output.find("checksum"), std::string::npos) << "says the checksums were skipped";
+}
+
+}  // namespace
+}  // namespace seqloc
