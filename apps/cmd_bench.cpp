@@ -27,6 +27,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 
+#include "apps/bench_harness.hpp"
 #include "apps/command_registry.hpp"
 #include "features/distance.hpp"
 #include "features/error.hpp"
@@ -37,16 +38,6 @@ namespace seqloc::app {
 namespace {
 
 // ------------------------------------------------------------------ shared harness
-
-struct Measurement {
-  std::string name;       // benchmark name without the aggregate suffix
-  std::string aggregate;  // "" for a plain run, else "mean", "median", ...
-  double real_ns = 0;     // wall time per iteration
-  double cpu_ns = 0;
-  std::int64_t iterations = 0;
-  double items_per_second = 0;  // 0 when the benchmark counts no items
-  std::string label;
-};
 
 double to_ns(benchmark::TimeUnit unit) {
   switch (unit) {
@@ -82,6 +73,7 @@ class CollectingReporter : public benchmark::ConsoleReporter {
       m.label = run.report_label;
       const auto items = run.counters.find("items_per_second");
       if (items != run.counters.end()) m.items_per_second = items->second.value;
+      for (const auto& [key, counter] : run.counters) m.counters[key] = counter.value;
       results_.push_back(m);
     }
     benchmark::ConsoleReporter::ReportRuns(runs);
@@ -95,49 +87,19 @@ class CollectingReporter : public benchmark::ConsoleReporter {
   std::vector<std::string> errors_;
 };
 
-// The measurement of one benchmark: the median over repetitions when there were some.
-class Results {
- public:
-  explicit Results(std::vector<Measurement> all) : all_(std::move(all)) {}
-
-  const Measurement* find(const std::string& name) const {
-    const Measurement* plain = nullptr;
-    for (const Measurement& m : all_) {
-      if (m.name != name) continue;
-      if (m.aggregate == "median") return &m;
-      if (m.aggregate.empty()) plain = &m;
-    }
-    return plain;
-  }
-  const std::vector<Measurement>& all() const { return all_; }
-
- private:
-  std::vector<Measurement> all_;
-};
-
-struct Target {
-  enum class Kind { Speedup, Rate };
-  std::string what;
-  Kind kind;
-  std::string fast;  // Speedup: time(slow) / time(fast); Rate: items per second of `fast`
-  std::string slow;
-  double wanted;
-  std::string unit;  // printed after the numbers ("x", "images/s")
-};
-
-struct TargetOutcome {
-  const Target* target;
-  bool measured;
-  double value;
-  bool pass;
-};
-
 TargetOutcome evaluate(const Target& t, const Results& results) {
   TargetOutcome o{&t, false, 0.0, false};
   const Measurement* fast = results.find(t.fast);
   if (fast == nullptr) return o;
   if (t.kind == Target::Kind::Rate) {
     o.value = fast->items_per_second;
+  } else if (t.kind == Target::Kind::AtMost || t.kind == Target::Kind::AtLeast) {
+    const auto c = fast->counters.find(t.slow);
+    if (c == fast->counters.end()) return o;
+    o.value = c->second;
+    o.measured = true;
+    o.pass = t.kind == Target::Kind::AtMost ? o.value <= t.wanted : o.value >= t.wanted;
+    return o;
   } else {
     const Measurement* slow = results.find(t.slow);
     if (slow == nullptr || fast->cpu_ns <= 0) return o;
@@ -148,15 +110,6 @@ TargetOutcome evaluate(const Target& t, const Results& results) {
   return o;
 }
 
-struct BenchSuite {
-  std::string name;
-  std::string description;
-  // Registers the suite's benchmarks (with benchmark::RegisterBenchmark) for one run.
-  std::function<void()> register_benchmarks;
-  // Prints the suite's own tables from the results (may be empty).
-  std::function<void(const Results&, std::ostream&)> summary;
-  std::vector<Target> targets;
-};
 
 std::string json_escape(const std::string& s) {
   std::string out;
@@ -223,15 +176,21 @@ void print_targets(const std::vector<TargetOutcome>& outcomes, std::ostream& os)
                 "result");
   os << line;
   for (const TargetOutcome& o : outcomes) {
-    const bool ratio = o.target->kind == Target::Kind::Speedup;
+    const Target::Kind kind = o.target->kind;
+    const bool ratio = kind == Target::Kind::Speedup;
+    const bool counter = kind == Target::Kind::AtMost || kind == Target::Kind::AtLeast;
     char measured[32], wanted[32];
     if (o.measured)
-      std::snprintf(measured, sizeof measured, ratio ? "%.1f%s" : "%.0f %s", o.value,
-                    o.target->unit.c_str());
+      std::snprintf(measured, sizeof measured, ratio ? "%.1f%s" : counter ? "%.3g %s" : "%.0f %s",
+                    o.value, o.target->unit.c_str());
     else
       std::snprintf(measured, sizeof measured, "-");
-    std::snprintf(wanted, sizeof wanted, ratio ? ">= %g%s" : ">= %g", o.target->wanted,
-                  ratio ? o.target->unit.c_str() : "");
+    if (counter)
+      std::snprintf(wanted, sizeof wanted, "%s %g", kind == Target::Kind::AtMost ? "<=" : ">=",
+                    o.target->wanted);
+    else
+      std::snprintf(wanted, sizeof wanted, ratio ? ">= %g%s" : ">= %g", o.target->wanted,
+                    ratio ? o.target->unit.c_str() : "");
     std::snprintf(line, sizeof line, "  %-62s %12s %12s  %s\n", o.target->what.c_str(), measured,
                   wanted, o.measured ? (o.pass ? "PASS" : "MISS") : "NOT RUN");
     os << line;
@@ -566,7 +525,11 @@ BenchSuite make_kernels_suite() {
   return s;
 }
 
-std::vector<BenchSuite> bench_suites() { return {make_kernels_suite()}; }
+std::vector<BenchSuite> bench_suites() {
+  std::vector<BenchSuite> all{make_kernels_suite()};
+  for (const auto& make : extra_bench_suites()) all.push_back(make());
+  return all;
+}
 
 void add_bench_command(CLI::App& app) {
   CLI::App* bench = app.add_subcommand("bench", "Benchmarks of the engine's hot paths");
@@ -589,4 +552,9 @@ void add_bench_command(CLI::App& app) {
 const RegisterCommand registration("bench", 90, add_bench_command);
 
 }  // namespace
+
+std::vector<std::function<BenchSuite()>>& extra_bench_suites() {
+  static std::vector<std::function<BenchSuite()>> suites;
+  return suites;
+}
 }  // namespace seqloc::app

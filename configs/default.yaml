@@ -49,11 +49,11 @@ localizer:
   # Accumulated cost: acc = node + transition + decay * acc(parent); 1 = plain sum.
   decay: 0.98
   # Nodes within sigma * (1 / expansion_rate - 1) of the best are expanded (1 = greedy).
-  expansion_rate: 0.1
+  expansion_rate: 0.05
   # At most this many nodes per query row; nodes within hypothesis_radius frames of a
   # better one of the same sequence count as the same hypothesis and are dropped.
-  max_nodes: 16
-  hypothesis_radius: 2
+  max_nodes: 32
+  hypothesis_radius: 0
   # Extra cost (sigma units) of moving to another sequence through a correspondence.
   switch_cost: 0.0
   # Lost when more than lost_fraction of the last lost_window path nodes are hidden.
@@ -64,7 +64,7 @@ localizer:
   # also every relocalization_interval queries (0 = only when lost).
   relocalization_candidates: 10
   relocalization_cost: 12.0
-  relocalization_interval: 1
+  relocalization_interval: 2
   candidate_index: exact
   # Rows kept before the oldest answer is made final even if hypotheses disagree.
   max_lag: 500

@@ -109,12 +109,12 @@ struct SearchConfig {
   float decay = 0.98f;
   // Expansion rate in (0, 1]: nodes whose accumulated cost is within
   // sigma * (1 / rate - 1) of the best are expanded; 1 = greedy, -> 0 = every node.
-  float expansion_rate = 0.1f;
+  float expansion_rate = 0.05f;
   // Hard bound on the nodes kept per query row (bounded time on ambiguous stretches).
-  std::size_t max_nodes = 16;
+  std::size_t max_nodes = 32;
   // Nodes closer than this many frames to a better kept node of the same sequence are
   // dropped as the same hypothesis (0 = keep every node within the margin).
-  int hypothesis_radius = 2;
+  int hypothesis_radius = 0;
   // Extra cost of an edge through a correspondence to another sequence.
   float switch_cost = 0.0f;
   // Lost when more than lost_fraction of the last lost_window path nodes are hidden.
@@ -127,7 +127,7 @@ struct SearchConfig {
   // Also add candidates every this many queries while not lost (0 = only when lost):
   // on weak descriptors a wrong start is never "lost" (its costs look ordinary), and
   // fresh candidates beside the current paths let the costs correct it.
-  std::size_t relocalization_interval = 1;
+  std::size_t relocalization_interval = 2;
   // Rows kept for the final path before the oldest is committed even if hypotheses still
   // disagree (bounds memory on an endless stream).
   std::size_t max_lag = 500;

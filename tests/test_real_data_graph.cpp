@@ -1,7 +1,7 @@
 // The graph search on the real Nordland images in ../shared/data (summer map, winter
 // query, LDB 256, the default search config): at least 0.95 of the winter frames answered
-// correctly online (real, within one frame), more than the best single image gives on the
-// same descriptors. Skips when ../shared is absent.
+// correctly online (real, within one frame), more than the best single image and ABLE-M's
+// 80-frame sequences give on the same descriptors. Skips when ../shared is absent.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -9,6 +9,7 @@
 
 #include "features/describer.hpp"
 #include "features/image_list.hpp"
+#include "features/sequence_distance.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/lazy_search.hpp"
 #include "test_util.hpp"
@@ -42,6 +43,18 @@ TEST(RealData, NordlandWinterOnSummerMapOnline) {
   }
   const double acc = static_cast<double>(correct) / static_cast<double>(winter.rows());
   const double acc_single = static_cast<double>(single) / static_cast<double>(winter.rows());
+  // ABLE-M with 80-frame sequences on the same codes: best summer sequence per winter
+  // sequence; the first 79 queries have no full sequence and count as not answered.
+  const HammingMatrix seq = sequence_distance_matrix(winter, summer, 80);
+  std::size_t ablem = 0;
+  for (Eigen::Index q = 79; q < seq.rows(); ++q) {
+    Eigen::Index best = 0;
+    seq.row(q).minCoeff(&best);
+    ablem += std::llabs(static_cast<long long>(best) - static_cast<long long>(q)) <= 1;
+  }
+  const double acc_ablem = static_cast<double>(ablem) / static_cast<double>(winter.rows());
+  std::printf("ABLE-M, 80-frame sequences: %.4f\n", acc_ablem);
+  EXPECT_GT(acc, acc_ablem);
   std::printf("Nordland online accuracy %.4f (single best image %.4f), %.1f cost evaluations a query\n",
               acc, acc_single, static_cast<double>(evaluations) / static_cast<double>(winter.rows()));
   EXPECT_GE(acc, 0.95);

@@ -1,0 +1,85 @@
+#pragma once
+// The harness shared by the `seqloc bench` suites (cmd_bench.cpp runs them): a suite is a
+// set of Google Benchmark benchmarks plus the targets it is measured against, reported as
+// ratios or rates measured in the same run. A suite in its own file registers itself with
+// a static RegisterBenchSuite.
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace seqloc::app {
+
+struct Measurement {
+  std::string name;       // benchmark name without the aggregate suffix
+  std::string aggregate;  // "" for a plain run, else "mean", "median", ...
+  double real_ns = 0;     // wall time per iteration
+  double cpu_ns = 0;
+  std::int64_t iterations = 0;
+  double items_per_second = 0;  // 0 when the benchmark counts no items
+  std::string label;
+  std::map<std::string, double> counters;  // user counters (state.counters)
+};
+
+
+// The measurement of one benchmark: the median over repetitions when there were some.
+class Results {
+ public:
+  explicit Results(std::vector<Measurement> all) : all_(std::move(all)) {}
+
+  const Measurement* find(const std::string& name) const {
+    const Measurement* plain = nullptr;
+    for (const Measurement& m : all_) {
+      if (m.name != name) continue;
+      if (m.aggregate == "median") return &m;
+      if (m.aggregate.empty()) plain = &m;
+    }
+    return plain;
+  }
+  const std::vector<Measurement>& all() const { return all_; }
+
+ private:
+  std::vector<Measurement> all_;
+};
+
+struct Target {
+  // Speedup: time(slow) / time(fast) >= wanted. Rate: items per second of `fast` >= wanted.
+  // AtMost / AtLeast: counter `slow` of benchmark `fast` <= / >= wanted (a ratio or a
+  // size the benchmark measured within its own run, e.g. end-of-stream / start time).
+  enum class Kind { Speedup, Rate, AtMost, AtLeast };
+  std::string what;
+  Kind kind;
+  std::string fast;
+  std::string slow;
+  double wanted;
+  std::string unit;  // printed after the numbers ("x", "images/s")
+};
+
+struct TargetOutcome {
+  const Target* target;
+  bool measured;
+  double value;
+  bool pass;
+};
+
+struct BenchSuite {
+  std::string name;
+  std::string description;
+  // Registers the suite's benchmarks (with benchmark::RegisterBenchmark) for one run.
+  std::function<void()> register_benchmarks;
+  // Prints the suite's own tables from the results (may be empty).
+  std::function<void(const Results&, std::ostream&)> summary;
+  std::vector<Target> targets;
+};
+
+// Suites defined in other files, added after the ones of cmd_bench.cpp.
+std::vector<std::function<BenchSuite()>>& extra_bench_suites();
+struct RegisterBenchSuite {
+  explicit RegisterBenchSuite(std::function<BenchSuite()> make) {
+    extra_bench_suites().push_back(std::move(make));
+  }
+};
+
+}  // namespace seqloc::app

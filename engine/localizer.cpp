@@ -1,0 +1,110 @@
+#include "engine/localizer.hpp"
+
+#include "features/error.hpp"
+
+namespace seqloc {
+
+namespace {
+std::vector<std::uint32_t> map_lengths(const Map& map) {
+  std::vector<std::uint32_t> l;
+  for (const auto& s : map.sequences()) l.push_back(static_cast<std::uint32_t>(s.size()));
+  return l;
+}
+std::vector<std::pair<FrameRef, FrameRef>> map_links(const Map& map) {
+  std::vector<std::pair<FrameRef, FrameRef>> links;
+  for (const Correspondence& c : map.correspondences()) links.push_back({c.a, c.b});
+  return links;
+}
+}  // namespace
+
+MapLayout::MapLayout(const Map& map) : layout_(map_lengths(map), map_links(map)) {}
+
+Localizer::Localizer(const Map& map, LocalizerConfig config) : config_(std::move(config)) {
+  if (map.sequence_count() == 0 || map.frame_count() == 0)
+    throw Error("localizer: the map has no frames");
+  describer_ = std::make_unique<Describer>(config_.descriptor);
+  const DescriptorSpec wanted = describer_->spec();
+  const std::string why = wanted.mismatch(map.descriptor_spec());
+  // A map of descriptors computed elsewhere (.npy) has no describer: query descriptors
+  // must then come as descriptors too, and only kind and size are checked.
+  external_ = map.descriptor_spec().method == "external";
+  if (!external_ && !why.empty())
+    throw Error("the config's descriptor does not match the map's: " + why +
+                " (config vs map)");
+  std::vector<const DescriptorMatrix*> seqs;
+  for (const auto& s : map.sequences()) seqs.push_back(&s.descriptors());
+  descriptor_costs_ = std::make_unique<DescriptorCosts>(seqs, config_.float_metric);
+  layout_ = std::make_unique<MapLayout>(map);
+  index_ = make_candidate_index(config_.candidate_index, config_.float_metric);
+  for (const auto& s : map.sequences()) index_->add_sequence(s.descriptors());
+  search_ = std::make_unique<LazySearch>(*layout_, config_.search);
+}
+
+Localizer::Localizer(MatrixCosts matrix, LocalizerConfig config) : config_(std::move(config)) {
+  matrix_ = std::make_unique<MatrixCosts>(std::move(matrix));
+  layout_ = std::make_unique<PlainLayout>(
+      std::vector<std::uint32_t>{static_cast<std::uint32_t>(matrix_->cols())});
+  search_ = std::make_unique<LazySearch>(*layout_, config_.search);
+}
+
+Localizer::~Localizer() = default;
+
+LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* query,
+                               std::size_t row) {
+  std::vector<FrameRef> candidates;
+  std::size_t candidate_costs = 0;
+  if (search_->needs_candidates()) {
+    const std::size_t k = config_.search.relocalization_candidates;
+    if (index_ && query) {
+      for (const Candidate& c : index_->search(*query, row, k)) candidates.push_back(c.frame);
+    } else {
+      // A cost matrix has no descriptors to index: the exact scan of the query's row.
+      candidates = exhaustive_candidates(costs, *layout_, k);
+    }
+    candidate_costs = index_ ? index_->size() : layout_->total_frames();
+  }
+  const QueryAnswer a = search_->step(costs, candidates);
+  if (record_explored_) search_->explored(explored_);
+  LocalizeResult r;
+  r.query = a.query;
+  r.matched = a.has_node && a.real;
+  r.match = a.match;
+  r.cost = a.cost;
+  r.lost = a.lost;
+  r.relocalized = a.relocalized;
+  r.evaluations = a.evaluations + candidate_costs;
+  return r;
+}
+
+LocalizeResult Localizer::localize(const cv::Mat& image) {
+  if (!describer_)
+    throw Error("localizer: this localizer runs on a cost matrix; it takes no images");
+  if (external_)
+    throw Error("localizer: the map holds descriptors computed elsewhere; give query "
+                "descriptors (.npy), not images");
+  if (scratch_.empty() || scratch_.rows() != 1)
+    scratch_ = describer_->kind() == DescriptorKind::Binary
+                   ? DescriptorMatrix::binary(1, describer_->dims())
+                   : DescriptorMatrix::floats(1, describer_->dims());
+  describer_->describe(image, scratch_, 0);
+  return localize(scratch_, 0);
+}
+
+LocalizeResult Localizer::localize(const DescriptorMatrix& descriptors, std::size_t row) {
+  if (!descriptor_costs_)
+    throw Error("localizer: this localizer runs on a cost matrix; it takes no descriptors");
+  descriptor_costs_->set_query(descriptors, row);
+  return run(*descriptor_costs_, &descriptors, row);
+}
+
+LocalizeResult Localizer::localize_next_row() {
+  if (!matrix_) throw Error("localizer: no cost matrix to read rows from");
+  const std::size_t row = search_->queries();
+  matrix_->set_query(row);
+  return run(*matrix_, nullptr, 0);
+}
+
+std::vector<PathEntry> Localizer::take_final_path() { return search_->take_committed(); }
+std::vector<PathEntry> Localizer::finish() { return search_->finish(); }
+
+}  // namespace seqloc

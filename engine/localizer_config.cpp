@@ -1,0 +1,113 @@
+#include "engine/localizer_config.hpp"
+
+#include <filesystem>
+#include <set>
+
+#include "features/descriptor_config.hpp"
+#include "features/error.hpp"
+#include "hashing/candidate_index.hpp"
+
+namespace seqloc {
+
+namespace {
+
+template <typename T>
+T get(const YAML::Node& node, const std::string& key, const std::string& where,
+      const char* expected) {
+  const YAML::Node v = node[key];
+  if (!v) throw make_error(where, "missing key '" + key + "'");
+  try {
+    if (!v.IsScalar()) throw YAML::Exception(YAML::Mark::null_mark(), "not a scalar");
+    return v.as<T>();
+  } catch (const YAML::Exception&) {
+    throw make_error(where + "." + key, std::string("expected ") + expected);
+  }
+}
+
+const std::set<std::string> kLocalizerKeys = {
+    "non_match_cost", "step_min", "step_max", "transition_penalty", "sigma", "normalisation",
+    "normalisation_window", "decay", "expansion_rate", "max_nodes", "hypothesis_radius",
+    "switch_cost", "lost_window", "lost_fraction", "relocalization_candidates",
+    "relocalization_cost", "relocalization_interval", "max_lag", "float_metric",
+    "candidate_index"};
+
+}  // namespace
+
+void parse_localizer_section(const YAML::Node& node, const std::string& where,
+                             LocalizerConfig& config) {
+  if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
+  for (const auto& kv : node) {
+    const std::string key = kv.first.as<std::string>();
+    if (!kLocalizerKeys.count(key)) {
+      std::string list;
+      for (const auto& k : kLocalizerKeys) list += (list.empty() ? "" : ", ") + k;
+      throw make_error(where, "unknown key '" + key + "' (known keys: " + list + ")");
+    }
+  }
+  SearchConfig& s = config.search;
+  s.non_match_cost = get<float>(node, "non_match_cost", where, "a number");
+  s.step_min = get<int>(node, "step_min", where, "a whole number");
+  s.step_max = get<int>(node, "step_max", where, "a whole number");
+  s.transition_penalty = get<float>(node, "transition_penalty", where, "a number");
+  s.sigma = get<float>(node, "sigma", where, "a number (0 = estimate)");
+  try {
+    s.normalisation =
+        parse_cost_normalisation(get<std::string>(node, "normalisation", where, "a name"));
+  } catch (const Error& e) {
+    throw make_error(where + ".normalisation", e.what());
+  }
+  s.normalisation_window = get<int>(node, "normalisation_window", where, "a whole number");
+  s.decay = get<float>(node, "decay", where, "a number");
+  s.expansion_rate = get<float>(node, "expansion_rate", where, "a number");
+  s.max_nodes = get<std::size_t>(node, "max_nodes", where, "a whole number");
+  s.hypothesis_radius = get<int>(node, "hypothesis_radius", where, "a whole number");
+  s.switch_cost = get<float>(node, "switch_cost", where, "a number");
+  s.lost_window = get<int>(node, "lost_window", where, "a whole number");
+  s.lost_fraction = get<float>(node, "lost_fraction", where, "a number");
+  s.relocalization_candidates =
+      get<std::size_t>(node, "relocalization_candidates", where, "a whole number");
+  s.relocalization_cost = get<float>(node, "relocalization_cost", where, "a number");
+  s.relocalization_interval =
+      get<std::size_t>(node, "relocalization_interval", where, "a whole number");
+  s.max_lag = get<std::size_t>(node, "max_lag", where, "a whole number");
+  try {
+    config.float_metric = parse_float_metric(get<std::string>(node, "float_metric", where, "a name"));
+  } catch (const Error& e) {
+    throw make_error(where + ".float_metric", e.what());
+  }
+  config.candidate_index = get<std::string>(node, "candidate_index", where, "a name");
+  try {
+    make_candidate_index(config.candidate_index, config.float_metric);
+  } catch (const Error& e) {
+    throw make_error(where + ".candidate_index", e.what());
+  }
+  try {
+    s.validate();
+  } catch (const Error& e) {
+    throw make_error(where, e.what());
+  }
+}
+
+LocalizerConfig load_localizer_config(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw make_error(path, "cannot open config file");
+  } catch (const YAML::Exception& e) {
+    throw make_error(path, std::string("not valid YAML: ") + e.what());
+  }
+  if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    if (key != "descriptor" && key != "localizer" && key != "map")
+      throw make_error(path, "unknown section '" + key + "' (known: descriptor, localizer, map)");
+  }
+  LocalizerConfig config;
+  config.descriptor = load_descriptor_config(path);
+  if (!root["localizer"]) throw make_error(path, "missing section 'localizer'");
+  parse_localizer_section(root["localizer"], path + ": localizer", config);
+  return config;
+}
+
+}  // namespace seqloc

@@ -1,0 +1,30 @@
+#pragma once
+// The Localizer's one config struct, loaded from YAML in one place. Every key is
+// documented in configs/default.yaml; unknown keys and missing keys are errors.
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+#include "features/describer.hpp"
+#include "features/distance.hpp"
+#include "graph/search_types.hpp"
+
+namespace seqloc {
+
+struct LocalizerConfig {
+  DescriptorConfig descriptor;  // how query images are described (must match the map)
+  SearchConfig search;          // the graph search
+  FloatMetric float_metric = FloatMetric::L2;  // cost of float descriptors
+  // The candidate search behind relocalization: "exact" scans every map frame (the
+  // relocalization issue adds hashed indices behind the same key).
+  std::string candidate_index = "exact";
+};
+
+// The `localizer:` section.
+void parse_localizer_section(const YAML::Node& node, const std::string& where,
+                             LocalizerConfig& config);
+// A whole config file: `descriptor:` and `localizer:` sections are required; `map:` may
+// be present (read by maps/); any other top-level key is an error.
+LocalizerConfig load_localizer_config(const std::string& path);
+
+}  // namespace seqloc

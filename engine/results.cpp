@@ -1,0 +1,92 @@
+#include "engine/results.hpp"
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "features/error.hpp"
+
+namespace seqloc {
+
+const char* const kResultsHeader = "query,sequence,frame,state,cost,lost,relocalized,evaluations";
+
+ResultsWriter::ResultsWriter(const std::string& path, std::vector<std::string> sequence_names)
+    : path_(path), names_(std::move(sequence_names)) {
+  if (path == "-") {
+    file_ = stdout;
+  } else {
+    file_ = std::fopen(path.c_str(), "w");
+    if (!file_) throw make_error(path, std::string("cannot write: ") + std::strerror(errno));
+    owned_ = true;
+  }
+  std::fprintf(file_, "%s\n", kResultsHeader);
+  std::fflush(file_);
+}
+
+ResultsWriter::~ResultsWriter() {
+  if (owned_ && file_) std::fclose(file_);
+}
+
+void ResultsWriter::close() {
+  if (owned_ && file_) {
+    if (std::fclose(file_) != 0) {
+      file_ = nullptr;
+      throw make_error(path_, "write failed (disk full?)");
+    }
+  }
+  file_ = nullptr;
+}
+
+void ResultsWriter::write(const LocalizeResult& r) {
+  if (r.matched)
+    std::fprintf(file_, "%zu,%s,%u,real,%.6g,%d,%d,%zu\n", r.query,
+                 names_.at(r.match.sequence).c_str(), r.match.frame, r.cost, r.lost ? 1 : 0,
+                 r.relocalized ? 1 : 0, r.evaluations);
+  else
+    std::fprintf(file_, "%zu,,,hidden,%.6g,%d,%d,%zu\n", r.query, r.cost, r.lost ? 1 : 0,
+                 r.relocalized ? 1 : 0, r.evaluations);
+  if (std::fflush(file_) != 0) throw make_error(path_, "write failed (disk full?)");
+}
+
+void ResultsWriter::write(const PathEntry& e) {
+  if (e.real)
+    std::fprintf(file_, "%zu,%s,%u,real,%.6g,,,\n", e.query, names_.at(e.match.sequence).c_str(),
+                 e.match.frame, e.cost);
+  else
+    std::fprintf(file_, "%zu,,,hidden,%.6g,,,\n", e.query, e.cost);
+  if (std::fflush(file_) != 0) throw make_error(path_, "write failed (disk full?)");
+}
+
+std::vector<ResultRow> read_results(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw make_error(path, "cannot open results file");
+  std::string line;
+  if (!std::getline(in, line) || line != kResultsHeader)
+    throw make_error(path, std::string("line 1: expected the header ") + kResultsHeader);
+  std::vector<ResultRow> rows;
+  std::size_t n = 1;
+  while (std::getline(in, line)) {
+    ++n;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string item;
+    while (std::getline(ss, item, ',')) f.push_back(item);
+    while (f.size() < 8) f.emplace_back();
+    try {
+      ResultRow r;
+      r.query = std::stoul(f[0]);
+      r.sequence = f[1];
+      r.frame = f[2].empty() ? -1 : std::stoll(f[2]);
+      if (f[3] != "real" && f[3] != "hidden") throw std::invalid_argument("state");
+      r.real = f[3] == "real";
+      r.cost = std::stod(f[4]);
+      rows.push_back(r);
+    } catch (const std::exception&) {
+      throw make_error(path, "line " + std::to_string(n) + ": not a results row: " + line);
+    }
+  }
+  return rows;
+}
+
+}  // namespace seqloc

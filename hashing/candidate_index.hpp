@@ -1,0 +1,61 @@
+#pragma once
+// The candidate index: given a query descriptor, the k map frames nearest to it, over
+// every sequence of the map. The graph search asks it when it starts, when it is lost,
+// and (by config) every few queries, for relocalization candidates. One interface, many
+// implementations (the FAISS model): the exact scan here is the baseline every
+// approximate index is measured against.
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "features/descriptor_matrix.hpp"
+#include "features/distance.hpp"
+#include "features/frame_ref.hpp"
+
+namespace seqloc {
+
+struct Candidate {
+  FrameRef frame;
+  float distance = 0;  // Hamming bits, or the float metric
+};
+
+class CandidateIndex {
+ public:
+  virtual ~CandidateIndex() = default;
+  // Adds a sequence (its descriptors must outlive the index); sequences are numbered in
+  // the order added.
+  virtual void add_sequence(const DescriptorMatrix& descriptors) = 0;
+  // The k nearest frames to row `row` of `query`, nearest first, ties by (sequence, frame).
+  // Fewer when the map holds fewer frames; none for an empty map. Throws seqloc::Error on
+  // a descriptor of another kind or size than the map's.
+  virtual std::vector<Candidate> search(const DescriptorMatrix& query, std::size_t row,
+                                        std::size_t k) const = 0;
+  virtual std::string name() const = 0;
+  virtual std::size_t size() const = 0;
+};
+
+// Every frame of every sequence: the distance kernels of features/ and a top-k selection.
+class ExactScanIndex : public CandidateIndex {
+ public:
+  explicit ExactScanIndex(FloatMetric metric = FloatMetric::L2) : metric_(metric) {}
+  void add_sequence(const DescriptorMatrix& descriptors) override;
+  std::vector<Candidate> search(const DescriptorMatrix& query, std::size_t row,
+                                std::size_t k) const override;
+  std::string name() const override { return "exact"; }
+  std::size_t size() const override { return frames_; }
+
+ private:
+  FloatMetric metric_;
+  std::vector<const DescriptorMatrix*> sequences_;
+  std::size_t frames_ = 0;
+  mutable std::vector<std::uint32_t> hamming_;
+  mutable std::vector<std::pair<std::uint32_t, std::uint32_t>> kept_;
+  mutable std::vector<float> floats_;
+  mutable std::vector<Candidate> pool_;
+};
+
+// From a short config string: "exact" (the relocalization issue adds more).
+std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& spec, FloatMetric metric);
+
+}  // namespace seqloc
