@@ -195,8 +195,8 @@ void graph_summary(const Results& r, std::ostream& os) {
                   m->counters.at("speedup"));
     os << line;
   }
-  os << "  (default = candidates from the exact-scan index every query, as on Nordland; tracking ="
-        " candidates only when lost)\n";
+  os << "  (default = the shipped config: candidates from the exact-scan index every 2 queries,"
+        " as Nordland needs; tracking = candidates only when lost, m = -1)\n";
 }
 
 BenchSuite make_graph_suite() {

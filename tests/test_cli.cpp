@@ -8,6 +8,9 @@
 #include <fstream>
 #include <sstream>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
 #include "engine/results.hpp"
 #include "features/npy.hpp"
 #include "maps/map_io.hpp"
@@ -109,6 +112,31 @@ TEST_F(Cli, LocalizesPathsFromStandardInputAndDescriptorFiles) {
   const CommandRun r = run("localize --map map --query rain.npy --config '" + kConfig + "' --out npy.csv", *dir_);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(read_results(dir_->file("npy.csv")).size(), 200u);
+}
+
+TEST_F(Cli, LocalizesAVideoFile) {
+  // The rain drive as a video (every frame), localized with --every 2.
+  const std::string video = dir_->file("rain.avi");
+  {
+    cv::VideoWriter w(video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0, cv::Size(160, 120));
+    ASSERT_TRUE(w.isOpened());
+    for (int i = 0; i < 60; ++i) {
+      char name[64];
+      std::snprintf(name, sizeof name, "drives/rain/frame_%06d.png", i);
+      w.write(cv::imread(dir_->file(name)));
+    }
+  }
+  const CommandRun r = run("localize --map map --query rain.avi --every 2 --config '" + kConfig +
+                               "' --out video.csv",
+                           *dir_);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(read_results(dir_->file("video.csv")).size(), 30u);
+  std::ofstream(dir_->file("broken.avi")) << "not a video";
+  const CommandRun bad = run("localize --map map --query broken.avi --config '" + kConfig +
+                                 "' --out b.csv",
+                             *dir_);
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.out.find("broken.avi"), std::string::npos) << bad.out;
 }
 
 TEST_F(Cli, RunsOnAPrecomputedMatrix) {
