@@ -5,8 +5,10 @@
 //   - loading 1M frames (memory-mapped, checksums verified) in under one second;
 //   - memory per frame beyond its descriptor under 64 bytes.
 // Each step runs once: at these sizes a step takes long enough to time on its own, and a
-// full run must stay under a minute. Loads run on a warm page cache (the map was just
-// written); a cold disk adds its read time for the checksum pass.
+// full run must stay under a minute (about 10 s here). Loads run on a warm page cache (the
+// map was just written; a cold disk adds its read time for the checksum pass), in this
+// process and - for the targets - in a fresh child process (`bench map --measure-load`),
+// whose resident growth is not hidden by memory the allocator kept from earlier steps.
 //
 // Hung under `bench` (apps/cmd_bench.cpp registers it with order 90; this registers later).
 #include <malloc.h>
@@ -133,7 +135,40 @@ struct SizeResult {
   double topology_bytes_per_frame = 0;
   std::size_t places = 0;
   double lookup_ns = 0;  // one M(j, t) with decoding of its entries
+  // The same verified, memory-mapped load in a fresh process (what a command pays: no
+  // warm allocator, no reused pages), and that process's resident growth per frame.
+  double fresh_load_s = -1;
+  double fresh_rss_bytes_per_frame = -1;
 };
+
+// Loads `path` (memory-mapped, verified) and prints "load_s rss_growth_bytes frames": run
+// in a child process by the benchmark.
+void measure_load(const std::string& path) {
+  const double before = settled_rss();
+  const auto t0 = Clock::now();
+  const Map map = load_map(path);
+  const double secs = seconds_since(t0);
+  const double after = settled_rss();
+  std::printf("%.6f %.0f %zu\n", secs, after - before, map.frame_count());
+}
+
+// Runs measure_load in a fresh `seqloc` process; false when that is not possible.
+bool fresh_load(const std::string& path, double& secs, double& rss_per_frame) {
+  char exe[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof exe - 1);
+  if (n <= 0) return false;
+  exe[n] = 0;
+  const std::string cmd = "'" + std::string(exe) + "' bench map --measure-load '" + path + "'";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return false;
+  double growth = 0;
+  std::size_t frames = 0;
+  const int got = std::fscanf(p, "%lf %lf %zu", &secs, &growth, &frames);
+  const int status = pclose(p);
+  if (got != 3 || status != 0 || frames == 0) return false;
+  rss_per_frame = growth / static_cast<double>(frames);
+  return true;
+}
 
 SizeResult run_size(std::size_t frames, std::size_t sequences, const fs::path& dir,
                     bool compare_indexes, bool keep) {
@@ -209,6 +244,10 @@ SizeResult run_size(std::size_t frames, std::size_t sequences, const fs::path& d
     }
   r.lookup_ns = seconds_since(t0) * 1e9 / kLookups;
   if (sink == 42) std::printf(" ");  // keeps the loop
+  if (!fresh_load(path, r.fresh_load_s, r.fresh_rss_bytes_per_frame)) {
+    r.fresh_load_s = -1;
+    r.fresh_rss_bytes_per_frame = -1;
+  }
   std::error_code ec;
   if (!keep) fs::remove_all(path, ec);
   return r;
@@ -218,11 +257,16 @@ struct BenchMapArgs {
   std::vector<std::size_t> sizes{10'000, 100'000, 1'000'000};
   std::size_t sequences = 4;
   std::string json;
-  std::string keep;  // write the maps here and leave them
+  std::string keep;          // write the maps here and leave them
+  std::string measure_load;  // internal: the child process of fresh_load()
   bool skip_kdtree = false;
 };
 
 void run_bench_map(const BenchMapArgs& a) {
+  if (!a.measure_load.empty()) {
+    measure_load(a.measure_load);
+    return;
+  }
   if (a.sequences < 2) throw Error("--sequences must be at least 2");
   std::string tmpl = (fs::temp_directory_path() / "seqloc-bench-map-XXXXXX").string();
   if (a.keep.empty() && ::mkdtemp(tmpl.data()) == nullptr)
@@ -259,8 +303,16 @@ void run_bench_map(const BenchMapArgs& a) {
                 r.build_s, r.save_s, r.load_s, r.load_noverify_s, r.load_copy_s, r.disk_bytes / 1e6,
                 r.pairs, r.map_bytes_per_frame, r.rss_bytes_per_frame);
   std::printf(
-      "  (load = memory-mapped with checksums; no-ver = sizes only; copy = descriptors "
-      "read into memory)\n");
+      "  (in this process, warm page cache: load = memory-mapped with checksums; no-ver = "
+      "sizes only;\n   copy = descriptors read into memory; RSS = resident growth, which "
+      "reused allocator memory makes an underestimate here)\n");
+  std::printf("\nThe verified memory-mapped load in a fresh process (what a command pays)\n");
+  std::printf("  %-9s %10s %14s\n", "frames", "load s", "RSS B/frame");
+  for (const auto& r : results)
+    if (r.fresh_load_s >= 0)
+      std::printf("  %-9zu %10.3f %14.1f\n", r.frames, r.fresh_load_s, r.fresh_rss_bytes_per_frame);
+    else
+      std::printf("  %-9zu %10s %14s\n", r.frames, "-", "-");
   std::printf("\nCorrespondences from positions (all pairs of drives), seconds\n");
   std::printf("  %-9s %10s %12s %8s   %10s %12s %14s\n", "frames", "grid", "FLANN kd", "same",
               "topology s", "topo B/fr", "M(j,t) ns");
@@ -283,12 +335,15 @@ void run_bench_map(const BenchMapArgs& a) {
       std::snprintf(w, sizeof w, "< %g", wanted);
       std::printf("  %-58s %12s %10s  %s\n", what, m, w, v < wanted ? "PASS" : "MISS");
     };
-    row("load, memory-mapped, checksums verified", big->load_s, "s", 1.0);
-    row("load, memory-mapped, sizes only (--no-verify)", big->load_noverify_s, "s", 1.0);
+    if (big->fresh_load_s >= 0)
+      row("load, memory-mapped, checksums verified (fresh process)", big->fresh_load_s, "s", 1.0);
+    row("load, memory-mapped, checksums verified (warm process)", big->load_s, "s", 1.0);
+    row("load, memory-mapped, sizes only (--no-verify, warm)", big->load_noverify_s, "s", 1.0);
     row("memory per frame beyond descriptors (heap accounting)", big->map_bytes_per_frame, "B",
         64.0);
-    row("memory per frame beyond descriptors (resident growth)", big->rss_bytes_per_frame, "B",
-        64.0);
+    if (big->fresh_rss_bytes_per_frame >= 0)
+      row("memory per frame beyond descriptors (RSS, fresh process)",
+          big->fresh_rss_bytes_per_frame, "B", 64.0);
   }
   if (!a.json.empty()) {
     std::ostringstream j;
@@ -302,6 +357,8 @@ void run_bench_map(const BenchMapArgs& a) {
         << ", \"pairs\": " << r.pairs << ", \"save_s\": " << r.save_s
         << ", \"disk_bytes\": " << r.disk_bytes << ", \"load_s\": " << r.load_s
         << ", \"load_noverify_s\": " << r.load_noverify_s << ", \"load_copy_s\": " << r.load_copy_s
+        << ", \"fresh_load_s\": " << r.fresh_load_s
+        << ", \"fresh_rss_bytes_per_frame\": " << r.fresh_rss_bytes_per_frame
         << ", \"map_bytes_per_frame\": " << r.map_bytes_per_frame
         << ", \"rss_bytes_per_frame\": " << r.rss_bytes_per_frame
         << ", \"topology_s\": " << r.topology_s
@@ -327,6 +384,7 @@ const RegisterCommand bench_map_command("bench-map", 91, [](CLI::App& app) {
   cmd->add_flag("--skip-kdtree", a->skip_kdtree, "Do not time FLANN's kd-tree for comparison");
   cmd->add_option("--json", a->json, "Also write the results as JSON to this file");
   cmd->add_option("--keep", a->keep, "Write the maps into this folder and keep them (mapN)");
+  cmd->add_option("--measure-load", a->measure_load)->group("");  // the child of a run
   cmd->callback([a] { run_bench_map(*a); });
 });
 
