@@ -89,14 +89,7 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
 }
 
 LocalizerConfig load_localizer_config(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw make_error(path, "cannot open config file");
-  } catch (const YAML::Exception& e) {
-    throw make_error(path, std::string("not valid YAML: ") + e.what());
-  }
+  const YAML::Node root = load_yaml_file(path, "config file");
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();

@@ -1,9 +1,6 @@
 # features/: images -> global descriptors, descriptor files, distance kernels.
 # The glob keeps the module's file list in one place; CONFIGURE_DEPENDS re-globs on build.
 file(GLOB SEQLOC_FEATURES_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-if(SEQLOC_DEV_EXCLUDE)
-  list(FILTER SEQLOC_FEATURES_SOURCES EXCLUDE REGEX "${SEQLOC_DEV_EXCLUDE}")
-endif()
 add_library(seqloc_features ${SEQLOC_FEATURES_SOURCES})
 target_include_directories(seqloc_features PUBLIC ${PROJECT_SOURCE_DIR}
                                                   ${CMAKE_BINARY_DIR}/generated)

@@ -5,11 +5,9 @@
 #include <fstream>
 #include <set>
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include "features/error.hpp"
+#include "features/npy.hpp"
 
 namespace fs = std::filesystem;
 
@@ -107,15 +105,18 @@ DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::stri
   return c;
 }
 
-DescriptorConfig load_descriptor_config(const std::string& path) {
-  YAML::Node root;
+YAML::Node load_yaml_file(const std::string& path, const std::string& what) {
   try {
-    root = YAML::LoadFile(path);
+    return YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
-    throw make_error(path, "cannot open config file");
+    throw make_error(path, "cannot open " + what);
   } catch (const YAML::Exception& e) {
     throw make_error(path, std::string("not valid YAML: ") + e.what());
   }
+}
+
+DescriptorConfig load_descriptor_config(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path, "config file");
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   if (!root["descriptor"]) throw make_error(path, "missing section 'descriptor'");
   return parse_descriptor_config(root["descriptor"], path + ": descriptor",
@@ -123,14 +124,7 @@ DescriptorConfig load_descriptor_config(const std::string& path) {
 }
 
 LdbSelection read_ldb_selection(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw make_error(path, "cannot open LDB selection file");
-  } catch (const YAML::Exception& e) {
-    throw make_error(path, std::string("not valid YAML: ") + e.what());
-  }
+  const YAML::Node root = load_yaml_file(path, "LDB selection file");
   check_keys(root, path, {"name", "bits"});
   const std::string name = scalar<std::string>(root, "name", path, "a name");
   const YAML::Node bits = require(root, "bits", path);
@@ -158,33 +152,6 @@ void write_ldb_selection(const std::string& path, const LdbSelection& selection)
   for (auto b : selection.bits) out << static_cast<int>(b);
   out << YAML::EndSeq << YAML::EndMap;
   write_file_atomically(path, std::string(out.c_str()) + "\n");
-}
-
-void write_file_atomically(const std::string& path, const std::string& text) {
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
-  const int fd = mkstemp(tmpl.data());
-  if (fd < 0) throw make_error(path, "cannot create a temporary file next to it");
-  ::fchmod(fd, 0644);  // mkstemp makes 0600; a config or selection is no secret
-  std::size_t written = 0;
-  while (written < text.size()) {
-    const ssize_t w = ::write(fd, text.data() + written, text.size() - written);
-    if (w <= 0) {
-      ::close(fd);
-      ::unlink(tmpl.c_str());
-      throw make_error(path, "write failed (disk full?)");
-    }
-    written += static_cast<std::size_t>(w);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    ::unlink(tmpl.c_str());
-    throw make_error(path, "cannot flush the file to disk");
-  }
-  if (std::rename(tmpl.c_str(), path.c_str()) != 0) {
-    ::unlink(tmpl.c_str());
-    throw make_error(path, "cannot rename the temporary file into place");
-  }
 }
 
 }  // namespace seqloc

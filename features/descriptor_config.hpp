@@ -24,8 +24,8 @@ LdbSelection read_ldb_selection(const std::string& path);
 // Written atomically (temporary file, then rename).
 void write_ldb_selection(const std::string& path, const LdbSelection& selection);
 
-// Writes `text` to `path` through a temporary file in the same folder and a rename,
-// so `path` is either the old file or the whole new one, never half of it.
-void write_file_atomically(const std::string& path, const std::string& text);
+// A YAML file's root; throws seqloc::Error naming the file when it cannot be opened or
+// is not valid YAML. `what` says what the file is ("config file", "LDB selection file").
+YAML::Node load_yaml_file(const std::string& path, const std::string& what);
 
 }  // namespace seqloc

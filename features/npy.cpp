@@ -752,6 +752,12 @@ AtomicFileWriter::AtomicFileWriter(std::string path) : path_(std::move(path)) {
 
 AtomicFileWriter::~AtomicFileWriter() { discard(); }
 
+void write_file_atomically(const std::string& path, const std::string& text) {
+  AtomicFileWriter w(path);
+  w.write(text);
+  w.commit();
+}
+
 void AtomicFileWriter::discard() noexcept {
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;

@@ -104,6 +104,10 @@ float half_to_float(std::uint16_t bits);
 // starting with '.'), filled by write(), fsync'ed and renamed over `path` by commit().
 // Destroying the writer without commit() - e.g. while an exception unwinds - removes the
 // temporary file. Errors throw seqloc::Error naming `path`.
+class AtomicFileWriter;
+// `text` written to `path` through an AtomicFileWriter: the old file or all of the new one.
+void write_file_atomically(const std::string& path, const std::string& text);
+
 class AtomicFileWriter {
  public:
   explicit AtomicFileWriter(std::string path);

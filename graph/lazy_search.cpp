@@ -316,15 +316,17 @@ void LazySearch::release(std::size_t row_index, std::uint32_t node) {
   }
 }
 
-void LazySearch::emit(const Row& row, const Node& n) {
+PathEntry LazySearch::entry(const Row& row, const Node& n) {
   PathEntry e;
   e.query = row.query;
   e.match = n.ref;
   e.real = n.real;
   e.cost = n.cost;
   e.raw_cost = n.raw;
-  committed_.push_back(e);
+  return e;
 }
+
+void LazySearch::emit(const Row& row, const Node& n) { committed_.push_back(entry(row, n)); }
 
 void LazySearch::commit_rows() {
   auto pop_front = [&] {
@@ -381,13 +383,7 @@ std::vector<PathEntry> LazySearch::finish() {
     while (true) {
       const Row& row = rows_[r];
       const Node& n = row.nodes[idx];
-      PathEntry e;
-      e.query = row.query;
-      e.match = n.ref;
-      e.real = n.real;
-      e.cost = n.cost;
-      e.raw_cost = n.raw;
-      tail.push_back(e);
+      tail.push_back(entry(row, n));
       if (r == 0 || n.parent == kNone) break;
       idx = n.parent;
       --r;

@@ -88,6 +88,7 @@ class LazySearch {
   bool is_lost(const Node& n) const;
   void release(std::size_t row_index, std::uint32_t node);
   void commit_rows();
+  static PathEntry entry(const Row& row, const Node& n);
   void emit(const Row& row, const Node& n);
 
   const ReferenceLayout& layout_;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "features/descriptor_config.hpp"
 #include "features/error.hpp"
 
 namespace seqloc {
@@ -30,14 +31,7 @@ MapConfig parse_map_config(const YAML::Node& node, const std::string& where) {
 }
 
 MapConfig load_map_config(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw make_error(path, "cannot open config file");
-  } catch (const YAML::Exception& e) {
-    throw make_error(path, std::string("not valid YAML: ") + e.what());
-  }
+  const YAML::Node root = load_yaml_file(path, "config file");
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   if (!root["map"]) throw make_error(path, "missing section 'map'");
   return parse_map_config(root["map"], path + ": map");
