@@ -72,10 +72,13 @@ void draw_picture(const std::string& path, std::size_t rows, std::size_t cols,
     const int x = static_cast<int>(j * static_cast<std::size_t>(w) / cols);
     if (y < h && x < w) img.at<cv::Vec3b>(y, x) = c;
   };
+  // Sequence 0's columns only: other sequences have frame numbers of their own.
   for (std::size_t q = 0; q < explored.size(); ++q)
-    for (const FrameRef& f : explored[q]) put(q, f.frame, {200, 200, 200});
+    for (const FrameRef& f : explored[q])
+      if (f.sequence == 0) put(q, f.frame, {200, 200, 200});
   for (const PathEntry& e : final_path)
-    put(e.query, e.match.frame, e.real ? cv::Vec3b(0, 0, 220) : cv::Vec3b(220, 120, 0));
+    if (e.match.sequence == 0)
+      put(e.query, e.match.frame, e.real ? cv::Vec3b(0, 0, 220) : cv::Vec3b(220, 120, 0));
   // Small matrices are scaled up so that a person can see the cells.
   const int scale = std::max(1, 600 / std::max(w, h));
   if (scale > 1) cv::resize(img, img, cv::Size(w * scale, h * scale), 0, 0, cv::INTER_NEAREST);
@@ -163,7 +166,7 @@ void run_localize(const LocalizeArgs& a) {
   if (n == 0) throw Error("the query stream had no frames");
   std::printf("%zu queries: %zu matched, %zu hidden, %zu relocalizations\n", n, matched,
               n - matched, relocalizations);
-  std::printf("time per query (describe + search): median %.1f us, p95 %.1f us, p99 %.1f us; "
+  std::printf("time per query (describe + search, image decoding excluded): median %.1f us, p95 %.1f us, p99 %.1f us; "
               "%.1f cost evaluations a query\n",
               percentile(micros, 0.5), percentile(micros, 0.95), percentile(micros, 0.99),
               static_cast<double>(evaluations) / static_cast<double>(n));
