@@ -61,12 +61,36 @@ struct Truth {
   }
 };
 
+// One picture row per query: the costs of sequence 0's frames (columns sampled down to at
+// most kPictureCols), dark = alike, each row stretched to its own range.
+constexpr std::size_t kPictureCols = 1000;
+std::vector<unsigned char> cost_row(const QueryCosts& costs, std::uint32_t length) {
+  const std::size_t w = std::min<std::size_t>(length, kPictureCols);
+  std::vector<float> v(w);
+  for (std::size_t x = 0; x < w; ++x)
+    v[x] = costs.cost(0, static_cast<std::uint32_t>(x * length / w));
+  const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+  std::vector<unsigned char> out(w);
+  for (std::size_t x = 0; x < w; ++x)
+    out[x] = static_cast<unsigned char>(
+        *hi > *lo ? 255.0 * (v[x] - *lo) / (*hi - *lo) : 255.0);
+  return out;
+}
+
 void draw_picture(const std::string& path, std::size_t rows, std::size_t cols,
+                  const std::vector<std::vector<unsigned char>>& cost_rows,
                   const std::vector<std::vector<FrameRef>>& explored,
                   const std::vector<PathEntry>& final_path) {
-  const int w = static_cast<int>(std::min<std::size_t>(cols, 2000));
+  const int w = static_cast<int>(std::min<std::size_t>(cols, kPictureCols));
   const int h = static_cast<int>(std::min<std::size_t>(rows, 2000));
   cv::Mat img(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
+  for (std::size_t q = 0; q < cost_rows.size(); ++q) {
+    const int y = static_cast<int>(q * static_cast<std::size_t>(h) / rows);
+    for (int x = 0; x < w && x < static_cast<int>(cost_rows[q].size()); ++x) {
+      const unsigned char g = static_cast<unsigned char>(128 + cost_rows[q][x] / 2);
+      img.at<cv::Vec3b>(y, x) = {g, g, g};
+    }
+  }
   auto put = [&](std::size_t q, std::size_t j, cv::Vec3b c) {
     const int y = static_cast<int>(q * static_cast<std::size_t>(h) / rows);
     const int x = static_cast<int>(j * static_cast<std::size_t>(w) / cols);
@@ -75,7 +99,7 @@ void draw_picture(const std::string& path, std::size_t rows, std::size_t cols,
   // Sequence 0's columns only: other sequences have frame numbers of their own.
   for (std::size_t q = 0; q < explored.size(); ++q)
     for (const FrameRef& f : explored[q])
-      if (f.sequence == 0) put(q, f.frame, {200, 200, 200});
+      if (f.sequence == 0) put(q, f.frame, {230, 190, 60});
   for (const PathEntry& e : final_path)
     if (e.match.sequence == 0)
       put(e.query, e.match.frame, e.real ? cv::Vec3b(0, 0, 220) : cv::Vec3b(220, 120, 0));
@@ -125,6 +149,7 @@ void run_localize(const LocalizeArgs& a) {
   const std::string final_file = a.final_path.empty() ? default_final(a.out) : a.final_path;
   std::vector<PathEntry> final_path;
   std::vector<std::vector<FrameRef>> explored;
+  std::vector<std::vector<unsigned char>> cost_rows;
   if (!a.picture.empty()) loc->record_explored(true);
   std::vector<double> micros;
   std::size_t matched = 0, correct = 0, relocalizations = 0, evaluations = 0;
@@ -135,7 +160,11 @@ void run_localize(const LocalizeArgs& a) {
     relocalizations += r.relocalized;
     evaluations += r.evaluations;
     if (!a.truth.empty()) correct += truth.correct(*map, r.query, r);
-    if (!a.picture.empty()) explored.push_back(loc->last_explored());
+    if (!a.picture.empty()) {
+      explored.push_back(loc->last_explored());
+      if (cost_rows.size() < 2000)
+        cost_rows.push_back(cost_row(loc->last_costs(), loc->layout().sequence_length(0)));
+    }
     for (auto& e : loc->take_final_path()) final_path.push_back(e);
   };
   if (stream) {
@@ -177,8 +206,9 @@ void run_localize(const LocalizeArgs& a) {
   std::printf("wrote %s (online answers) and %s (final path)\n", a.out.c_str(), final_file.c_str());
   if (!a.picture.empty()) {
     const std::size_t cols = loc->layout().sequence_length(0);
-    draw_picture(a.picture, n, cols, explored, final_path);
-    std::printf("wrote %s (explored nodes grey, final path red/blue=hidden; sequence 0)\n",
+    draw_picture(a.picture, n, cols, cost_rows, explored, final_path);
+    std::printf("wrote %s: sequence 0's cost matrix (dark = alike), explored nodes blue, "
+                "final path red (orange = hidden)\n",
                 a.picture.c_str());
   }
 }

@@ -61,7 +61,7 @@ LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* q
       // A cost matrix has no descriptors to index: the exact scan of the query's row.
       candidates = exhaustive_candidates(costs, *layout_, k);
     }
-    candidate_costs = index_ ? index_->size() : layout_->total_frames();
+    candidate_costs = index_ && query ? index_->last_search_cost() : layout_->total_frames();
   }
   const QueryAnswer a = search_->step(costs, candidates);
   if (record_explored_) search_->explored(explored_);
@@ -102,6 +102,11 @@ LocalizeResult Localizer::localize_next_row() {
   const std::size_t row = search_->queries();
   matrix_->set_query(row);
   return run(*matrix_, nullptr, 0);
+}
+
+const QueryCosts& Localizer::last_costs() const {
+  if (matrix_) return *matrix_;
+  return *descriptor_costs_;
 }
 
 std::vector<PathEntry> Localizer::take_final_path() { return search_->take_committed(); }

@@ -77,6 +77,8 @@ class Localizer {
   // graph); recorded only after record_explored(true).
   void record_explored(bool on) { record_explored_ = on; }
   const std::vector<FrameRef>& last_explored() const { return explored_; }
+  // The costs of the last query against any map frame (for pictures of the cost matrix).
+  const QueryCosts& last_costs() const;
 
  private:
   LocalizeResult run(const QueryCosts& costs, const DescriptorMatrix* query, std::size_t row);

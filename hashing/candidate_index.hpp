@@ -33,6 +33,13 @@ class CandidateIndex {
                                         std::size_t k) const = 0;
   virtual std::string name() const = 0;
   virtual std::size_t size() const = 0;
+  // Bytes the index holds beside the map's descriptors (tables, graphs, scratch).
+  virtual std::size_t memory_bytes() const { return 0; }
+  // Builds what add_sequence left for later (hashed indices build on the first search
+  // otherwise); a no-op for indices that build as they add.
+  virtual void build() const {}
+  // Map frames whose distance the last search computed (the whole map for a scan).
+  virtual std::size_t last_search_cost() const { return size(); }
 };
 
 // Every frame of every sequence: the distance kernels of features/ and a top-k selection.
@@ -55,7 +62,12 @@ class ExactScanIndex : public CandidateIndex {
   mutable std::vector<Candidate> pool_;
 };
 
-// From a short config string: "exact" (the relocalization issue adds more).
+// From a short config string in the style of FAISS's index factory (hashing/factory.cpp):
+//   "exact"                                       every frame (binary or float)
+//   "lsh:tables=6,key=12,probe=1,seed=1,scan=2000" multi-probe LSH, binary codes
+//   FLOAT_SPEC
+// Parameters may be left out (the values shown are the defaults). Throws seqloc::Error
+// naming the string and the problem.
 std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& spec, FloatMetric metric);
 
 }  // namespace seqloc

@@ -111,9 +111,4 @@ std::vector<Candidate> ExactScanIndex::search(const DescriptorMatrix& query, std
   return pool_;
 }
 
-std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& spec, FloatMetric metric) {
-  if (spec == "exact") return std::make_unique<ExactScanIndex>(metric);
-  throw Error("unknown candidate index '" + spec + "' (available: exact)");
-}
-
 }  // namespace seqloc

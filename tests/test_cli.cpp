@@ -200,6 +200,12 @@ TEST_F(Cli, BadInputGivesAClearMessageAndExitCode) {
   r = run("localize --map map --query wrong.npy --config '" + kConfig + "' --out x.csv", *dir_);
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("7 dims"), std::string::npos) << r.out;
+  r = run("localize --map map --query camera:97 --config '" + kConfig + "' --out x.csv", *dir_);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("camera:97"), std::string::npos) << r.out;
+  r = run("localize --map map --query camera:front --config '" + kConfig + "' --out x.csv", *dir_);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("camera:N"), std::string::npos) << r.out;
   r = run("localize --matrix nothing.npy --config '" + kConfig + "' --out x.csv", *dir_);
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("nothing.npy"), std::string::npos) << r.out;
