@@ -65,6 +65,10 @@ localizer:
   relocalization_candidates: 10
   relocalization_cost: 12.0
   relocalization_interval: 2
+  # Candidate index (hashing/factory.cpp), a FAISS-style string: exact (every frame);
+  # lsh:tables=6,key=12,probe=1 (multi-probe LSH, binary codes; key ~ log2(frames) - 4);
+  # kdtree:trees=4,checks=256 (randomized kd-trees, float descriptors). Seeded: the same
+  # map and string give the same candidates in every run. Hashed indices build on load.
   candidate_index: exact
   # Rows kept before the oldest answer is made final even if hypotheses disagree.
   max_lag: 500

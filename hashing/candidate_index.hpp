@@ -65,7 +65,7 @@ class ExactScanIndex : public CandidateIndex {
 // From a short config string in the style of FAISS's index factory (hashing/factory.cpp):
 //   "exact"                                       every frame (binary or float)
 //   "lsh:tables=6,key=12,probe=1,seed=1,scan=2000" multi-probe LSH, binary codes
-//   FLOAT_SPEC
+//   "kdtree:trees=4,checks=256,leaf=8,seed=1,scan=2000" randomized kd-trees, float vectors
 // Parameters may be left out (the values shown are the defaults). Throws seqloc::Error
 // naming the string and the problem.
 std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& spec, FloatMetric metric);

@@ -1,0 +1,39 @@
+#include "features/error.hpp"
+#include "hashing/candidate_index.hpp"
+#include "hashing/index_spec.hpp"
+#include "hashing/kdtree_index.hpp"
+#include "hashing/lsh_index.hpp"
+
+namespace seqloc {
+
+std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& text, FloatMetric metric) {
+  const IndexSpec spec = parse_index_spec(text);
+  if (spec.name == "exact") {
+    spec.allow_only({});
+    return std::make_unique<ExactScanIndex>(metric);
+  }
+  if (spec.name == "lsh") {
+    spec.allow_only({"tables", "key", "probe", "seed", "scan"});
+    LshParams p;
+    p.tables = static_cast<std::uint32_t>(spec.get("tables", p.tables, 1, 64));
+    p.key = static_cast<std::uint32_t>(spec.get("key", p.key, 1, 24));
+    p.probe = static_cast<std::uint32_t>(spec.get("probe", p.probe, 0, 2));
+    p.seed = spec.get("seed", p.seed, 0, ~std::uint64_t{0});
+    p.scan = spec.get("scan", p.scan, 0, ~std::uint64_t{0});
+    return std::make_unique<LshIndex>(p);
+  }
+  if (spec.name == "kdtree") {
+    spec.allow_only({"trees", "checks", "leaf", "seed", "scan"});
+    KdTreeParams p;
+    p.trees = static_cast<std::uint32_t>(spec.get("trees", p.trees, 1, 64));
+    p.checks = static_cast<std::uint32_t>(spec.get("checks", p.checks, 1, 1u << 24));
+    p.leaf = static_cast<std::uint32_t>(spec.get("leaf", p.leaf, 1, 1024));
+    p.seed = spec.get("seed", p.seed, 0, ~std::uint64_t{0});
+    p.scan = spec.get("scan", p.scan, 0, ~std::uint64_t{0});
+    return std::make_unique<KdTreeIndex>(p, metric);
+  }
+  throw Error("candidate index '" + text + "': unknown index '" + spec.name +
+              "' (available: exact, lsh, kdtree)");
+}
+
+}  // namespace seqloc
