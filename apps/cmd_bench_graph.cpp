@@ -74,7 +74,9 @@ struct Percentiles {
 };
 Percentiles percentiles(std::vector<double> v) {
   std::sort(v.begin(), v.end());
-  auto at = [&](double p) { return v[std::min(v.size() - 1, static_cast<std::size_t>(p * v.size()))]; };
+  auto at = [&](double p) {
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(p * v.size()))];
+  };
   return {at(0.5), at(0.95), at(0.99)};
 }
 
@@ -158,41 +160,58 @@ void exact_benchmark(benchmark::State& state) {
 }
 
 void register_graph_benchmarks() {
-  benchmark::RegisterBenchmark("graph_stream_10k_default",
-                               [](benchmark::State& s) { stream_benchmark(s, 10'000, LocalizerConfig{}); })
-      ->Iterations(1)->UseManualTime()->Unit(benchmark::kMicrosecond);
-  benchmark::RegisterBenchmark("graph_stream_10k_tracking",
-                               [](benchmark::State& s) { stream_benchmark(s, 10'000, tracking_config()); })
-      ->Iterations(1)->UseManualTime()->Unit(benchmark::kMicrosecond);
-  benchmark::RegisterBenchmark("graph_stream_1M_tracking",
-                               [](benchmark::State& s) { stream_benchmark(s, 1'000'000, tracking_config()); })
-      ->Iterations(1)->UseManualTime()->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark(
+      "graph_stream_10k_default",
+      [](benchmark::State& s) { stream_benchmark(s, 10'000, LocalizerConfig{}); })
+      ->Iterations(1)
+      ->UseManualTime()
+      ->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark(
+      "graph_stream_10k_tracking",
+      [](benchmark::State& s) { stream_benchmark(s, 10'000, tracking_config()); })
+      ->Iterations(1)
+      ->UseManualTime()
+      ->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark(
+      "graph_stream_1M_tracking",
+      [](benchmark::State& s) { stream_benchmark(s, 1'000'000, tracking_config()); })
+      ->Iterations(1)
+      ->UseManualTime()
+      ->Unit(benchmark::kMicrosecond);
   benchmark::RegisterBenchmark("graph_exact_dp_10k", exact_benchmark)
-      ->Iterations(1)->UseManualTime()->Unit(benchmark::kMicrosecond);
+      ->Iterations(1)
+      ->UseManualTime()
+      ->Unit(benchmark::kMicrosecond);
 }
 
 void graph_summary(const Results& r, std::ostream& os) {
   os << "\nOnline localizer, 256-bit codes, 100k-query stream (us per query; first / last 2000)\n";
   char line[256];
   std::snprintf(line, sizeof line, "  %-28s %9s %9s %9s | %9s %9s %9s %7s %8s %8s %9s\n", "run",
-                "median", "p95", "p99", "median", "p95", "p99", "evals", "acc", "rss MB", "end/start");
+                "median", "p95", "p99", "median", "p95", "p99", "evals", "acc", "rss MB",
+                "end/start");
   os << line;
-  for (const char* name : {"graph_stream_10k_default", "graph_stream_10k_tracking", "graph_stream_1M_tracking"}) {
+  for (const char* name :
+       {"graph_stream_10k_default", "graph_stream_10k_tracking", "graph_stream_1M_tracking"}) {
     const Measurement* m = r.find(name);
     if (!m) continue;
-    auto c = [&](const char* k) { auto it = m->counters.find(k); return it == m->counters.end() ? 0.0 : it->second; };
+    auto c = [&](const char* k) {
+      auto it = m->counters.find(k);
+      return it == m->counters.end() ? 0.0 : it->second;
+    };
     std::snprintf(line, sizeof line,
-                  "  %-28s %9.1f %9.1f %9.1f | %9.1f %9.1f %9.1f %7.1f %8.3f %4.0f>%-4.0f %9.2f\n", name,
-                  c("start_median_us"), c("start_p95_us"), c("start_p99_us"), c("end_median_us"),
-                  c("end_p95_us"), c("end_p99_us"), c("evals_per_query"), c("accuracy"),
-                  c("rss_start_mb"), c("rss_end_mb"), c("end_over_start"));
+                  "  %-28s %9.1f %9.1f %9.1f | %9.1f %9.1f %9.1f %7.1f %8.3f %4.0f>%-4.0f %9.2f\n",
+                  name, c("start_median_us"), c("start_p95_us"), c("start_p99_us"),
+                  c("end_median_us"), c("end_p95_us"), c("end_p99_us"), c("evals_per_query"),
+                  c("accuracy"), c("rss_start_mb"), c("rss_end_mb"), c("end_over_start"));
     os << line;
   }
   if (const Measurement* m = r.find("graph_exact_dp_10k")) {
-    std::snprintf(line, sizeof line,
-                  "  exact DP over every frame, 10k: %.1f us per query; lazy %.1f us: %.0fx faster\n",
-                  m->counters.at("exact_median_us"), m->counters.at("lazy_median_us"),
-                  m->counters.at("speedup"));
+    std::snprintf(
+        line, sizeof line,
+        "  exact DP over every frame, 10k: %.1f us per query; lazy %.1f us: %.0fx faster\n",
+        m->counters.at("exact_median_us"), m->counters.at("lazy_median_us"),
+        m->counters.at("speedup"));
     os << line;
   }
   os << "  (default = the shipped config: candidates from the exact-scan index every 2 queries,"
@@ -202,7 +221,8 @@ void graph_summary(const Results& r, std::ostream& os) {
 BenchSuite make_graph_suite() {
   BenchSuite s;
   s.name = "graph";
-  s.description = "The online localizer: per-query time over a 100k-query stream, memory, vs exact DP";
+  s.description =
+      "The online localizer: per-query time over a 100k-query stream, memory, vs exact DP";
   s.register_benchmarks = register_graph_benchmarks;
   s.summary = graph_summary;
   using K = Target::Kind;
@@ -215,8 +235,8 @@ BenchSuite make_graph_suite() {
        "end_over_start", 1.2, ""},
       {"resident MB growth over the stream, 1M refs", K::AtMost, "graph_stream_1M_tracking",
        "rss_growth_mb", 16.0, "MB"},
-      {"lazy search vs exact DP, 10k refs (speed-up)", K::AtLeast, "graph_exact_dp_10k",
-       "speedup", 10.0, "x"},
+      {"lazy search vs exact DP, 10k refs (speed-up)", K::AtLeast, "graph_exact_dp_10k", "speedup",
+       10.0, "x"},
   };
   return s;
 }

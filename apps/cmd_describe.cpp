@@ -7,8 +7,8 @@
 
 #include "apps/command_registry.hpp"
 #include "apps/progress.hpp"
-#include "features/descriptor_config.hpp"
 #include "features/describer.hpp"
+#include "features/descriptor_config.hpp"
 #include "features/distance.hpp"
 #include "features/error.hpp"
 #include "features/image_list.hpp"
@@ -44,8 +44,7 @@ void run_describe(const DescribeArgs& args) {
   opt.progress = [&](std::size_t done, std::size_t total) { progress.update(done, total); };
   const auto t0 = std::chrono::steady_clock::now();
   DescribedImages got = describe_images(describer, paths, opt);
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish();
   const DescriptorMatrix out = describer.group(got.descriptors);
   for (const auto& bad : got.skipped)
@@ -91,8 +90,7 @@ void run_describe(const DescribeArgs& args) {
     for (std::size_t k = 0; k < got.skipped.size(); ++k)
       j += (k ? ", " : "") + std::string("\"") + got.skipped[k].path + "\"";
     j += "],\n  \"mean_distance_consecutive\": " + std::to_string(nc ? consecutive / nc : 0.0) +
-         ",\n  \"mean_distance_random\": " + std::to_string(nr ? random_pairs / nr : 0.0) +
-         "\n}\n";
+         ",\n  \"mean_distance_random\": " + std::to_string(nr ? random_pairs / nr : 0.0) + "\n}\n";
     write_file_atomically(args.json, j);
   }
 }
@@ -144,8 +142,7 @@ const RegisterCommand learn_command("learn-bits", 11, [](CLI::App& app) {
   cmd->add_option("--images", args->images, "Image folder or list file")->required();
   cmd->add_option("--out", args->out, "Selection file to write (YAML)")->required();
   cmd->add_option("--count", args->count, "Bits to select")->check(CLI::Range(1, 1386));
-  cmd->add_option("--max-correlation", args->max_correlation,
-                  "Starting correlation threshold")
+  cmd->add_option("--max-correlation", args->max_correlation, "Starting correlation threshold")
       ->check(CLI::Range(0.0, 1.0));
   cmd->callback([args] { run_learn_bits(*args); });
 });

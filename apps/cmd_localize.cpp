@@ -72,8 +72,7 @@ std::vector<unsigned char> cost_row(const QueryCosts& costs, std::uint32_t lengt
   const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
   std::vector<unsigned char> out(w);
   for (std::size_t x = 0; x < w; ++x)
-    out[x] = static_cast<unsigned char>(
-        *hi > *lo ? 255.0 * (v[x] - *lo) / (*hi - *lo) : 255.0);
+    out[x] = static_cast<unsigned char>(*hi > *lo ? 255.0 * (v[x] - *lo) / (*hi - *lo) : 255.0);
   return out;
 }
 
@@ -118,8 +117,8 @@ void run_localize(const LocalizeArgs& a) {
   if (!a.matrix.empty()) {
     if (!a.map.empty() || !a.query.empty())
       throw Error("--matrix replaces --map and --query; give one or the other");
-    const auto kind = a.matrix_kind == "similarity" ? MatrixCosts::Values::Similarity
-                                                    : MatrixCosts::Values::Cost;
+    const auto kind =
+        a.matrix_kind == "similarity" ? MatrixCosts::Values::Similarity : MatrixCosts::Values::Cost;
     loc = std::make_unique<Localizer>(MatrixCosts::load(a.matrix, kind), cfg);
     names = {"matrix"};
     std::printf("localizing %zu queries of %s against %u references\n", loc->matrix_rows(),
@@ -173,15 +172,17 @@ void run_localize(const LocalizeArgs& a) {
       const auto t0 = std::chrono::steady_clock::now();
       const LocalizeResult r =
           f.descriptors ? loc->localize(*f.descriptors, f.row) : loc->localize(f.image);
-      account(r, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
-                     .count());
+      account(
+          r,
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
     }
   } else {
     for (std::size_t q = 0; q < loc->matrix_rows(); ++q) {
       const auto t0 = std::chrono::steady_clock::now();
       const LocalizeResult r = loc->localize_next_row();
-      account(r, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
-                     .count());
+      account(
+          r,
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
     }
   }
   out.close();
@@ -195,21 +196,25 @@ void run_localize(const LocalizeArgs& a) {
   if (n == 0) throw Error("the query stream had no frames");
   std::printf("%zu queries: %zu matched, %zu hidden, %zu relocalizations\n", n, matched,
               n - matched, relocalizations);
-  std::printf("time per query (describe + search, image decoding excluded): median %.1f us, p95 %.1f us, p99 %.1f us; "
-              "%.1f cost evaluations a query\n",
-              percentile(micros, 0.5), percentile(micros, 0.95), percentile(micros, 0.99),
-              static_cast<double>(evaluations) / static_cast<double>(n));
+  std::printf(
+      "time per query (describe + search, image decoding excluded): median %.1f us, p95 %.1f us, "
+      "p99 %.1f us; "
+      "%.1f cost evaluations a query\n",
+      percentile(micros, 0.5), percentile(micros, 0.95), percentile(micros, 0.99),
+      static_cast<double>(evaluations) / static_cast<double>(n));
   if (!a.truth.empty())
-    std::printf("accuracy online (a match within %.0f m, or no match where the map has no frame "
-                "that near): %.4f\n",
-                a.truth_radius, static_cast<double>(correct) / static_cast<double>(n));
+    std::printf(
+        "accuracy online (a match within %.0f m, or no match where the map has no frame "
+        "that near): %.4f\n",
+        a.truth_radius, static_cast<double>(correct) / static_cast<double>(n));
   std::printf("wrote %s (online answers) and %s (final path)\n", a.out.c_str(), final_file.c_str());
   if (!a.picture.empty()) {
     const std::size_t cols = loc->layout().sequence_length(0);
     draw_picture(a.picture, n, cols, cost_rows, explored, final_path);
-    std::printf("wrote %s: sequence 0's cost matrix (dark = alike), explored nodes blue, "
-                "final path red (orange = hidden)\n",
-                a.picture.c_str());
+    std::printf(
+        "wrote %s: sequence 0's cost matrix (dark = alike), explored nodes blue, "
+        "final path red (orange = hidden)\n",
+        a.picture.c_str());
   }
 }
 
@@ -229,8 +234,9 @@ const RegisterCommand localize_command("localize", 40, [](CLI::App& app) {
   cmd->add_option("--out", a->out, "Results CSV (- = standard output)")->required();
   cmd->add_option("--final", a->final_path, "Final path CSV (default: OUT.final.csv)");
   cmd->add_option("--picture", a->picture, "PNG of the explored nodes and the final path");
-  cmd->add_option("--truth-poses", a->truth,
-                  "Query poses CSV (frame,x,y...): prints the accuracy against the map's positions");
+  cmd->add_option(
+      "--truth-poses", a->truth,
+      "Query poses CSV (frame,x,y...): prints the accuracy against the map's positions");
   cmd->add_option("--truth-radius", a->truth_radius, "Metres for --truth-poses (default 10)");
   cmd->add_option("--every", a->every, "Keep every k-th frame of a video or camera")
       ->check(CLI::PositiveNumber);

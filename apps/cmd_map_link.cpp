@@ -22,15 +22,15 @@ void run_link(const LinkArgs& a) {
   const std::size_t before = map.correspondence_count();
   Progress progress("sequence pairs linked");
   LinkReport report;
-  const auto pairs = link_by_appearance(map, cfg, &report, [&](std::size_t d, std::size_t n) {
-    progress.update(d, n);
-  });
+  const auto pairs = link_by_appearance(
+      map, cfg, &report, [&](std::size_t d, std::size_t n) { progress.update(d, n); });
   progress.finish();
   map.add_correspondences(pairs);
-  std::printf("matched %zu of %zu frames over %zu pairs of sequences: %zu correspondences "
-              "(%zu new)\n",
-              report.matched, report.queries, report.pairs_of_sequences, pairs.size(),
-              map.correspondence_count() - before);
+  std::printf(
+      "matched %zu of %zu frames over %zu pairs of sequences: %zu correspondences "
+      "(%zu new)\n",
+      report.matched, report.queries, report.pairs_of_sequences, pairs.size(),
+      map.correspondence_count() - before);
   if (a.dry_run) {
     std::printf("dry run: %s not changed\n", a.map.c_str());
     return;

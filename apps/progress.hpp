@@ -25,8 +25,8 @@ class Progress {
     const double secs = std::chrono::duration<double>(now - start_).count();
     const double rate = secs > 0 ? static_cast<double>(done) / secs : 0.0;
     const double left = rate > 0 ? static_cast<double>(total - done) / rate : 0.0;
-    std::fprintf(stderr, "\r%s %zu/%zu (%.0f/s, %.1f s left)   ", what_.c_str(), done, total,
-                 rate, left);
+    std::fprintf(stderr, "\r%s %zu/%zu (%.0f/s, %.1f s left)   ", what_.c_str(), done, total, rate,
+                 left);
     std::fflush(stderr);
     shown_ = true;
   }

@@ -32,7 +32,8 @@ std::vector<Correspondence> link_by_appearance(
       // The final path, not the online answers: later frames revise earlier ones.
       for (const PathEntry& e : search.finish()) {
         if (!e.real) continue;
-        out.push_back({FrameRef{a, e.match.frame}, FrameRef{b, static_cast<std::uint32_t>(e.query)}});
+        out.push_back(
+            {FrameRef{a, e.match.frame}, FrameRef{b, static_cast<std::uint32_t>(e.query)}});
         ++rep.matched;
       }
       rep.queries += query.rows();

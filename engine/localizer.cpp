@@ -29,8 +29,7 @@ Localizer::Localizer(const Map& map, LocalizerConfig config) : config_(std::move
   // must then come as descriptors too, and only kind and size are checked.
   external_ = map.descriptor_spec().method == "external";
   if (!external_ && !why.empty())
-    throw Error("the config's descriptor does not match the map's: " + why +
-                " (config vs map)");
+    throw Error("the config's descriptor does not match the map's: " + why + " (config vs map)");
   std::vector<const DescriptorMatrix*> seqs;
   for (const auto& s : map.sequences()) seqs.push_back(&s.descriptors());
   descriptor_costs_ = std::make_unique<DescriptorCosts>(seqs, config_.float_metric);
@@ -50,7 +49,7 @@ Localizer::Localizer(MatrixCosts matrix, LocalizerConfig config) : config_(std::
 Localizer::~Localizer() = default;
 
 LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* query,
-                               std::size_t row) {
+                              std::size_t row) {
   std::vector<FrameRef> candidates;
   std::size_t candidate_costs = 0;
   if (search_->needs_candidates()) {
@@ -80,8 +79,9 @@ LocalizeResult Localizer::localize(const cv::Mat& image) {
   if (!describer_)
     throw Error("localizer: this localizer runs on a cost matrix; it takes no images");
   if (external_)
-    throw Error("localizer: the map holds descriptors computed elsewhere; give query "
-                "descriptors (.npy), not images");
+    throw Error(
+        "localizer: the map holds descriptors computed elsewhere; give query "
+        "descriptors (.npy), not images");
   if (scratch_.empty() || scratch_.rows() != 1)
     scratch_ = describer_->kind() == DescriptorKind::Binary
                    ? DescriptorMatrix::binary(1, describer_->dims())

@@ -38,9 +38,9 @@ class MapLayout : public ReferenceLayout {
 // What the Localizer says about one query frame.
 struct LocalizeResult {
   std::size_t query = 0;
-  bool matched = false;       // a real node: (sequence, frame) is the place
-  FrameRef match;             // head of the best path (also set when hidden)
-  float cost = 0;             // node cost of the head
+  bool matched = false;  // a real node: (sequence, frame) is the place
+  FrameRef match;        // head of the best path (also set when hidden)
+  float cost = 0;        // node cost of the head
   bool lost = false;
   bool relocalized = false;
   std::size_t evaluations = 0;

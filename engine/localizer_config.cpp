@@ -24,12 +24,26 @@ T get(const YAML::Node& node, const std::string& key, const std::string& where,
   }
 }
 
-const std::set<std::string> kLocalizerKeys = {
-    "non_match_cost", "step_min", "step_max", "transition_penalty", "sigma", "normalisation",
-    "normalisation_window", "decay", "expansion_rate", "max_nodes", "hypothesis_radius",
-    "switch_cost", "lost_window", "lost_fraction", "relocalization_candidates",
-    "relocalization_cost", "relocalization_interval", "max_lag", "float_metric",
-    "candidate_index"};
+const std::set<std::string> kLocalizerKeys = {"non_match_cost",
+                                              "step_min",
+                                              "step_max",
+                                              "transition_penalty",
+                                              "sigma",
+                                              "normalisation",
+                                              "normalisation_window",
+                                              "decay",
+                                              "expansion_rate",
+                                              "max_nodes",
+                                              "hypothesis_radius",
+                                              "switch_cost",
+                                              "lost_window",
+                                              "lost_fraction",
+                                              "relocalization_candidates",
+                                              "relocalization_cost",
+                                              "relocalization_interval",
+                                              "max_lag",
+                                              "float_metric",
+                                              "candidate_index"};
 
 }  // namespace
 
@@ -71,7 +85,8 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
       get<std::size_t>(node, "relocalization_interval", where, "a whole number");
   s.max_lag = get<std::size_t>(node, "max_lag", where, "a whole number");
   try {
-    config.float_metric = parse_float_metric(get<std::string>(node, "float_metric", where, "a name"));
+    config.float_metric =
+        parse_float_metric(get<std::string>(node, "float_metric", where, "a name"));
   } catch (const Error& e) {
     throw make_error(where + ".float_metric", e.what());
   }

@@ -91,7 +91,8 @@ class CaptureStream : public QueryStream {
 
 class DescriptorStream : public QueryStream {
  public:
-  DescriptorStream(DescriptorMatrix m, std::string path) : m_(std::move(m)), path_(std::move(path)) {}
+  DescriptorStream(DescriptorMatrix m, std::string path)
+      : m_(std::move(m)), path_(std::move(path)) {}
   bool next(QueryFrame& f) override {
     if (pos_ >= m_.rows()) return false;
     f = QueryFrame{};

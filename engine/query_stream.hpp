@@ -15,9 +15,9 @@
 namespace seqloc {
 
 struct QueryFrame {
-  std::size_t index = 0;       // 0-based position in the stream
-  std::string name;            // image path, "video:frame", "camera:N:frame" or "row N"
-  cv::Mat image;               // empty when the stream is of descriptors
+  std::size_t index = 0;  // 0-based position in the stream
+  std::string name;       // image path, "video:frame", "camera:N:frame" or "row N"
+  cv::Mat image;          // empty when the stream is of descriptors
   const DescriptorMatrix* descriptors = nullptr;  // descriptor streams: the matrix
   std::size_t row = 0;                            // ... and the row
 };

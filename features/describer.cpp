@@ -186,8 +186,7 @@ DescriptorMatrix Describer::group(const DescriptorMatrix& per_image) const {
                       config_.method != "thumbnail" || config_.thumbnail.unit_norm);
 }
 
-DescribedImages describe_images(const Describer& describer,
-                                const std::vector<std::string>& paths,
+DescribedImages describe_images(const Describer& describer, const std::vector<std::string>& paths,
                                 const DescribeOptions& options) {
   const std::size_t n = paths.size();
   if (n == 0) throw Error("no images to describe");
@@ -222,8 +221,8 @@ DescribedImages describe_images(const Describer& describer,
   for (std::size_t i = 0; i < n; ++i)
     if (!problems[i].empty()) bad.push_back({i, paths[i], problems[i]});
   if (!bad.empty() && !options.skip_unreadable) {
-    std::string msg = std::to_string(bad.size()) + " of " + std::to_string(n) +
-                      " images could not be described:";
+    std::string msg =
+        std::to_string(bad.size()) + " of " + std::to_string(n) + " images could not be described:";
     for (std::size_t k = 0; k < bad.size() && k < 20; ++k)
       msg += "\n  " + bad[k].path + ": " + bad[k].problem;
     if (bad.size() > 20) msg += "\n  ... and " + std::to_string(bad.size() - 20) + " more";

@@ -90,23 +90,21 @@ struct DescribeOptions {
 };
 
 struct DescribedImages {
-  DescriptorMatrix descriptors;      // one row per image kept, in input order
-  std::vector<std::size_t> kept;     // input index of each row
-  std::vector<BadImage> skipped;     // only with skip_unreadable
+  DescriptorMatrix descriptors;   // one row per image kept, in input order
+  std::vector<std::size_t> kept;  // input index of each row
+  std::vector<BadImage> skipped;  // only with skip_unreadable
 };
 
 // Reads and describes images on all cores (OpenCV's parallel_for_). Unless
 // skip_unreadable, throws seqloc::Error listing every unreadable or empty image.
-DescribedImages describe_images(const Describer& describer,
-                                const std::vector<std::string>& paths,
+DescribedImages describe_images(const Describer& describer, const std::vector<std::string>& paths,
                                 const DescribeOptions& options = {});
 
 // Groups n consecutive rows into one: rows [0, n), [n, 2n), ...; a shorter last group
 // is kept. Codes: per-bit majority, a tie (even group) decided by the group's first
 // frame. Floats: the mean, scaled to unit L2 norm when `renormalise` (a zero mean stays
 // zero).
-DescriptorMatrix group_frames(const DescriptorMatrix& rows, std::size_t n,
-                              bool renormalise = true);
+DescriptorMatrix group_frames(const DescriptorMatrix& rows, std::size_t n, bool renormalise = true);
 
 // Concatenates per-channel descriptors of one image: codes bit after bit, floats value
 // after value. All parts must be of one kind and have the same row count.

@@ -5,7 +5,6 @@
 #include <fstream>
 #include <set>
 
-
 #include "features/error.hpp"
 #include "features/npy.hpp"
 
@@ -71,8 +70,8 @@ DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::stri
   c.group = scalar<int>(node, "group", where, "a whole number >= 1");
   if (c.group < 1) throw make_error(where + ".group", "must be at least 1");
   if (c.method == "ldb") {
-    const std::string bits = scalar<std::string>(node, "ldb_bits", where,
-                                                 "even256, full, or a selection file");
+    const std::string bits =
+        scalar<std::string>(node, "ldb_bits", where, "even256, full, or a selection file");
     if (bits == "even256") {
       c.ldb_selection = default_ldb_selection();
     } else if (bits == "full") {

@@ -19,8 +19,8 @@ unsigned char* allocate_zeroed(std::size_t bytes) {
   std::size_t padded = (bytes + kAlignment - 1) / kAlignment * kAlignment;
   if (padded == 0) padded = kAlignment;
   void* p = std::aligned_alloc(kAlignment, padded);
-  if (p == nullptr) throw Error("descriptor matrix: out of memory allocating " +
-                                std::to_string(bytes) + " bytes");
+  if (p == nullptr)
+    throw Error("descriptor matrix: out of memory allocating " + std::to_string(bytes) + " bytes");
   std::memset(p, 0, padded);
   return static_cast<unsigned char*>(p);
 }

@@ -39,8 +39,8 @@ class DescriptorMatrix {
 
   // Non-owning views. `data` must stay valid while `owner` lives (owner may be null
   // when the caller guarantees the lifetime). Binary rows must follow the layout above.
-  static DescriptorMatrix wrap_binary(const std::uint64_t* data, std::size_t rows,
-                                      std::size_t bits, std::shared_ptr<const void> owner);
+  static DescriptorMatrix wrap_binary(const std::uint64_t* data, std::size_t rows, std::size_t bits,
+                                      std::shared_ptr<const void> owner);
   static DescriptorMatrix wrap_floats(const float* data, std::size_t rows, std::size_t dims,
                                       std::shared_ptr<const void> owner);
 

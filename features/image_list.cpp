@@ -44,8 +44,8 @@ bool is_image_name(const fs::path& p) {
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  static const char* kExt[] = {".png", ".jpg", ".jpeg", ".bmp", ".tif",
-                               ".tiff", ".ppm", ".pgm", ".webp"};
+  static const char* kExt[] = {".png",  ".jpg", ".jpeg", ".bmp", ".tif",
+                               ".tiff", ".ppm", ".pgm",  ".webp"};
   return std::any_of(std::begin(kExt), std::end(kExt), [&](const char* e) { return ext == e; });
 }
 }  // namespace

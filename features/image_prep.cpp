@@ -163,14 +163,12 @@ ChannelSpec parse_channel(const std::string& text) {
   }
   if (body.rfind("ii:wl=", 0) == 0) {
     auto wl = parse_numbers(body.substr(6), text);
-    if (wl.size() != 3)
-      throw Error("channel '" + text + "': need three peak wavelengths R,G,B");
+    if (wl.size() != 3) throw Error("channel '" + text + "': need three peak wavelengths R,G,B");
     return ChannelSpec::invariant(invariant_alpha_from_wavelengths(wl[0], wl[1], wl[2]), gain);
   }
   if (body.rfind("ii:", 0) == 0) {
     const double alpha = parse_number(body.substr(3), text);
-    if (!(alpha >= 0 && alpha <= 1))
-      throw Error("channel '" + text + "': alpha must be in [0, 1]");
+    if (!(alpha >= 0 && alpha <= 1)) throw Error("channel '" + text + "': alpha must be in [0, 1]");
     return ChannelSpec::invariant(alpha, gain);
   }
   if (body.rfind("log:", 0) == 0) {
@@ -234,7 +232,8 @@ cv::Mat patch_normalise(const cv::Mat& grey, int patch) {
   grey.convertTo(f, CV_32F);
   for (int y0 = 0; y0 < f.rows; y0 += patch) {
     for (int x0 = 0; x0 < f.cols; x0 += patch) {
-      cv::Mat block = f(cv::Rect(x0, y0, std::min(patch, f.cols - x0), std::min(patch, f.rows - y0)));
+      cv::Mat block =
+          f(cv::Rect(x0, y0, std::min(patch, f.cols - x0), std::min(patch, f.rows - y0)));
       cv::Scalar mean, stddev;
       cv::meanStdDev(block, mean, stddev);
       if (stddev[0] < 1e-6) {

@@ -57,8 +57,7 @@ void cell_features(const cv::Mat& grey8, std::array<int, kCells * 3>& feat) {
     src = &resized;
   }
   cv::GaussianBlur(*src, blurred, cv::Size(7, 7), 2.0, 2.0, cv::BORDER_REFLECT_101);
-  cv::integral(blurred(cv::Rect(kWindowOrigin, kWindowOrigin, kWindow, kWindow)), integral,
-               CV_32S);
+  cv::integral(blurred(cv::Rect(kWindowOrigin, kWindowOrigin, kWindow, kWindow)), integral, CV_32S);
   // integral is (kWindow+1)^2; sum over window pixels [x0, x1) x [y0, y1).
   auto box = [&](int x0, int y0, int x1, int y1) {
     const int* top = integral.ptr<int>(y0);
@@ -131,8 +130,8 @@ LdbSelection learn_ldb_selection(const DescriptorMatrix& full_codes, std::size_t
   if (!full_codes.is_binary() || full_codes.dims() != kLdbFullBits)
     throw Error("learning an LDB selection needs full 1386-bit codes");
   const std::size_t n = full_codes.rows();
-  if (n < 2) throw Error("learning an LDB selection needs at least 2 images, got " +
-                         std::to_string(n));
+  if (n < 2)
+    throw Error("learning an LDB selection needs at least 2 images, got " + std::to_string(n));
   if (count == 0 || count > kLdbFullBits)
     throw Error("selection size must be in 1.." + std::to_string(kLdbFullBits));
   // Columns as bitsets over images, so a pair's co-occurrence is one popcount pass.

@@ -10,8 +10,7 @@
 
 namespace seqloc {
 
-DescriptorCosts::DescriptorCosts(std::vector<const DescriptorMatrix*> sequences,
-                                 FloatMetric metric)
+DescriptorCosts::DescriptorCosts(std::vector<const DescriptorMatrix*> sequences, FloatMetric metric)
     : sequences_(std::move(sequences)), metric_(metric) {
   if (sequences_.empty()) throw Error("descriptor costs: the map has no sequences");
   kind_ = sequences_[0]->kind();
@@ -65,8 +64,7 @@ std::vector<std::uint32_t> DescriptorCosts::lengths() const {
   return l;
 }
 
-MatrixCosts::MatrixCosts(std::size_t rows, std::size_t cols, std::vector<float> values,
-                         Values kind)
+MatrixCosts::MatrixCosts(std::size_t rows, std::size_t cols, std::vector<float> values, Values kind)
     : rows_(rows), cols_(cols), values_(std::move(values)) {
   if (rows == 0 || cols == 0) throw Error("cost matrix is empty");
   if (values_.size() != rows * cols)
@@ -101,13 +99,12 @@ float MatrixCosts::cost(std::uint32_t, std::uint32_t frame) const {
   return values_[row_ * cols_ + frame];
 }
 
-void MatrixCosts::costs(std::uint32_t, std::uint32_t first, std::uint32_t count,
-                        float* out) const {
+void MatrixCosts::costs(std::uint32_t, std::uint32_t first, std::uint32_t count, float* out) const {
   std::copy_n(values_.data() + row_ * cols_ + first, count, out);
 }
 
-std::vector<FrameRef> exhaustive_candidates(const QueryCosts& costs,
-                                            const ReferenceLayout& layout, std::size_t k) {
+std::vector<FrameRef> exhaustive_candidates(const QueryCosts& costs, const ReferenceLayout& layout,
+                                            std::size_t k) {
   std::vector<std::pair<float, FrameRef>> all;
   std::vector<float> row;
   for (std::uint32_t t = 0; t < layout.sequence_count(); ++t) {

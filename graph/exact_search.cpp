@@ -115,7 +115,8 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
     next_acc_[g] = incoming_[g] + (hidden ? m : cost_[g]);
     if (parent_[g] != kNone) {
       next_hist_[g] = ((hist_[parent_[g]] << 1) | (hidden ? 1u : 0u)) & wmask;
-      next_len_[g] = static_cast<std::uint8_t>(std::min<std::uint32_t>(len_[parent_[g]] + 1u, window));
+      next_len_[g] =
+          static_cast<std::uint8_t>(std::min<std::uint32_t>(len_[parent_[g]] + 1u, window));
     } else {
       next_hist_[g] = hidden ? 1u : 0u;
       next_len_[g] = 1;
@@ -128,7 +129,8 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
     const double mean = sum / static_cast<double>(total_);
     for (float v : raw_) ss += (v - mean) * (v - mean);
     const double sd = std::sqrt(ss / static_cast<double>(total_));
-    if (sd > 0) sigma_ = first ? static_cast<float>(sd) : 0.95f * sigma_ + 0.05f * static_cast<float>(sd);
+    if (sd > 0)
+      sigma_ = first ? static_cast<float>(sd) : 0.95f * sigma_ + 0.05f * static_cast<float>(sd);
   }
   acc_.swap(next_acc_);
   hist_.swap(next_hist_);

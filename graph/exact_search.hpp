@@ -40,7 +40,7 @@ class ExactSearch {
   std::vector<float> acc_, next_acc_, raw_, cost_, incoming_;
   std::vector<std::uint32_t> hist_, next_hist_, parent_;
   std::vector<std::uint8_t> len_, next_len_;
-  std::vector<std::vector<std::uint32_t>> back_;  // per query: parent of each frame
+  std::vector<std::vector<std::uint32_t>> back_;          // per query: parent of each frame
   std::vector<std::vector<float>> path_cost_, path_raw_;  // per query, when keep_path
   std::vector<float> window_;
 };

@@ -157,16 +157,15 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
           const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + d;
           if (k < 0 || k >= clen) continue;
           relax(FrameRef{corr[c].sequence, static_cast<std::uint32_t>(k)},
-                base + pen * static_cast<float>(std::abs(d - 1)) + config_.switch_cost * sigma,
-                pi, false);
+                base + pen * static_cast<float>(std::abs(d - 1)) + config_.switch_cost * sigma, pi,
+                false);
         }
       }
     }
   }
   if (use_candidates) {
     for (const FrameRef& c : candidates) {
-      if (c.sequence >= layout_.sequence_count() ||
-          c.frame >= layout_.sequence_length(c.sequence))
+      if (c.sequence >= layout_.sequence_count() || c.frame >= layout_.sequence_length(c.sequence))
         throw Error("search: relocalization candidate (sequence " + std::to_string(c.sequence) +
                     ", frame " + std::to_string(c.frame) + ") is not in the map");
       if (prev != nullptr)

@@ -67,9 +67,9 @@ class LazySearch {
   struct Node {
     FrameRef ref;
     float acc = 0;
-    float cost = 0;      // e: node cost after normalisation, before the hidden clamp
-    float raw = 0;       // cost source's value
-    float incoming = 0;  // best incoming edge value (decay * acc(parent) + transition)
+    float cost = 0;                // e: node cost after normalisation, before the hidden clamp
+    float raw = 0;                 // cost source's value
+    float incoming = 0;            // best incoming edge value (decay * acc(parent) + transition)
     std::uint32_t parent = kNone;  // index in the previous row
     std::uint32_t refs = 0;        // live children + 1 while in the newest row
     std::uint32_t hist = 0;        // hidden flags of the last path nodes, bit 0 = this

@@ -28,8 +28,8 @@ LinkedLayout::LinkedLayout(std::vector<std::uint32_t> lengths,
   }
   auto global = [&](FrameRef r) {
     if (r.sequence >= lengths_.size() || r.frame >= lengths_[r.sequence])
-      throw Error("layout: correspondence to (sequence " + std::to_string(r.sequence) +
-                  ", frame " + std::to_string(r.frame) + ") outside the map");
+      throw Error("layout: correspondence to (sequence " + std::to_string(r.sequence) + ", frame " +
+                  std::to_string(r.frame) + ") outside the map");
     return first_frame_[r.sequence] + r.frame;
   };
   offsets_.assign(total + 1, 0);
@@ -95,7 +95,8 @@ void SearchConfig::validate() const {
   if (!(decay > 0 && decay <= 1)) bad("decay", "must be in (0, 1]");
   if (!(expansion_rate > 0 && expansion_rate <= 1)) bad("expansion_rate", "must be in (0, 1]");
   if (max_nodes < 1) bad("max_nodes", "must be at least 1");
-  if (hypothesis_radius < 0 || hypothesis_radius > 1000) bad("hypothesis_radius", "must be in 0..1000");
+  if (hypothesis_radius < 0 || hypothesis_radius > 1000)
+    bad("hypothesis_radius", "must be in 0..1000");
   if (!std::isfinite(switch_cost) || switch_cost < 0) bad("switch_cost", "must be >= 0");
   if (lost_window < 1 || lost_window > 32) bad("lost_window", "must be in 1..32");
   if (!(lost_fraction >= 0 && lost_fraction <= 1)) bad("lost_fraction", "must be in [0, 1]");

@@ -139,14 +139,14 @@ struct SearchConfig {
 // The answer for one query, as soon as it arrives.
 struct QueryAnswer {
   std::size_t query = 0;
-  bool has_node = false;   // false only before any candidate was given
-  FrameRef match;          // head of the best path
-  bool real = false;       // real node (a match); false = hidden ("no match")
-  float cost = 0;          // node cost of the head (after normalisation)
-  float raw_cost = 0;      // the cost source's cost of the head
-  float accumulated = 0;   // accumulated path cost of the head
-  bool lost = false;       // the best path is lost after this query
-  bool relocalized = false;  // was lost before this query, is not now
+  bool has_node = false;         // false only before any candidate was given
+  FrameRef match;                // head of the best path
+  bool real = false;             // real node (a match); false = hidden ("no match")
+  float cost = 0;                // node cost of the head (after normalisation)
+  float raw_cost = 0;            // the cost source's cost of the head
+  float accumulated = 0;         // accumulated path cost of the head
+  bool lost = false;             // the best path is lost after this query
+  bool relocalized = false;      // was lost before this query, is not now
   bool used_candidates = false;  // relocalization candidates were added for this query
   std::size_t evaluations = 0;   // cost evaluations for this query
   std::size_t nodes = 0;         // nodes kept in this query's row

@@ -29,8 +29,8 @@ struct CommandRun {
 
 CommandRun run(const std::string& args, const test::TempDir& dir) {
   const std::string log = dir.file("log.txt");
-  const std::string cmd = "cd '" + dir.path().string() + "' && '" + kSeqloc + "' " + args +
-                          " > '" + log + "' 2>&1 < /dev/null";
+  const std::string cmd = "cd '" + dir.path().string() + "' && '" + kSeqloc + "' " + args + " > '" +
+                          log + "' 2>&1 < /dev/null";
   const int status = std::system(cmd.c_str());
   std::ifstream in(log);
   std::stringstream ss;
@@ -42,12 +42,14 @@ class Cli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new test::TempDir();
-    const CommandRun s = run("synth --out drives --seed 3 --traversals day,dusk,rain --frames 200", *dir_);
+    const CommandRun s =
+        run("synth --out drives --seed 3 --traversals day,dusk,rain --frames 200", *dir_);
     ASSERT_EQ(s.code, 0) << s.out;
-    const CommandRun b = run("build-map --config '" + kConfig +
-                          "' --drive day=drives/day --poses drives/day/poses.csv"
-                          " --drive dusk=drives/dusk --poses drives/dusk/poses.csv --out map",
-                      *dir_);
+    const CommandRun b =
+        run("build-map --config '" + kConfig +
+                "' --drive day=drives/day --poses drives/day/poses.csv"
+                " --drive dusk=drives/dusk --poses drives/dusk/poses.csv --out map",
+            *dir_);
     ASSERT_EQ(b.code, 0) << b.out;
   }
   static void TearDownTestSuite() { delete dir_; }
@@ -56,9 +58,10 @@ class Cli : public ::testing::Test {
 test::TempDir* Cli::dir_ = nullptr;
 
 TEST_F(Cli, LocalizesAnImageFolderAndWritesTheResultsContract) {
-  const CommandRun r = run("localize --map map --query drives/rain --config '" + kConfig +
-                        "' --out res.csv --truth-poses drives/rain/poses.csv --picture pic.png",
-                    *dir_);
+  const CommandRun r =
+      run("localize --map map --query drives/rain --config '" + kConfig +
+              "' --out res.csv --truth-poses drives/rain/poses.csv --picture pic.png",
+          *dir_);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("accuracy online"), std::string::npos) << r.out;
   const auto rows = read_results(dir_->file("res.csv"));
@@ -83,9 +86,8 @@ TEST_F(Cli, LocalizesAnImageFolderAndWritesTheResultsContract) {
 
 TEST_F(Cli, SameInputsGiveTheSameOutputs) {
   for (const char* out : {"a.csv", "b.csv"}) {
-    const CommandRun r = run("localize --map map --query drives/rain --config '" + kConfig +
-                          "' --out " + out,
-                      *dir_);
+    const CommandRun r = run(
+        "localize --map map --query drives/rain --config '" + kConfig + "' --out " + out, *dir_);
     ASSERT_EQ(r.code, 0) << r.out;
   }
   auto slurp = [&](const char* f) {
@@ -101,15 +103,19 @@ TEST_F(Cli, SameInputsGiveTheSameOutputs) {
 
 TEST_F(Cli, LocalizesPathsFromStandardInputAndDescriptorFiles) {
   // "-": image paths on standard input, as a camera process would feed them.
-  std::ofstream(dir_->file("list.txt")) << "drives/rain/frame_000010.png\ndrives/rain/frame_000011.png\n";
+  std::ofstream(dir_->file("list.txt"))
+      << "drives/rain/frame_000010.png\ndrives/rain/frame_000011.png\n";
   const std::string cmd = "cd '" + dir_->path().string() + "' && '" + kSeqloc +
                           "' localize --map map --query - --config '" + kConfig +
                           "' --out stdin.csv < list.txt > /dev/null 2>&1";
   ASSERT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 0);
   EXPECT_EQ(read_results(dir_->file("stdin.csv")).size(), 2u);
   // .npy descriptors computed elsewhere (here by seqloc describe).
-  ASSERT_EQ(run("describe --config '" + kConfig + "' --images drives/rain --out rain.npy", *dir_).code, 0);
-  const CommandRun r = run("localize --map map --query rain.npy --config '" + kConfig + "' --out npy.csv", *dir_);
+  ASSERT_EQ(
+      run("describe --config '" + kConfig + "' --images drives/rain --out rain.npy", *dir_).code,
+      0);
+  const CommandRun r =
+      run("localize --map map --query rain.npy --config '" + kConfig + "' --out npy.csv", *dir_);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(read_results(dir_->file("npy.csv")).size(), 200u);
 }
@@ -126,15 +132,14 @@ TEST_F(Cli, LocalizesAVideoFile) {
       w.write(cv::imread(dir_->file(name)));
     }
   }
-  const CommandRun r = run("localize --map map --query rain.avi --every 2 --config '" + kConfig +
-                               "' --out video.csv",
-                           *dir_);
+  const CommandRun r = run(
+      "localize --map map --query rain.avi --every 2 --config '" + kConfig + "' --out video.csv",
+      *dir_);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(read_results(dir_->file("video.csv")).size(), 30u);
   std::ofstream(dir_->file("broken.avi")) << "not a video";
-  const CommandRun bad = run("localize --map map --query broken.avi --config '" + kConfig +
-                                 "' --out b.csv",
-                             *dir_);
+  const CommandRun bad =
+      run("localize --map map --query broken.avi --config '" + kConfig + "' --out b.csv", *dir_);
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.out.find("broken.avi"), std::string::npos) << bad.out;
 }
@@ -147,9 +152,9 @@ TEST_F(Cli, RunsOnAPrecomputedMatrix) {
       sim[q * 120 + j] = 0.2f + 0.2f * static_cast<float>((q * 31 + j * 17) % 7) / 7.f +
                          (j == 30 + q ? 0.6f : 0.f);
   write_npy_matrix(dir_->file("sim.npy"), sim.data(), 50, 120);
-  const CommandRun r = run("localize --matrix sim.npy --matrix-values similarity --config '" + kConfig +
-                        "' --out m.csv",
-                    *dir_);
+  const CommandRun r = run(
+      "localize --matrix sim.npy --matrix-values similarity --config '" + kConfig + "' --out m.csv",
+      *dir_);
   ASSERT_EQ(r.code, 0) << r.out;
   const auto rows = read_results(dir_->file("m.csv"));
   ASSERT_EQ(rows.size(), 50u);
@@ -184,10 +189,12 @@ TEST_F(Cli, LinksSequencesByAppearance) {
 }
 
 TEST_F(Cli, BadInputGivesAClearMessageAndExitCode) {
-  CommandRun r = run("localize --map nowhere --query drives/rain --config '" + kConfig + "' --out x.csv", *dir_);
+  CommandRun r = run(
+      "localize --map nowhere --query drives/rain --config '" + kConfig + "' --out x.csv", *dir_);
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("nowhere"), std::string::npos) << r.out;
-  r = run("localize --map map --query drives/missing --config '" + kConfig + "' --out x.csv", *dir_);
+  r = run("localize --map map --query drives/missing --config '" + kConfig + "' --out x.csv",
+          *dir_);
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("drives/missing"), std::string::npos) << r.out;
   std::ofstream(dir_->file("bad.yaml")) << "descriptor: {method: ldb}\n";

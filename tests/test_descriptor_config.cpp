@@ -38,9 +38,10 @@ TEST(DescriptorConfig, ShippedDefaultConfigLoads) {
 
 TEST(DescriptorConfig, ReadsEveryKey) {
   test::TempDir dir;
-  const auto p = write(dir, "t.yaml",
-                       "descriptor:\n  method: thumbnail\n  channels: [grey, ii:0.48]\n"
-                       "  group: 3\n  thumbnail: {width: 32, height: 16, patch: 4, unit_norm: false}\n");
+  const auto p =
+      write(dir, "t.yaml",
+            "descriptor:\n  method: thumbnail\n  channels: [grey, ii:0.48]\n"
+            "  group: 3\n  thumbnail: {width: 32, height: 16, patch: 4, unit_norm: false}\n");
   const DescriptorConfig c = load_descriptor_config(p);
   EXPECT_EQ(c.method, "thumbnail");
   ASSERT_EQ(c.channels.size(), 2u);
@@ -53,24 +54,29 @@ TEST(DescriptorConfig, ReadsEveryKey) {
 
 TEST(DescriptorConfig, BadConfigsNameTheFileAndTheKey) {
   test::TempDir dir;
-  expect_error(write(dir, "a.yaml", "descriptor:\n  method: ldb\n  channels: [grey]\n  group: 1\n"
-                                    "  ldb_bits: even256\n  colour: yes\n"),
+  expect_error(write(dir, "a.yaml",
+                     "descriptor:\n  method: ldb\n  channels: [grey]\n  group: 1\n"
+                     "  ldb_bits: even256\n  colour: yes\n"),
                "unknown key 'colour'");
   expect_error(write(dir, "b.yaml", "descriptor:\n  method: ldb\n  channels: [grey]\n  group: 1\n"),
                "missing key 'ldb_bits'");
-  expect_error(write(dir, "c.yaml", "descriptor:\n  method: surf\n  channels: [grey]\n  group: 1\n"),
-               "unknown method 'surf'");
-  expect_error(write(dir, "d.yaml", "descriptor:\n  method: ldb\n  channels: [uv]\n  group: 1\n"
-                                    "  ldb_bits: even256\n"),
+  expect_error(
+      write(dir, "c.yaml", "descriptor:\n  method: surf\n  channels: [grey]\n  group: 1\n"),
+      "unknown method 'surf'");
+  expect_error(write(dir, "d.yaml",
+                     "descriptor:\n  method: ldb\n  channels: [uv]\n  group: 1\n"
+                     "  ldb_bits: even256\n"),
                "unknown channel 'uv'");
-  expect_error(write(dir, "e.yaml", "descriptor:\n  method: ldb\n  channels: [grey]\n  group: two\n"
-                                    "  ldb_bits: even256\n"),
+  expect_error(write(dir, "e.yaml",
+                     "descriptor:\n  method: ldb\n  channels: [grey]\n  group: two\n"
+                     "  ldb_bits: even256\n"),
                "group");
   expect_error(write(dir, "f.yaml", "descriptor: [\n"), "not valid YAML");
   expect_error(write(dir, "g.yaml", "localizer: {}\n"), "missing section 'descriptor'");
   expect_error(dir.file("nope.yaml"), "cannot open");
-  expect_error(write(dir, "h.yaml", "descriptor:\n  method: ldb\n  channels: [grey]\n  group: 1\n"
-                                    "  ldb_bits: missing_selection.yaml\n"),
+  expect_error(write(dir, "h.yaml",
+                     "descriptor:\n  method: ldb\n  channels: [grey]\n  group: 1\n"
+                     "  ldb_bits: missing_selection.yaml\n"),
                "missing_selection.yaml");
 }
 
@@ -82,11 +88,13 @@ TEST(DescriptorConfig, SelectionFilesRoundTripAndAreChecked) {
   EXPECT_EQ(read_ldb_selection(p), sel);
   // No temporary file is left beside it.
   std::size_t files = 0;
-  for (const auto& e : std::filesystem::directory_iterator(dir.path())) files += e.is_regular_file();
+  for (const auto& e : std::filesystem::directory_iterator(dir.path()))
+    files += e.is_regular_file();
   EXPECT_EQ(files, 1u);
   // A config can point at it, relative to the config's own folder.
-  const auto cfg = write(dir, "cfg.yaml", "descriptor:\n  method: ldb\n  channels: [grey]\n"
-                                          "  group: 1\n  ldb_bits: sel.yaml\n");
+  const auto cfg = write(dir, "cfg.yaml",
+                         "descriptor:\n  method: ldb\n  channels: [grey]\n"
+                         "  group: 1\n  ldb_bits: sel.yaml\n");
   EXPECT_EQ(load_descriptor_config(cfg).ldb_selection, sel);
   auto bad = [&](const std::string& text, const std::string& needle) {
     const auto f = write(dir, "bad.yaml", text);

@@ -45,10 +45,14 @@ TEST(GraphSearch, FollowsSpeedChangesAndStops) {
   std::uint32_t j = 10;
   for (int q = 0; q < 120; ++q) {
     truth.push_back(j);
-    if (q < 30) j += 1;
-    else if (q < 36) j += 0;
-    else if (q < 70) j += 2;
-    else j += 1;
+    if (q < 30)
+      j += 1;
+    else if (q < 36)
+      j += 0;
+    else if (q < 70)
+      j += 2;
+    else
+      j += 1;
   }
   TableCosts costs(truth.size(), {300}, 2);
   for (std::size_t q = 0; q < truth.size(); ++q) costs.plant(q, 0, truth[q]);

@@ -15,10 +15,13 @@ namespace {
 // Plain reference of descriptors.md steps 1-6: sums by looping over pixels.
 std::vector<bool> reference_ldb(const cv::Mat& grey8) {
   cv::Mat img = grey8;
-  if (img.size() != cv::Size(64, 64)) cv::resize(grey8, img, cv::Size(64, 64), 0, 0, cv::INTER_LINEAR);
+  if (img.size() != cv::Size(64, 64))
+    cv::resize(grey8, img, cv::Size(64, 64), 0, 0, cv::INTER_LINEAR);
   cv::Mat blurred;
   cv::GaussianBlur(img, blurred, cv::Size(7, 7), 2.0, 2.0, cv::BORDER_REFLECT_101);
-  auto px = [&](int wx, int wy) { return static_cast<long>(blurred.at<unsigned char>(3 + wy, 3 + wx)); };
+  auto px = [&](int wx, int wy) {
+    return static_cast<long>(blurred.at<unsigned char>(3 + wy, 3 + wx));
+  };
   std::vector<bool> bits;
   for (int n = 2; n <= 5; ++n) {
     const int s = 60 / n, w = s - 1, h = w / 2;

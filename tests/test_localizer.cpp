@@ -26,8 +26,8 @@ Drive render_drive(const SynthOptions& opt, std::size_t traversal, const Describ
   drive.frames = plan_synth_traversal(opt, traversal);
   drive.codes = DescriptorMatrix::binary(drive.frames.size(), d.dims());
   for (std::size_t i = 0; i < drive.frames.size(); ++i)
-    d.describe(render_synth_frame(opt.seed, drive.frames[i].shot, opt.traversals[traversal].condition,
-                                  opt.image_size),
+    d.describe(render_synth_frame(opt.seed, drive.frames[i].shot,
+                                  opt.traversals[traversal].condition, opt.image_size),
                drive.codes, i);
   return drive;
 }
@@ -87,10 +87,12 @@ TEST(Localizer, RainQueryOnADayAndDuskMapEndToEnd) {
   SynthOptions opt;
   opt.seed = 5;
   opt.route_length_m = 600;
-  for (const char* name : {"day", "dusk", "rain"}) opt.traversals.push_back(synth_traversal(name, name));
+  for (const char* name : {"day", "dusk", "rain"})
+    opt.traversals.push_back(synth_traversal(name, name));
   const LocalizerConfig cfg = load_localizer_config(kDefaultConfig);
   const Describer d(cfg.descriptor);
-  Drive day = render_drive(opt, 0, d), dusk = render_drive(opt, 1, d), night = render_drive(opt, 2, d);  // "night" = the rain query
+  Drive day = render_drive(opt, 0, d), dusk = render_drive(opt, 1, d),
+        night = render_drive(opt, 2, d);  // "night" = the rain query
   // Ground truth: the map frame nearest to each night frame (positions), within 10 m.
   std::vector<Position> day_pos, dusk_pos;
   for (const auto& f : day.frames) day_pos.push_back({f.x, f.y});

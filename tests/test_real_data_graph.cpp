@@ -36,7 +36,8 @@ TEST(RealData, NordlandWinterOnSummerMapOnline) {
     if (search.needs_candidates())
       cands = exhaustive_candidates(costs, layout, cfg.relocalization_candidates);
     const QueryAnswer a = search.step(costs, cands);
-    correct += a.real && std::llabs(static_cast<long long>(a.match.frame) - static_cast<long long>(q)) <= 1;
+    correct += a.real &&
+               std::llabs(static_cast<long long>(a.match.frame) - static_cast<long long>(q)) <= 1;
     evaluations += a.evaluations;
     const FrameRef best = exhaustive_candidates(costs, layout, 1)[0];
     single += std::llabs(static_cast<long long>(best.frame) - static_cast<long long>(q)) <= 1;
@@ -55,8 +56,9 @@ TEST(RealData, NordlandWinterOnSummerMapOnline) {
   const double acc_ablem = static_cast<double>(ablem) / static_cast<double>(winter.rows());
   std::printf("ABLE-M, 80-frame sequences: %.4f\n", acc_ablem);
   EXPECT_GT(acc, acc_ablem);
-  std::printf("Nordland online accuracy %.4f (single best image %.4f), %.1f cost evaluations a query\n",
-              acc, acc_single, static_cast<double>(evaluations) / static_cast<double>(winter.rows()));
+  std::printf(
+      "Nordland online accuracy %.4f (single best image %.4f), %.1f cost evaluations a query\n",
+      acc, acc_single, static_cast<double>(evaluations) / static_cast<double>(winter.rows()));
   EXPECT_GE(acc, 0.95);
   EXPECT_GT(acc, acc_single);
   // Lazy: a small share of the exhaustive search's 1788 costs a query.
