@@ -1,0 +1,174 @@
+#include "engine/eval_truth.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "features/error.hpp"
+#include "maps/positions.hpp"
+#include "maps/topology.hpp"
+
+namespace seqloc {
+
+bool GroundTruth::correct(std::size_t q, FrameRef r) const {
+  if (q >= matches.size()) return false;
+  return std::binary_search(matches[q].begin(), matches[q].end(), r);
+}
+
+std::size_t GroundTruth::queries_with_match() const {
+  std::size_t n = 0;
+  for (const auto& m : matches) n += !m.empty();
+  return n;
+}
+
+GroundTruth truth_by_alignment(std::size_t queries, std::uint32_t sequence,
+                               std::uint32_t sequence_length, std::uint32_t tolerance) {
+  GroundTruth gt;
+  gt.rule = "frame alignment: query k matches frames k-" + std::to_string(tolerance) + " .. k+" +
+            std::to_string(tolerance) + " of sequence " + std::to_string(sequence);
+  gt.matches.resize(queries);
+  for (std::size_t k = 0; k < queries; ++k) {
+    const std::size_t lo = k >= tolerance ? k - tolerance : 0;
+    const std::size_t hi = std::min<std::size_t>(k + tolerance, std::size_t{sequence_length} - 1);
+    if (sequence_length == 0) continue;
+    for (std::size_t j = lo; j <= hi; ++j)
+      gt.matches[k].push_back({sequence, static_cast<std::uint32_t>(j)});
+  }
+  return gt;
+}
+
+namespace {
+std::string trim(const std::string& s) {
+  const auto a = s.find_first_not_of(" \t\r");
+  if (a == std::string::npos) return "";
+  return s.substr(a, s.find_last_not_of(" \t\r") - a + 1);
+}
+
+std::size_t parse_index(const std::string& text, const std::string& where) {
+  std::size_t pos = 0;
+  unsigned long long v = 0;
+  try {
+    v = std::stoull(text, &pos);
+  } catch (const std::exception&) {
+    pos = 0;
+  }
+  if (pos != text.size() || text.empty() || text[0] == '-')
+    throw make_error(where, "'" + text + "' is not a frame index (a non-negative integer)");
+  return static_cast<std::size_t>(v);
+}
+
+void sort_unique(std::vector<FrameRef>& v) {
+  std::sort(v.begin(), v.end());
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+}
+}  // namespace
+
+GroundTruth truth_from_csv(const std::string& path, std::uint32_t sequence,
+                           std::uint32_t sequence_length, std::size_t queries) {
+  std::ifstream in(path);
+  if (!in) throw make_error(path, "cannot open ground-truth file");
+  std::string line;
+  if (!std::getline(in, line)) throw make_error(path, "empty file (expected a header)");
+  if (trim(line) != "query_index,matching_ref_indices")
+    throw make_error(path + ":1", "header must be 'query_index,matching_ref_indices', got '" +
+                                      trim(line) + "'");
+  GroundTruth gt;
+  gt.rule = "matching sets from " + path;
+  std::vector<bool> seen;
+  for (std::size_t n = 2; std::getline(in, line); ++n) {
+    const std::string where = path + ":" + std::to_string(n);
+    if (trim(line).empty()) continue;
+    const auto comma = line.find(',');
+    if (comma == std::string::npos)
+      throw make_error(where, "expected 'query_index,matching_ref_indices'");
+    const std::size_t q = parse_index(trim(line.substr(0, comma)), where + ": query_index");
+    if (queries != 0 && q >= queries)
+      throw make_error(where, "query_index " + std::to_string(q) + " beyond the " +
+                                  std::to_string(queries) + " queries");
+    if (gt.matches.size() <= q) {
+      gt.matches.resize(q + 1);
+      seen.resize(q + 1, false);
+    }
+    if (seen[q]) throw make_error(where, "query_index " + std::to_string(q) + " listed twice");
+    seen[q] = true;
+    std::istringstream refs(line.substr(comma + 1));
+    std::string tok;
+    while (refs >> tok) {
+      const std::size_t r = parse_index(tok, where + ": matching_ref_indices");
+      if (r >= sequence_length)
+        throw make_error(where, "reference index " + std::to_string(r) + " beyond the " +
+                                    std::to_string(sequence_length) + " reference frames");
+      gt.matches[q].push_back({sequence, static_cast<std::uint32_t>(r)});
+    }
+    sort_unique(gt.matches[q]);
+  }
+  if (queries != 0) gt.matches.resize(queries);
+  return gt;
+}
+
+std::vector<Position> read_query_positions(const std::string& path, const Map& map,
+                                           std::size_t queries) {
+  const PoseTable table = read_pose_table(path);
+  const PositionFrame& frame = map.position_frame();
+  if (frame.kind == PositionKind::None) throw make_error(path, "the map has no positions");
+  if (table.kind != frame.kind)
+    throw make_error(path, "poses are " + to_string(table.kind) + " but the map's positions are " +
+                               to_string(frame.kind));
+  std::vector<Position> out(queries);
+  std::optional<LocalProjection> proj;
+  if (frame.kind == PositionKind::LatLon) proj.emplace(frame.origin_lat, frame.origin_lon);
+  for (std::size_t i = 0; i < table.rows.size(); ++i) {
+    const PoseRow& r = table.rows[i];
+    const std::size_t q = table.has_frame ? r.frame : i;
+    if (q >= queries) continue;
+    out[q] = proj && r.value.known() ? proj->to_local(r.value.x, r.value.y) : r.value;
+  }
+  return out;
+}
+
+GroundTruth truth_by_positions(const std::vector<Position>& query_positions, const Map& map,
+                               double radius) {
+  if (!(radius > 0)) throw Error("ground truth: radius must be > 0 metres");
+  bool any = false;
+  for (const auto& s : map.sequences()) any = any || s.known_positions() > 0;
+  if (!any) throw Error("ground truth by positions: the map's sequences have no positions");
+  GroundTruth gt;
+  std::ostringstream rule;
+  rule << "positions: map frames within " << radius << " m of the query";
+  gt.rule = rule.str();
+  gt.matches.resize(query_positions.size());
+  for (std::size_t q = 0; q < query_positions.size(); ++q) {
+    const Position& p = query_positions[q];
+    if (!p.known()) continue;
+    for (std::size_t t = 0; t < map.sequence_count(); ++t) {
+      const Sequence& s = map.sequence(t);
+      for (std::size_t j = 0; j < s.size(); ++j) {
+        const Position r = s.position(j);
+        if (r.known() && std::hypot(r.x - p.x, r.y - p.y) <= radius)
+          gt.matches[q].push_back({static_cast<std::uint32_t>(t), static_cast<std::uint32_t>(j)});
+      }
+    }
+  }
+  return gt;
+}
+
+GroundTruth widen_by_places(const GroundTruth& truth, const Map& map) {
+  const MapTopology topo(map);
+  GroundTruth gt;
+  gt.rule = truth.rule + ", widened to map places";
+  gt.matches.resize(truth.matches.size());
+  for (std::size_t q = 0; q < truth.matches.size(); ++q) {
+    for (const FrameRef& r : truth.matches[q]) {
+      if (r.sequence >= map.sequence_count() || r.frame >= map.sequence(r.sequence).size())
+        throw make_error("ground truth", "query " + std::to_string(q) + ": frame (" +
+                                             std::to_string(r.sequence) + ", " +
+                                             std::to_string(r.frame) + ") is not in the map");
+      for (FrameId id : topo.place(topo.place_of(map.id(r)))) gt.matches[q].push_back(map.ref(id));
+    }
+    sort_unique(gt.matches[q]);
+  }
+  return gt;
+}
+
+}  // namespace seqloc

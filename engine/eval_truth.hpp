@@ -1,0 +1,62 @@
+#pragma once
+// Ground truth for evaluation (docs/evaluation.md, "Ground truth"): per query frame, the set
+// of map frames (sequence, frame) that show the same place; an empty set means the query
+// has no match in the map (off the map), so "no answer" is the right answer.
+//
+// Sources, each a function below:
+//  - frame alignment: query k matches frame k +- T of one sequence (Nordland, T = 1);
+//  - a CSV of matching sets in the Corridor format: header `query_index,matching_ref_indices`,
+//    the reference indices space-separated (an empty cell = no match);
+//  - positions: a map frame within R metres of the query's pose (poses from a pose CSV,
+//    maps/positions.hpp);
+//  - map places (multi-sequence maps): any of the above widened to every (sequence, frame)
+//    of the same place (maps/topology.hpp).
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "features/frame_ref.hpp"
+#include "maps/map.hpp"
+
+namespace seqloc {
+
+struct GroundTruth {
+  // Per query: the correct map frames, sorted ascending and unique; empty = no match exists.
+  std::vector<std::vector<FrameRef>> matches;
+  std::string rule;  // how it was made, for reports ("alignment +-1 frames", ...)
+
+  std::size_t queries() const { return matches.size(); }
+  bool has_match(std::size_t q) const { return q < matches.size() && !matches[q].empty(); }
+  // Is `r` a correct answer for query q (false for a query beyond the truth).
+  bool correct(std::size_t q, FrameRef r) const;
+  std::size_t queries_with_match() const;
+};
+
+// Query k matches frames k - T .. k + T of `sequence` (clipped to [0, sequence_length)).
+// Queries with no frame in range (k - T >= sequence_length) get an empty set.
+GroundTruth truth_by_alignment(std::size_t queries, std::uint32_t sequence,
+                               std::uint32_t sequence_length, std::uint32_t tolerance);
+
+// The Corridor format. References index frames of `sequence` (length `sequence_length`;
+// an index beyond it is an error naming the file and line). Queries not listed up to
+// `queries` (0 = as many as the file's largest index + 1) have no match.
+GroundTruth truth_from_csv(const std::string& path, std::uint32_t sequence,
+                           std::uint32_t sequence_length, std::size_t queries = 0);
+
+// Query poses from a pose CSV (frame column = query index, else row order); queries the
+// file does not cover have an unknown position. Throws when the file is not metric x/y
+// while the map is (the two frames could not be compared) - lat/lon is projected about
+// the map's origin when the map's positions are LatLon.
+std::vector<Position> read_query_positions(const std::string& path, const Map& map,
+                                           std::size_t queries);
+
+// Every map frame (any sequence) within `radius` metres of the query's position. A query
+// of unknown position gets an empty set (no match). Throws when the map has no positions.
+GroundTruth truth_by_positions(const std::vector<Position>& query_positions, const Map& map,
+                               double radius);
+
+// Widens every set to the places of its frames: all (sequence, frame) of the same place.
+GroundTruth widen_by_places(const GroundTruth& truth, const Map& map);
+
+}  // namespace seqloc
