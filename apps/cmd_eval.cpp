@@ -1,0 +1,372 @@
+// `seqloc eval`: every method of the harness (graph, exact, fi, ablem, seqslam) on one map
+// and one query drive with ground truth; writes report.json, metrics.csv, curves.csv,
+// answers.csv, PNG plots and summary.md to --out.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "apps/command_registry.hpp"
+#include "engine/eval_baselines.hpp"
+#include "engine/eval_report.hpp"
+#include "engine/eval_truth.hpp"
+#include "engine/localizer_config.hpp"
+#include "features/describer.hpp"
+#include "features/error.hpp"
+#include "features/image_list.hpp"
+#include "features/npy.hpp"
+#include "graph/cost_sources.hpp"
+#include "maps/map_io.hpp"
+
+namespace seqloc::app {
+namespace {
+
+struct EvalArgs {
+  std::string map, query, gt = "align:1", methods = "graph,exact,fi,ablem,seqslam", out, config;
+  std::string gt_sequence;
+  double gt_radius = 25.0;
+  bool gt_places = false, no_verify = false, seqslam_online = false;
+  std::size_t ablem_length = 300, sweep_points = 15;
+  int seqslam_ds = 10;
+};
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string x;
+  while (std::getline(ss, x, sep))
+    if (!x.empty()) out.push_back(x);
+  return out;
+}
+
+std::string machine() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line, model = "unknown CPU";
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  return model + ", " + std::to_string(std::thread::hardware_concurrency()) + " threads";
+}
+
+GroundTruth make_truth(const EvalArgs& a, const Map& map, std::size_t queries) {
+  std::uint32_t seq = 0;
+  if (!a.gt_sequence.empty()) {
+    const auto s = map.find_sequence(a.gt_sequence);
+    if (!s) throw make_error("--gt-sequence", "no sequence '" + a.gt_sequence + "' in the map");
+    seq = static_cast<std::uint32_t>(*s);
+  }
+  const auto len = static_cast<std::uint32_t>(map.sequence(seq).size());
+  GroundTruth gt;
+  if (a.gt == "align" || a.gt.rfind("align:", 0) == 0) {
+    long t = 1;
+    if (a.gt.size() > 6) {
+      char* end = nullptr;
+      t = std::strtol(a.gt.c_str() + 6, &end, 10);
+      if (*end != '\0' || t < 0) throw make_error("--gt", "align:T needs a frame count T >= 0");
+    }
+    gt = truth_by_alignment(queries, seq, len, static_cast<std::uint32_t>(t));
+  } else {
+    std::ifstream in(a.gt);
+    if (!in) throw make_error(a.gt, "cannot open ground truth (or give align:T)");
+    std::string header;
+    std::getline(in, header);
+    if (header.rfind("query_index,matching_ref_indices", 0) == 0)
+      gt = truth_from_csv(a.gt, seq, len, queries);
+    else
+      gt = truth_by_positions(read_query_positions(a.gt, map, queries), map, a.gt_radius);
+  }
+  if (a.gt_places) gt = widen_by_places(gt, map);
+  return gt;
+}
+
+// ---- pictures --------------------------------------------------------------------------
+const std::map<std::string, cv::Scalar> kColours = {
+    {"graph", {40, 40, 220}}, {"exact", {200, 60, 200}}, {"fi", {200, 120, 30}},
+    {"ablem", {30, 150, 240}}, {"seqslam", {150, 150, 20}}};
+cv::Scalar colour(const std::string& m) {
+  const auto it = kColours.find(m);
+  return it == kColours.end() ? cv::Scalar(90, 90, 90) : it->second;
+}
+void text(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.45,
+          cv::Scalar c = {0, 0, 0}) {
+  cv::putText(img, s, p, cv::FONT_HERSHEY_SIMPLEX, scale, c, 1, cv::LINE_AA);
+}
+std::string fmt(double v, int d = 2) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", d, v);
+  return b;
+}
+void write_png(const std::string& path, const cv::Mat& img) {
+  if (!cv::imwrite(path, img)) throw make_error(path, "cannot write picture");
+}
+
+// Axes of a plot box: x0..x1 maps to left..right, y 0..1 to bottom..top.
+struct Box {
+  cv::Rect r;
+  double x0, x1;
+  cv::Point at(double x, double y) const {
+    const double fx = x1 > x0 ? (x - x0) / (x1 - x0) : 0.5;
+    return {r.x + static_cast<int>(std::lround(fx * r.width)),
+            r.y + r.height - static_cast<int>(std::lround(y * r.height))};
+  }
+  void draw(cv::Mat& img, const std::string& xlabel, const std::string& ylabel, int xticks) const {
+    cv::rectangle(img, r, {0, 0, 0}, 1);
+    for (int i = 0; i <= 5; ++i) {
+      const double y = i / 5.0;
+      const cv::Point p = at(x0, y);
+      cv::line(img, p, p + cv::Point(-4, 0), {0, 0, 0});
+      cv::line(img, p, at(x1, y), {225, 225, 225});
+      text(img, fmt(y, 1), p + cv::Point(-30, 4), 0.4);
+    }
+    for (int i = 0; i <= xticks; ++i) {
+      const double x = x0 + (x1 - x0) * i / xticks;
+      const cv::Point p = at(x, 0);
+      cv::line(img, p, p + cv::Point(0, 4), {0, 0, 0});
+      text(img, fmt(x, std::fabs(x1 - x0) < 20 ? 2 : 0), p + cv::Point(-14, 18), 0.4);
+    }
+    text(img, xlabel, {r.x + r.width / 2 - 30, r.y + r.height + 36}, 0.5);
+    text(img, ylabel, {r.x - 45, r.y - 10}, 0.5);
+  }
+};
+
+void plot_pr(const std::string& path, const std::vector<MethodReport>& reports) {
+  cv::Mat img(560, 760, CV_8UC3, cv::Scalar(255, 255, 255));
+  const Box box{{70, 40, 460, 460}, 0, 1};
+  box.draw(img, "recall", "precision", 5);
+  text(img, "precision-recall, best match per query", {160, 25}, 0.55);
+  int row = 0;
+  for (const MethodReport& r : reports) {
+    std::vector<cv::Point> pts;
+    if (!r.pr.points.empty()) pts.push_back(box.at(0, r.pr.points.front().precision));
+    for (const auto& p : r.pr.points) pts.push_back(box.at(p.recall, p.precision));
+    cv::polylines(img, pts, false, colour(r.name), 2, cv::LINE_AA);
+    const cv::Point l(550, 60 + 24 * row++);
+    cv::line(img, l, l + cv::Point(24, 0), colour(r.name), 3);
+    text(img, r.name + "  AUC " + fmt(r.pr.auc, 3), l + cv::Point(30, 5));
+  }
+  write_png(path, img);
+}
+
+void plot_accuracy(const std::string& path, const std::vector<MethodReport>& reports) {
+  const int cols = std::min<int>(3, static_cast<int>(reports.size()));
+  const int rows = (static_cast<int>(reports.size()) + cols - 1) / cols;
+  cv::Mat img(rows * 300 + 30, cols * 330 + 20, CV_8UC3, cv::Scalar(255, 255, 255));
+  text(img, "accuracy (paper 001, 0.5 rule) against the non-match cost m", {20, 20}, 0.55);
+  for (std::size_t k = 0; k < reports.size(); ++k) {
+    const MethodReport& r = reports[k];
+    if (r.accuracy.points.empty()) continue;
+    double lo = r.accuracy.points.front().m, hi = lo;
+    for (const auto& p : r.accuracy.points) lo = std::min(lo, p.m), hi = std::max(hi, p.m);
+    const int cx = 60 + static_cast<int>(k % cols) * 330, cy = 60 + static_cast<int>(k / cols) * 300;
+    const Box box{{cx, cy, 250, 190}, lo, hi};
+    box.draw(img, "m (" + r.name + " score)", "acc", 4);
+    std::vector<std::pair<double, double>> v;
+    for (const auto& p : r.accuracy.points) v.push_back({p.m, p.counts.accuracy()});
+    std::sort(v.begin(), v.end());
+    std::vector<cv::Point> pts;
+    for (const auto& [m, a] : v) pts.push_back(box.at(m, a));
+    cv::polylines(img, pts, false, colour(r.name), 2, cv::LINE_AA);
+    const auto& b = r.accuracy.points[r.accuracy.best];
+    cv::circle(img, box.at(b.m, b.counts.accuracy()), 5, {0, 0, 0}, 2, cv::LINE_AA);
+    text(img, r.name + ": best " + fmt(b.counts.accuracy(), 3) + " at m = " + fmt(b.m, 2),
+         {cx, cy - 8}, 0.45, colour(r.name));
+  }
+  write_png(path, img);
+}
+
+// The FI cost matrix of the ground truth's first sequence, rows = queries, grey (dark =
+// alike, each row stretched to its range), the truth in green and each method's answers.
+void plot_matrix(const std::string& path, const Map& map, const DescriptorMatrix& queries,
+                 FloatMetric metric, const GroundTruth& gt, const std::vector<MethodRun>& runs) {
+  const std::uint32_t seq = 0;
+  const std::size_t n = map.sequence(seq).size(), nq = queries.rows();
+  const int w = static_cast<int>(std::min<std::size_t>(n, 900));
+  const int h = static_cast<int>(std::min<std::size_t>(nq, 900));
+  cv::Mat img(h + 40, w + 20, CV_8UC3, cv::Scalar(255, 255, 255));
+  DescriptorCosts costs({&map.sequence(seq).descriptors()}, metric);
+  std::vector<float> row(n);
+  for (int y = 0; y < h; ++y) {
+    const std::size_t q = static_cast<std::size_t>(y) * nq / static_cast<std::size_t>(h);
+    costs.set_query(queries, q);
+    costs.costs(0, 0, static_cast<std::uint32_t>(n), row.data());
+    const auto [lo, hi] = std::minmax_element(row.begin(), row.end());
+    for (int x = 0; x < w; ++x) {
+      const float v = row[static_cast<std::size_t>(x) * n / static_cast<std::size_t>(w)];
+      const auto g = static_cast<unsigned char>(*hi > *lo ? 60 + 195.0 * (v - *lo) / (*hi - *lo) : 255);
+      img.at<cv::Vec3b>(y + 10, x + 10) = {g, g, g};
+    }
+  }
+  auto put = [&](std::size_t q, std::uint32_t f, cv::Scalar c, int r) {
+    const int y = static_cast<int>(q * static_cast<std::size_t>(h) / nq) + 10;
+    const int x = static_cast<int>(f * static_cast<std::size_t>(w) / n) + 10;
+    cv::circle(img, {x, y}, r, c, -1);
+  };
+  for (std::size_t q = 0; q < gt.queries() && q < nq; ++q)
+    for (const FrameRef& f : gt.matches[q])
+      if (f.sequence == seq) put(q, f.frame, {60, 200, 60}, 2);
+  for (const MethodRun& run : runs) {
+    const auto& ans = run.decides ? run.decided : run.best;
+    for (std::size_t q = 0; q < ans.size(); ++q)
+      if (ans[q].present && ans[q].match.sequence == seq) put(q, ans[q].match.frame, colour(run.name), 1);
+  }
+  int x = 10;
+  text(img, "truth", {x + 10, h + 32});
+  cv::circle(img, {x + 4, h + 28}, 4, {60, 200, 60}, -1);
+  x += 70;
+  for (const MethodRun& run : runs) {
+    cv::circle(img, {x + 4, h + 28}, 4, colour(run.name), -1);
+    text(img, run.name, {x + 10, h + 32});
+    x += 80;
+  }
+  write_png(path, img);
+}
+
+void write_text(const std::string& path, const std::string& text) { write_file_atomically(path, text); }
+
+void run_eval(const EvalArgs& a) {
+  const auto methods = split(a.methods, ',');
+  for (const auto& m : methods)
+    if (!kColours.count(m))
+      throw make_error("--methods", "unknown method '" + m + "' (graph, exact, fi, ablem, seqslam)");
+  const LocalizerConfig cfg = a.config.empty() ? LocalizerConfig{} : load_localizer_config(a.config);
+  LoadMapOptions opt;
+  opt.verify_checksums = !a.no_verify;
+  const Map map = load_map(a.map, opt);
+  DescriptorMatrix queries;
+  if (a.query.size() > 4 && a.query.substr(a.query.size() - 4) == ".npy") {
+    queries = read_npy_descriptors(a.query);
+  } else {
+    const Describer d(cfg.descriptor);
+    std::printf("describing %s ...\n", a.query.c_str());
+    queries = describe_images(d, resolve_images(a.query)).descriptors;
+  }
+  const GroundTruth gt = make_truth(a, map, queries.rows());
+  std::filesystem::create_directories(a.out);
+  std::printf("%zu queries (%zu with a match) against %zu frames; ground truth: %s\n",
+              queries.rows(), gt.queries_with_match(), map.frame_count(), gt.rule.c_str());
+
+  std::vector<MethodRun> runs;
+  std::vector<MethodReport> reports;
+  const MethodRun* lazy = nullptr;
+  const MethodRun* exact = nullptr;
+  runs.reserve(methods.size());
+  for (const auto& m : methods) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<AccuracyPoint> acc;
+    if (m == "graph" || m == "exact") {
+      auto once = [&](const LocalizerConfig& c) {
+        return m == "graph" ? run_graph(map, queries, c) : run_exact(map, queries, c);
+      };
+      runs.push_back(once(cfg));
+      // Accuracy over m: one run per m, m from the spread of the head costs.
+      std::vector<double> ms = sweep_thresholds(runs.back().best, a.sweep_points);
+      ms.push_back(cfg.search.non_match_cost);
+      for (double mv : ms) {
+        LocalizerConfig c = cfg;
+        c.search.non_match_cost = static_cast<float>(mv);
+        acc.push_back({mv, accuracy_counts(gt, once(c).decided)});
+      }
+    } else if (m == "fi") {
+      runs.push_back(run_fi(map, queries, cfg.float_metric));
+    } else if (m == "ablem") {
+      runs.push_back(run_ablem(map, queries, a.ablem_length));
+    } else {
+      SeqSlamConfig s;
+      s.ds = a.seqslam_ds;
+      s.centred = !a.seqslam_online;
+      runs.push_back(run_seqslam(map, queries, s, cfg.float_metric));
+    }
+    reports.push_back(make_report(gt, runs.back(), std::move(acc), 200, cfg.search.non_match_cost));
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("%-8s best accuracy %.4f  PR AUC %.4f  R@1 %.4f  (%.1f s)\n", m.c_str(),
+                reports.back().accuracy.best_accuracy(), reports.back().pr.auc,
+                reports.back().recall_drop[0], s);
+  }
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (runs[i].name == "graph") lazy = &runs[i];
+    if (runs[i].name == "exact") exact = &runs[i];
+  }
+  EvalContext ctx;
+  ctx.map = a.map;
+  ctx.query = a.query;
+  ctx.truth_rule = gt.rule;
+  const DescriptorSpec& spec = map.descriptor_spec();
+  ctx.descriptor = spec.method + " " + to_string(spec.kind) + " x" + std::to_string(spec.dims) +
+                   (spec.ldb_selection.empty() ? "" : " (" + spec.ldb_selection + ")");
+  ctx.config = a.config.empty() ? "built-in defaults" : a.config;
+  ctx.machine = machine();
+  ctx.map_sequences = map.sequence_count();
+  ctx.map_frames = map.frame_count();
+  ctx.queries = queries.rows();
+  ctx.queries_with_truth = gt.queries_with_match();
+  if (lazy && exact) {
+    const auto& lr = reports[static_cast<std::size_t>(lazy - runs.data())];
+    const auto& er = reports[static_cast<std::size_t>(exact - runs.data())];
+    ctx.has_lazy_vs_exact = true;
+    ctx.lazy_vs_exact = compare_lazy_exact(*lazy, *exact, lr, er);
+  }
+  const std::string dir = a.out + "/";
+  write_text(dir + "report.json", report_json(ctx, reports));
+  write_text(dir + "metrics.csv", report_metrics_csv(reports));
+  write_text(dir + "curves.csv", report_curves_csv(reports));
+  std::ostringstream ans;
+  ans << "method,query,present,sequence,frame,score,decided,correct\n";
+  for (const MethodRun& r : runs)
+    for (std::size_t q = 0; q < r.best.size(); ++q) {
+      const Answer& b = r.best[q];
+      const bool decided = r.decides ? r.decided[q].present : b.present;
+      ans << r.name << "," << q << "," << b.present << ",";
+      if (b.present) ans << map.sequence(b.match.sequence).name() << "," << b.match.frame << "," << b.score;
+      else ans << ",,";
+      ans << "," << decided << "," << (b.present && gt.correct(q, b.match)) << "\n";
+    }
+  write_text(dir + "answers.csv", ans.str());
+  plot_pr(dir + "pr.png", reports);
+  plot_accuracy(dir + "accuracy.png", reports);
+  plot_matrix(dir + "matrix.png", map, queries, cfg.float_metric, gt, runs);
+  write_text(dir + "summary.md", report_markdown(ctx, reports, {"pr.png", "accuracy.png", "matrix.png"}));
+  if (ctx.has_lazy_vs_exact)
+    std::printf("lazy vs exact: %.1f%% same answers, %.1f%% of its best accuracy, %.2f%% of its cost evaluations\n",
+                100 * ctx.lazy_vs_exact.agreement, 100 * ctx.lazy_vs_exact.accuracy_ratio,
+                100 * ctx.lazy_vs_exact.evaluation_fraction);
+  std::printf("wrote %s{summary.md,report.json,metrics.csv,curves.csv,answers.csv,pr.png,accuracy.png,matrix.png}\n",
+              dir.c_str());
+}
+
+const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
+  auto a = std::make_shared<EvalArgs>();
+  auto* cmd = app.add_subcommand("eval", "Evaluate graph, exact, fi, ablem, seqslam on one drive");
+  cmd->add_option("--map", a->map, "Map directory")->required();
+  cmd->add_option("--query", a->query, "Query images (folder or list) or descriptors (.npy)")->required();
+  cmd->add_option("--gt", a->gt,
+                  "Ground truth: align:T (query k = frame k +- T), a matching-set CSV "
+                  "(query_index,matching_ref_indices) or a query pose CSV (with --gt-radius)")
+      ->capture_default_str();
+  cmd->add_option("--gt-radius", a->gt_radius, "Metres for a pose CSV")->capture_default_str();
+  cmd->add_option("--gt-sequence", a->gt_sequence, "Map sequence of align / CSV indices (default: the first)");
+  cmd->add_flag("--gt-places", a->gt_places, "Widen the truth to every frame of the same map place");
+  cmd->add_option("--methods", a->methods, "Comma-separated methods")->capture_default_str();
+  cmd->add_option("--out", a->out, "Output folder")->required();
+  cmd->add_option("--config", a->config, "Localizer YAML config (default: built-in defaults)");
+  cmd->add_option("--ablem-length", a->ablem_length, "ABLE-M sequence length L")->capture_default_str();
+  cmd->add_option("--seqslam-ds", a->seqslam_ds, "SeqSLAM trajectory length d_s")->capture_default_str();
+  cmd->add_flag("--seqslam-online", a->seqslam_online,
+                "SeqSLAM trajectories end at the query (default: centred, as the original)");
+  cmd->add_option("--sweep-points", a->sweep_points, "Runs per method for graph / exact accuracy over m")
+      ->capture_default_str();
+  cmd->add_flag("--no-verify", a->no_verify, "Skip the map's checksums");
+  cmd->callback([a] { run_eval(*a); });
+});
+
+}  // namespace
+}  // namespace seqloc::app

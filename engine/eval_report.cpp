@@ -1,0 +1,224 @@
+#include "engine/eval_report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "features/error.hpp"
+
+namespace seqloc {
+
+MethodReport make_report(const GroundTruth& truth, const MethodRun& run,
+                         std::vector<AccuracyPoint> accuracy, std::size_t sweep_points,
+                         double configured_m) {
+  MethodReport r;
+  r.name = run.name;
+  r.queries = run.best.size();
+  r.decides = run.decides;
+  r.configured_m = configured_m;
+  if (run.decides) r.decided = accuracy_counts(truth, run.decided);
+  r.accuracy = accuracy.empty()
+                   ? accuracy_sweep(truth, run.best, sweep_thresholds(run.best, sweep_points))
+                   : make_accuracy_curve(std::move(accuracy));
+  r.pr = precision_recall(truth, run.best);
+  r.at_least_one = at_least_one_pr(truth, run.ranked);
+  std::vector<std::vector<FrameRef>> ranked(run.ranked.size());
+  for (std::size_t q = 0; q < run.ranked.size(); ++q) {
+    for (const auto& m : run.ranked[q]) ranked[q].push_back(m.ref);
+    r.candidates = std::max(r.candidates, ranked[q].size());
+  }
+  r.recall_drop = recall_at_n(truth, ranked, kRecallNs, NoTruthRule::Drop);
+  r.recall_miss = recall_at_n(truth, ranked, kRecallNs, NoTruthRule::Miss);
+  for (std::size_t i = 0; i < kRecallNs.size(); ++i)
+    if (kRecallNs[i] > std::max<std::size_t>(r.candidates, 1)) {
+      r.recall_drop[i] = std::nan("");
+      r.recall_miss[i] = std::nan("");
+    }
+  r.time = time_stats(run.seconds);
+  r.evaluations_per_query =
+      r.queries ? static_cast<double>(run.evaluations) / static_cast<double>(r.queries) : 0;
+  return r;
+}
+
+LazyVsExact compare_lazy_exact(const MethodRun& lazy, const MethodRun& exact,
+                               const MethodReport& lr, const MethodReport& er) {
+  if (lazy.decided.size() != exact.decided.size())
+    throw Error("lazy vs exact: runs over different numbers of queries");
+  LazyVsExact c;
+  std::size_t same = 0;
+  for (std::size_t q = 0; q < lazy.decided.size(); ++q) {
+    const Answer& a = lazy.decided[q];
+    const Answer& b = exact.decided[q];
+    same += a.present == b.present && (!a.present || a.match == b.match);
+  }
+  c.agreement = lazy.decided.empty() ? 0 : static_cast<double>(same) / static_cast<double>(lazy.decided.size());
+  c.accuracy_ratio = er.accuracy.best_accuracy() > 0
+                         ? lr.accuracy.best_accuracy() / er.accuracy.best_accuracy() : 0;
+  c.evaluation_fraction =
+      exact.evaluations ? static_cast<double>(lazy.evaluations) / static_cast<double>(exact.evaluations) : 0;
+  return c;
+}
+
+namespace {
+std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.10g", v);
+  return b;
+}
+std::string str(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\', o += c;
+    else if (c == '\n') o += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20) o += ' ';
+    else o += c;
+  }
+  return o + "\"";
+}
+std::string counts_json(const AccuracyCounts& c) {
+  return "{\"accuracy\": " + num(c.accuracy()) + ", \"tp\": " + num(c.tp) + ", \"tn\": " + num(c.tn) +
+         ", \"fp\": " + num(c.fp) + ", \"fn\": " + num(c.fn) + "}";
+}
+std::string pr_json(const PRCurve& c) {
+  std::string o = "{\"auc\": " + num(c.auc) + ", \"recall_at_100_precision\": " +
+                  num(c.recall_at_full_precision) + ", \"points\": [";
+  for (std::size_t i = 0; i < c.points.size(); ++i)
+    o += (i ? ", " : "") + std::string("[") + num(c.points[i].threshold) + ", " +
+         num(c.points[i].precision) + ", " + num(c.points[i].recall) + "]";
+  return o + "]}";
+}
+std::string fmt(double v, int digits = 3) {
+  if (!std::isfinite(v)) return "-";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+}  // namespace
+
+std::string report_json(const EvalContext& ctx, const std::vector<MethodReport>& reports) {
+  std::ostringstream o;
+  o << "{\n  \"map\": " << str(ctx.map) << ",\n  \"map_sequences\": " << ctx.map_sequences
+    << ",\n  \"map_frames\": " << ctx.map_frames << ",\n  \"query\": " << str(ctx.query)
+    << ",\n  \"queries\": " << ctx.queries << ",\n  \"queries_with_truth\": " << ctx.queries_with_truth
+    << ",\n  \"ground_truth\": " << str(ctx.truth_rule) << ",\n  \"descriptor\": " << str(ctx.descriptor)
+    << ",\n  \"config\": " << str(ctx.config) << ",\n  \"machine\": " << str(ctx.machine)
+    << ",\n  \"definitions\": {\"accuracy\": \"paper 001, wrong answer = 0.5 FP + 0.5 FN\", "
+       "\"pr\": \"single best match per query, threshold on score (lower = better)\", "
+       "\"auc\": \"trapezoids over (recall, precision) from recall 0\", "
+       "\"recall_at_n_drop\": \"queries without ground truth dropped (VPR_Tutorial)\", "
+       "\"recall_at_n_miss\": \"queries without ground truth counted as misses (VPR-methods-evaluation)\", "
+       "\"at_least_one\": \"paper 002: recalled if one accepted match of the query is correct; precision over matches\", "
+       "\"time\": \"seconds per query, percentiles by linear interpolation\"}";
+  if (ctx.has_lazy_vs_exact)
+    o << ",\n  \"lazy_vs_exact\": {\"agreement\": " << num(ctx.lazy_vs_exact.agreement)
+      << ", \"accuracy_ratio\": " << num(ctx.lazy_vs_exact.accuracy_ratio)
+      << ", \"evaluation_fraction\": " << num(ctx.lazy_vs_exact.evaluation_fraction) << "}";
+  o << ",\n  \"methods\": {";
+  for (std::size_t k = 0; k < reports.size(); ++k) {
+    const MethodReport& r = reports[k];
+    o << (k ? "," : "") << "\n    " << str(r.name) << ": {\n      \"best_accuracy\": "
+      << num(r.accuracy.best_accuracy()) << ", \"best_m\": " << num(r.accuracy.best_m());
+    if (!r.accuracy.points.empty())
+      o << ", \"best_counts\": " << counts_json(r.accuracy.points[r.accuracy.best].counts);
+    if (r.decides)
+      o << ",\n      \"configured_m\": " << num(r.configured_m)
+        << ", \"at_configured_m\": " << counts_json(r.decided);
+    o << ",\n      \"accuracy_curve\": [";
+    for (std::size_t i = 0; i < r.accuracy.points.size(); ++i)
+      o << (i ? ", " : "") << "[" << num(r.accuracy.points[i].m) << ", "
+        << num(r.accuracy.points[i].counts.accuracy()) << "]";
+    o << "],\n      \"pr\": " << pr_json(r.pr) << ",\n      \"at_least_one\": " << pr_json(r.at_least_one)
+      << ",\n      \"recall_at_n\": {";
+    for (std::size_t i = 0; i < kRecallNs.size(); ++i)
+      o << (i ? ", " : "") << "\"" << kRecallNs[i] << "\": {\"drop\": " << num(r.recall_drop[i])
+        << ", \"miss\": " << num(r.recall_miss[i]) << "}";
+    o << "},\n      \"time_per_query_s\": {\"count\": " << r.time.count << ", \"mean\": " << num(r.time.mean)
+      << ", \"median\": " << num(r.time.median) << ", \"p95\": " << num(r.time.p95)
+      << ", \"p99\": " << num(r.time.p99) << "},\n      \"evaluations_per_query\": "
+      << num(r.evaluations_per_query) << "\n    }";
+  }
+  o << "\n  }\n}\n";
+  return o.str();
+}
+
+std::string report_metrics_csv(const std::vector<MethodReport>& reports) {
+  std::ostringstream o;
+  o << "method,metric,value\n";
+  for (const MethodReport& r : reports) {
+    auto row = [&](const std::string& m, double v) { o << r.name << "," << m << "," << num(v) << "\n"; };
+    row("best_accuracy", r.accuracy.best_accuracy());
+    row("best_m", r.accuracy.best_m());
+    if (r.decides) {
+      row("configured_m", r.configured_m);
+      row("accuracy_at_configured_m", r.decided.accuracy());
+    }
+    row("pr_auc", r.pr.auc);
+    row("recall_at_100_precision", r.pr.recall_at_full_precision);
+    row("at_least_one_auc", r.at_least_one.auc);
+    row("at_least_one_recall_at_100_precision", r.at_least_one.recall_at_full_precision);
+    for (std::size_t i = 0; i < kRecallNs.size(); ++i) {
+      row("recall_at_" + std::to_string(kRecallNs[i]) + "_drop", r.recall_drop[i]);
+      row("recall_at_" + std::to_string(kRecallNs[i]) + "_miss", r.recall_miss[i]);
+    }
+    row("time_median_s", r.time.median);
+    row("time_p95_s", r.time.p95);
+    row("time_p99_s", r.time.p99);
+    row("evaluations_per_query", r.evaluations_per_query);
+  }
+  return o.str();
+}
+
+std::string report_curves_csv(const std::vector<MethodReport>& reports) {
+  std::ostringstream o;
+  o << "method,curve,threshold,precision,recall,accuracy\n";
+  for (const MethodReport& r : reports) {
+    for (const auto& p : r.accuracy.points)
+      o << r.name << ",accuracy," << num(p.m) << ",,," << num(p.counts.accuracy()) << "\n";
+    for (const auto& p : r.pr.points)
+      o << r.name << ",pr," << num(p.threshold) << "," << num(p.precision) << "," << num(p.recall) << ",\n";
+    for (const auto& p : r.at_least_one.points)
+      o << r.name << ",at_least_one," << num(p.threshold) << "," << num(p.precision) << ","
+        << num(p.recall) << ",\n";
+  }
+  return o.str();
+}
+
+std::string report_markdown(const EvalContext& ctx, const std::vector<MethodReport>& reports,
+                            const std::vector<std::string>& pictures) {
+  std::ostringstream o;
+  o << "# seqloc eval\n\n- map: `" << ctx.map << "` (" << ctx.map_sequences << " sequences, "
+    << ctx.map_frames << " frames)\n- query: `" << ctx.query << "` (" << ctx.queries << " frames, "
+    << ctx.queries_with_truth << " with a match)\n- ground truth: " << ctx.truth_rule
+    << "\n- descriptor: " << ctx.descriptor << "\n- machine: " << ctx.machine << "\n\n"
+    << "| method | best acc (0.5 rule) | at m | acc at config m | PR AUC | R@100%P | R@1 | R@5 | "
+       "R@10 | R@20 | at-least-one AUC | ms/query median | p95 | p99 | evals/query |\n"
+    << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const MethodReport& r : reports)
+    o << "| " << r.name << " | " << fmt(r.accuracy.best_accuracy()) << " | "
+      << fmt(r.accuracy.best_m(), 2) << " | " << (r.decides ? fmt(r.decided.accuracy()) : "-")
+      << " | " << fmt(r.pr.auc) << " | " << fmt(r.pr.recall_at_full_precision) << " | "
+      << fmt(r.recall_drop[0]) << " | " << fmt(r.recall_drop[1]) << " | " << fmt(r.recall_drop[2])
+      << " | " << fmt(r.recall_drop[3]) << " | " << fmt(r.at_least_one.auc) << " | "
+      << fmt(r.time.median * 1e3) << " | " << fmt(r.time.p95 * 1e3) << " | "
+      << fmt(r.time.p99 * 1e3) << " | " << fmt(r.evaluations_per_query, 0) << " |\n";
+  o << "\nRecall@N here drops queries without ground truth (VPR_Tutorial); metrics.csv also "
+       "has the variant that counts them as misses. graph and exact give one answer per query, "
+       "so only R@1 is defined for them. Accuracy follows paper 001 (a wrong answer where a "
+       "match exists counts 0.5 FP + 0.5 FN), best over the swept non-match cost m; for fi, "
+       "ablem and seqslam m is a threshold on their score, for graph and exact the search is "
+       "re-run per m.\n";
+  if (ctx.has_lazy_vs_exact)
+    o << "\nLazy vs exact: the same online answer on " << fmt(100 * ctx.lazy_vs_exact.agreement, 1)
+      << "% of queries; best accuracy " << fmt(100 * ctx.lazy_vs_exact.accuracy_ratio, 1)
+      << "% of the exact search's, with " << fmt(100 * ctx.lazy_vs_exact.evaluation_fraction, 2)
+      << "% of its cost evaluations.\n";
+  if (!pictures.empty()) {
+    o << "\n";
+    for (const auto& p : pictures) o << "![" << p << "](" << p << ")\n";
+  }
+  return o.str();
+}
+
+}  // namespace seqloc

@@ -1,0 +1,77 @@
+// `seqloc eval` end to end on synthetic drives: a two-sequence map (day, dusk), a rain
+// query with ground truth from its poses (within 10 m, widened to map places); every
+// method runs, and every output file is written with the numbers in it.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <sys/wait.h>
+
+#include "test_util.hpp"
+
+namespace seqloc {
+namespace {
+
+const std::string kSeqloc = SEQLOC_BINARY;
+const std::string kConfig = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
+
+struct CommandRun {
+  int code;
+  std::string out;
+};
+
+CommandRun run(const std::string& args, const test::TempDir& dir) {
+  const std::string log = dir.file("log.txt");
+  const std::string cmd = "cd '" + dir.path().string() + "' && '" + kSeqloc + "' " + args +
+                          " > '" + log + "' 2>&1 < /dev/null";
+  const int status = std::system(cmd.c_str());
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WEXITSTATUS(status), ss.str()};
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(EvalCli, EveryMethodOnSyntheticDrives) {
+  test::TempDir dir;
+  ASSERT_EQ(run("synth --out drives --seed 5 --traversals day,dusk,rain --frames 120", dir).code, 0);
+  const CommandRun b = run("build-map --config '" + kConfig +
+                               "' --drive day=drives/day --poses drives/day/poses.csv"
+                               " --drive dusk=drives/dusk --poses drives/dusk/poses.csv --out map",
+                           dir);
+  ASSERT_EQ(b.code, 0) << b.out;
+  const CommandRun e = run("eval --map map --query drives/rain --config '" + kConfig +
+                               "' --gt drives/rain/poses.csv --gt-radius 10 --gt-places"
+                               " --ablem-length 10 --sweep-points 5 --out report",
+                           dir);
+  ASSERT_EQ(e.code, 0) << e.out;
+  for (const char* f : {"report.json", "metrics.csv", "curves.csv", "answers.csv", "summary.md",
+                        "pr.png", "accuracy.png", "matrix.png"})
+    EXPECT_TRUE(std::filesystem::exists(dir.file(std::string("report/") + f))) << f;
+  const std::string json = slurp(dir.file("report/report.json"));
+  for (const char* m : {"\"graph\"", "\"exact\"", "\"fi\"", "\"ablem\"", "\"seqslam\"",
+                        "\"lazy_vs_exact\"", "\"recall_at_100_precision\"", "\"p99\""})
+    EXPECT_NE(json.find(m), std::string::npos) << m;
+  const std::string csv = slurp(dir.file("report/metrics.csv"));
+  EXPECT_NE(csv.find("graph,best_accuracy,"), std::string::npos);
+  EXPECT_NE(csv.find("fi,recall_at_5_miss,"), std::string::npos);
+  EXPECT_NE(slurp(dir.file("report/summary.md")).find("| graph |"), std::string::npos);
+  // Errors name what is wrong.
+  const CommandRun bad = run("eval --map map --query drives/rain --methods fi,magic --out r2", dir);
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.out.find("magic"), std::string::npos) << bad.out;
+  const CommandRun nogt = run("eval --map map --query drives/rain --gt nothere.csv --out r3", dir);
+  EXPECT_EQ(nogt.code, 1);
+  EXPECT_NE(nogt.out.find("nothere.csv"), std::string::npos) << nogt.out;
+}
+
+}  // namespace
+}  // namespace seqloc
