@@ -60,8 +60,9 @@ localizer:
   lost_window: 5
   lost_fraction: 0.8
   # Relocalization: this many candidates from the candidate index, linked to the current
-  # best node at relocalization_cost (sigma units) beside the current paths, when lost and
-  # also every relocalization_interval queries (0 = only when lost).
+  # best node beside the current paths, when lost and also every relocalization_interval
+  # queries (0 = only when lost); at relocalization_cost (sigma units) while the best path
+  # is not lost, at no extra cost while it is.
   relocalization_candidates: 10
   relocalization_cost: 12.0
   relocalization_interval: 2

@@ -94,8 +94,11 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
         }
       }
     }
-    if (was_lost_) {
-      const float reloc = config_.decay * acc_[best_] + config_.relocalization_cost * sigma;
+    if (since_lost_ < static_cast<std::size_t>(config_.lost_window)) {
+      // The lazy search's rule: while lost and for lost_window queries after, relocalization
+      // edges to every frame - at no extra cost while lost, at relocalization_cost after.
+      const float reloc =
+          config_.decay * acc_[best_] + (was_lost_ ? 0.0f : config_.relocalization_cost * sigma);
       for (std::size_t g = 0; g < total_; ++g) relax(g, reloc, best_);
     }
   }
@@ -153,10 +156,11 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
   const int hidden = __builtin_popcount(hist_[best] & ((1u << len_[best]) - 1u));
   a.lost = static_cast<float>(hidden) > config_.lost_fraction * static_cast<float>(len_[best]);
   a.relocalized = was_lost_ && !a.lost;
-  a.used_candidates = first || was_lost_;
+  a.used_candidates = first || since_lost_ < static_cast<std::size_t>(config_.lost_window);
   a.evaluations = total_;
   a.nodes = total_;
   was_lost_ = a.lost;
+  since_lost_ = a.lost ? 0 : since_lost_ + 1;
   ++queries_;
   return a;
 }

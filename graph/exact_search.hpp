@@ -35,6 +35,7 @@ class ExactSearch {
   float sigma_ = 1.0f;
   bool sigma_known_ = false;
   bool was_lost_ = false;
+  std::size_t since_lost_ = 1000;
   std::size_t best_ = 0;
 
   std::vector<float> acc_, next_acc_, raw_, cost_, incoming_;

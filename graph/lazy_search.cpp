@@ -48,6 +48,10 @@ bool LazySearch::needs_candidates() const {
   if (rows_.empty()) return true;
   if (config_.relocalization_interval > 0 && next_query_ % config_.relocalization_interval == 0)
     return true;
+  // Recently lost: one real node by chance (a random frame off the map that happens to look
+  // alike) ends "lost", so candidates keep coming until lost_window queries in a row were
+  // not lost.
+  if (since_lost_ < static_cast<std::size_t>(config_.lost_window)) return true;
   const Row& last = rows_.back();
   return is_lost(last.nodes[last.best]);
 }
@@ -164,13 +168,17 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     }
   }
   if (use_candidates) {
+    // While the best path is lost its costs say nothing: a candidate then enters at no
+    // extra cost. While it is not lost, the relocalization cost keeps a single strong
+    // false match from hijacking a good path.
+    const bool lost = prev != nullptr && is_lost(prev->nodes[prev->best]);
+    const float reloc = lost ? 0.0f : config_.relocalization_cost * sigma;
     for (const FrameRef& c : candidates) {
       if (c.sequence >= layout_.sequence_count() || c.frame >= layout_.sequence_length(c.sequence))
         throw Error("search: relocalization candidate (sequence " + std::to_string(c.sequence) +
                     ", frame " + std::to_string(c.frame) + ") is not in the map");
       if (prev != nullptr)
-        relax(c, config_.decay * prev->nodes[prev->best].acc + config_.relocalization_cost * sigma,
-              prev->best, true);
+        relax(c, config_.decay * prev->nodes[prev->best].acc + reloc, prev->best, true);
       else
         relax(c, 0.0f, kNone, true);
     }
@@ -296,6 +304,7 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   answer.evaluations = evaluations_;
   answer.nodes = last.nodes.size();
   was_lost_ = answer.lost;
+  since_lost_ = answer.lost ? 0 : since_lost_ + 1;
   ++next_query_;
   return answer;
 }
@@ -394,6 +403,7 @@ std::vector<PathEntry> LazySearch::finish() {
   std::vector<PathEntry> out = take_committed();
   out.insert(out.end(), tail.begin(), tail.end());
   was_lost_ = true;
+  since_lost_ = 0;
   return out;
 }
 

@@ -100,6 +100,7 @@ class LazySearch {
   float sigma_ = 1.0f;
   bool sigma_known_ = false;
   bool was_lost_ = false;
+  std::size_t since_lost_ = 1000;  // queries since the best path was last lost
 
   // Per-row scratch, reused.
   std::vector<float> cached_costs_;  // raw costs evaluated this row

@@ -120,8 +120,8 @@ struct SearchConfig {
   // Lost when more than lost_fraction of the last lost_window path nodes are hidden.
   int lost_window = 5;
   float lost_fraction = 0.8f;
-  // Relocalization edges (E^l): candidates costed when lost, linked to the best node,
-  // with this extra cost (in sigma units).
+  // Relocalization edges (E^l): candidates from the index, linked to the best node, with
+  // this extra cost (in sigma units) while the best path is not lost, and none while it is.
   std::size_t relocalization_candidates = 10;
   float relocalization_cost = 12.0f;
   // Also add candidates every this many queries while not lost (0 = only when lost):
