@@ -144,13 +144,15 @@ void plot_pr(const std::string& path, const std::vector<MethodReport>& reports) 
   const Box box{{70, 40, 460, 460}, 0, 1};
   box.draw(img, "recall", "precision", 5);
   text(img, "precision-recall, best match per query", {160, 25}, 0.55);
-  int row = 0;
-  for (const MethodReport& r : reports) {
+  int row = static_cast<int>(reports.size());
+  for (std::size_t k = reports.size(); k-- > 0;) {  // the first method drawn last, on top
+    const MethodReport& r = reports[k];
+    --row;
     std::vector<cv::Point> pts;
     if (!r.pr.points.empty()) pts.push_back(box.at(0, r.pr.points.front().precision));
     for (const auto& p : r.pr.points) pts.push_back(box.at(p.recall, p.precision));
     cv::polylines(img, pts, false, colour(r.name), 2, cv::LINE_AA);
-    const cv::Point l(550, 60 + 24 * row++);
+    const cv::Point l(550, 60 + 24 * row);
     cv::line(img, l, l + cv::Point(24, 0), colour(r.name), 3);
     text(img, r.name + "  AUC " + fmt(r.pr.auc, 3), l + cv::Point(30, 5));
   }
@@ -202,7 +204,7 @@ void plot_matrix(const std::string& path, const Map& map, const DescriptorMatrix
     const auto [lo, hi] = std::minmax_element(row.begin(), row.end());
     for (int x = 0; x < w; ++x) {
       const float v = row[static_cast<std::size_t>(x) * n / static_cast<std::size_t>(w)];
-      const auto g = static_cast<unsigned char>(*hi > *lo ? 60 + 195.0 * (v - *lo) / (*hi - *lo) : 255);
+      const auto g = static_cast<unsigned char>(*hi > *lo ? 110 + 145.0 * (v - *lo) / (*hi - *lo) : 255);
       img.at<cv::Vec3b>(y + 10, x + 10) = {g, g, g};
     }
   }
@@ -211,13 +213,17 @@ void plot_matrix(const std::string& path, const Map& map, const DescriptorMatrix
     const int x = static_cast<int>(f * static_cast<std::size_t>(w) / n) + 10;
     cv::circle(img, {x, y}, r, c, -1);
   };
+  // The truth as single light-green pixels; answers on top (wrong ones larger, so errors
+  // stand out), the graph search drawn last.
   for (std::size_t q = 0; q < gt.queries() && q < nq; ++q)
     for (const FrameRef& f : gt.matches[q])
-      if (f.sequence == seq) put(q, f.frame, {60, 200, 60}, 2);
-  for (const MethodRun& run : runs) {
+      if (f.sequence == seq) put(q, f.frame, {120, 230, 120}, 0);
+  for (std::size_t k = runs.size(); k-- > 0;) {
+    const MethodRun& run = runs[k];
     const auto& ans = run.decides ? run.decided : run.best;
     for (std::size_t q = 0; q < ans.size(); ++q)
-      if (ans[q].present && ans[q].match.sequence == seq) put(q, ans[q].match.frame, colour(run.name), 1);
+      if (ans[q].present && ans[q].match.sequence == seq)
+        put(q, ans[q].match.frame, colour(run.name), gt.correct(q, ans[q].match) ? 1 : 2);
   }
   int x = 10;
   text(img, "truth", {x + 10, h + 32});
@@ -269,7 +275,14 @@ void run_eval(const EvalArgs& a) {
       };
       runs.push_back(once(cfg));
       // Accuracy over m: one run per m, m from the spread of the head costs.
+      // The head costs are those of the default m; a larger m keeps more nodes real, so the
+      // sweep also goes a quarter and a half of the range beyond the largest.
       std::vector<double> ms = sweep_thresholds(runs.back().best, a.sweep_points);
+      if (ms.size() > 1) {
+        const double span = ms.back() - ms.front();
+        ms.push_back(ms.back() + 0.25 * span);
+        ms.push_back(ms.back() + 0.25 * span);
+      }
       ms.push_back(cfg.search.non_match_cost);
       for (double mv : ms) {
         LocalizerConfig c = cfg;

@@ -208,7 +208,9 @@ std::string report_markdown(const EvalContext& ctx, const std::vector<MethodRepo
        "so only R@1 is defined for them. Accuracy follows paper 001 (a wrong answer where a "
        "match exists counts 0.5 FP + 0.5 FN), best over the swept non-match cost m; for fi, "
        "ablem and seqslam m is a threshold on their score, for graph and exact the search is "
-       "re-run per m.\n";
+       "re-run per m. evals/query of graph counts the search's cost evaluations plus the "
+       "relocalization candidate scans (with the `exact` candidate index a scan costs every map "
+       "frame).\n";
   if (ctx.has_lazy_vs_exact)
     o << "\nLazy vs exact: the same online answer on " << fmt(100 * ctx.lazy_vs_exact.agreement, 1)
       << "% of queries; best accuracy " << fmt(100 * ctx.lazy_vs_exact.accuracy_ratio, 1)
