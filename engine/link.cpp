@@ -3,6 +3,7 @@
 #include "features/error.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/lazy_search.hpp"
+#include "hashing/candidate_index.hpp"
 
 namespace seqloc {
 
@@ -22,11 +23,15 @@ std::vector<Correspondence> link_by_appearance(
       DescriptorCosts costs({&ref}, config.float_metric);
       PlainLayout layout({static_cast<std::uint32_t>(ref.rows())});
       LazySearch search(layout, config.search);
+      const auto index = make_candidate_index(config.candidate_index, config.float_metric);
+      index->add_sequence(ref);
       for (std::size_t q = 0; q < query.rows(); ++q) {
         costs.set_query(query, q);
         std::vector<FrameRef> cands;
         if (search.needs_candidates())
-          cands = exhaustive_candidates(costs, layout, config.search.relocalization_candidates);
+          for (const Candidate& c :
+               index->search(query, q, config.search.relocalization_candidates))
+            cands.push_back(c.frame);
         search.step(costs, cands);
       }
       // The final path, not the online answers: later frames revise earlier ones.

@@ -1,5 +1,7 @@
 #include "engine/localizer.hpp"
 
+#include <algorithm>
+
 #include "features/error.hpp"
 
 namespace seqloc {
@@ -16,6 +18,38 @@ std::vector<std::pair<FrameRef, FrameRef>> map_links(const Map& map) {
   return links;
 }
 }  // namespace
+
+// A precomputed cost matrix has no descriptors to hash: its candidates come from the exact
+// scan of the query's row, behind the same CandidateIndex interface (`row` is the matrix
+// row; the query matrix is not used).
+class MatrixRowIndex : public CandidateIndex {
+ public:
+  explicit MatrixRowIndex(const MatrixCosts& m) : m_(m) {}
+  void add_sequence(const DescriptorMatrix&) override {
+    throw Error("matrix candidate scan: a cost matrix has exactly one reference sequence");
+  }
+  std::vector<Candidate> search(const DescriptorMatrix&, std::size_t row,
+                                std::size_t k) const override {
+    if (row >= m_.rows())
+      throw Error("matrix candidate scan: row " + std::to_string(row) + " of " +
+                  std::to_string(m_.rows()));
+    const float* v = m_.row_values(row);
+    std::vector<Candidate> all(m_.cols());
+    for (std::uint32_t j = 0; j < all.size(); ++j) all[j] = {FrameRef{0, j}, v[j]};
+    k = std::min(k, all.size());
+    auto better = [](const Candidate& a, const Candidate& b) {
+      return a.distance != b.distance ? a.distance < b.distance : a.frame < b.frame;
+    };
+    std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end(), better);
+    all.resize(k);
+    return all;
+  }
+  std::string name() const override { return "matrix-row-scan"; }
+  std::size_t size() const override { return m_.cols(); }
+
+ private:
+  const MatrixCosts& m_;
+};
 
 MapLayout::MapLayout(const Map& map) : layout_(map_lengths(map), map_links(map)) {}
 
@@ -43,6 +77,7 @@ Localizer::Localizer(MatrixCosts matrix, LocalizerConfig config) : config_(std::
   matrix_ = std::make_unique<MatrixCosts>(std::move(matrix));
   layout_ = std::make_unique<PlainLayout>(
       std::vector<std::uint32_t>{static_cast<std::uint32_t>(matrix_->cols())});
+  index_ = std::make_unique<MatrixRowIndex>(*matrix_);
   search_ = std::make_unique<LazySearch>(*layout_, config_.search);
 }
 
@@ -54,13 +89,10 @@ LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* q
   std::size_t candidate_costs = 0;
   if (search_->needs_candidates()) {
     const std::size_t k = config_.search.relocalization_candidates;
-    if (index_ && query) {
-      for (const Candidate& c : index_->search(*query, row, k)) candidates.push_back(c.frame);
-    } else {
-      // A cost matrix has no descriptors to index: the exact scan of the query's row.
-      candidates = exhaustive_candidates(costs, *layout_, k);
-    }
-    candidate_costs = index_ && query ? index_->last_search_cost() : layout_->total_frames();
+    const DescriptorMatrix none;
+    for (const Candidate& c : index_->search(query ? *query : none, row, k))
+      candidates.push_back(c.frame);
+    candidate_costs = index_->last_search_cost();
   }
   const QueryAnswer a = search_->step(costs, candidates);
   if (record_explored_) search_->explored(explored_);
@@ -101,7 +133,7 @@ LocalizeResult Localizer::localize_next_row() {
   if (!matrix_) throw Error("localizer: no cost matrix to read rows from");
   const std::size_t row = search_->queries();
   matrix_->set_query(row);
-  return run(*matrix_, nullptr, 0);
+  return run(*matrix_, nullptr, row);
 }
 
 const QueryCosts& Localizer::last_costs() const {

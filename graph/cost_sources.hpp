@@ -54,8 +54,9 @@ class MatrixCosts : public QueryCosts {
   float cost(std::uint32_t sequence, std::uint32_t frame) const override;
   void costs(std::uint32_t sequence, std::uint32_t first, std::uint32_t count,
              float* out) const override;
-  // The current row (for an exhaustive candidate scan).
+  // The current row, or any row (for an exhaustive candidate scan).
   const float* row() const { return values_.data() + row_ * cols_; }
+  const float* row_values(std::size_t r) const { return values_.data() + r * cols_; }
 
  private:
   std::size_t rows_, cols_;
