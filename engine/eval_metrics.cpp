@@ -83,6 +83,25 @@ AccuracyCurve make_accuracy_curve(std::vector<AccuracyPoint> points) {
   return c;
 }
 
+MRange good_m_range(const AccuracyCurve& curve, double tolerance) {
+  MRange r;
+  if (curve.points.empty()) return r;
+  std::vector<std::pair<double, double>> v;  // (m, accuracy) ascending m
+  for (const auto& p : curve.points) v.push_back({p.m, p.counts.accuracy()});
+  std::stable_sort(v.begin(), v.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  r.best_m = curve.best_m();
+  r.best_accuracy = curve.best_accuracy();
+  std::size_t b = 0;
+  while (b < v.size() && !(v[b].first == r.best_m && v[b].second == r.best_accuracy)) ++b;
+  std::size_t lo = b, hi = b;
+  while (lo > 0 && v[lo - 1].second >= r.best_accuracy - tolerance) --lo;
+  while (hi + 1 < v.size() && v[hi + 1].second >= r.best_accuracy - tolerance) ++hi;
+  r.low = v[lo].first;
+  r.high = v[hi].first;
+  return r;
+}
+
 AccuracyCurve accuracy_sweep(const GroundTruth& truth, const std::vector<Answer>& answers,
                              const std::vector<double>& ms) {
   check_sizes(truth, answers.size(), "accuracy sweep");

@@ -48,6 +48,13 @@ struct AccuracyCurve {
 };
 // Picks the best point of points made elsewhere (e.g. one graph-search run per m).
 AccuracyCurve make_accuracy_curve(std::vector<AccuracyPoint> points);
+// The range of m around the best point whose accuracy stays within `tolerance` of the best:
+// the contiguous run of points (in ascending m) containing the best one (the first part of
+// `seqloc calibrate` with ground truth).
+struct MRange {
+  double best_m = 0, best_accuracy = 0, low = 0, high = 0;
+};
+MRange good_m_range(const AccuracyCurve& curve, double tolerance);
 // Threshold methods: accuracy_counts_at for each m.
 AccuracyCurve accuracy_sweep(const GroundTruth& truth, const std::vector<Answer>& answers,
                              const std::vector<double>& ms);

@@ -120,8 +120,11 @@ std::string report_json(const EvalContext& ctx, const std::vector<MethodReport>&
     const MethodReport& r = reports[k];
     o << (k ? "," : "") << "\n    " << str(r.name) << ": {\n      \"best_accuracy\": "
       << num(r.accuracy.best_accuracy()) << ", \"best_m\": " << num(r.accuracy.best_m());
-    if (!r.accuracy.points.empty())
-      o << ", \"best_counts\": " << counts_json(r.accuracy.points[r.accuracy.best].counts);
+    if (!r.accuracy.points.empty()) {
+      const MRange g = good_m_range(r.accuracy, 0.01);
+      o << ", \"best_counts\": " << counts_json(r.accuracy.points[r.accuracy.best].counts)
+        << ", \"m_range_within_0.01\": [" << num(g.low) << ", " << num(g.high) << "]";
+    }
     if (r.decides)
       o << ",\n      \"configured_m\": " << num(r.configured_m)
         << ", \"at_configured_m\": " << counts_json(r.decided);

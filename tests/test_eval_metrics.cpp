@@ -141,6 +141,24 @@ TEST(EvalMetrics, AccuracySweepOverNonMatchCost) {
   EXPECT_DOUBLE_EQ(back.points[2].counts.fn, 1.5);  // q1 half + q3 whole
 }
 
+// m: 0, 1, 2, 3, 4 with accuracy .2, .6, .58, .3, .59. Best .6 at m = 1; within 0.05:
+// 1 and 2 (3 breaks the run, so 4 stays out although it is within).
+TEST(EvalMetrics, GoodRangeOfM) {
+  std::vector<AccuracyPoint> pts;
+  const double acc[] = {0.2, 0.6, 0.58, 0.3, 0.59};
+  for (int i = 4; i >= 0; --i) {  // any order
+    AccuracyCounts c;
+    c.tp = acc[i] * 100;
+    c.fn = 100 - c.tp;
+    pts.push_back({static_cast<double>(i), c});
+  }
+  const MRange r = good_m_range(make_accuracy_curve(pts), 0.05);
+  EXPECT_DOUBLE_EQ(r.best_m, 1);
+  EXPECT_NEAR(r.best_accuracy, 0.6, 1e-12);
+  EXPECT_DOUBLE_EQ(r.low, 1);
+  EXPECT_DOUBLE_EQ(r.high, 2);
+}
+
 // Same answers: thresholds 1, 2, 3, 4 accept 1..4 answers, correct 1, 1, 1, 2; three
 // queries have truth. P = 1, 1/2, 1/3, 1/2; R = 1/3, 1/3, 1/3, 2/3.
 // AUC: from (0, 1) to (1/3, 1): 1/3; flat recall adds 0; (1/3, 1/3) -> (2/3, 1/2):
