@@ -66,8 +66,12 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
   if (first) {
     std::fill(incoming_.begin(), incoming_.end(), 0.0f);
   } else {
+    // Ties as the lazy search breaks them: the parent with the lower node cost, then the
+    // lower frame (sources come in frame order, so "not better" keeps the earlier one).
     auto relax = [&](std::size_t target, float value, std::size_t source) {
-      if (value < incoming_[target]) {
+      if (value < incoming_[target] ||
+          (value == incoming_[target] && parent_[target] != kNone &&
+           prev_cost_[source] < prev_cost_[parent_[target]])) {
         incoming_[target] = value;
         parent_[target] = static_cast<std::uint32_t>(source);
       }
@@ -124,7 +128,10 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
       next_hist_[g] = hidden ? 1u : 0u;
       next_len_[g] = 1;
     }
-    if (best == total_ || next_acc_[g] < next_acc_[best]) best = g;  // ties: lower frame
+    // Ties as the lazy search breaks them: the lower unclamped node cost, then the frame.
+    if (best == total_ || next_acc_[g] < next_acc_[best] ||
+        (next_acc_[g] == next_acc_[best] && cost_[g] < cost_[best]))
+      best = g;
   }
   if (!sigma_known_) {
     double sum = 0, ss = 0;
@@ -135,6 +142,7 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
     if (sd > 0)
       sigma_ = first ? static_cast<float>(sd) : 0.95f * sigma_ + 0.05f * static_cast<float>(sd);
   }
+  prev_cost_ = cost_;
   acc_.swap(next_acc_);
   hist_.swap(next_hist_);
   len_.swap(next_len_);

@@ -38,7 +38,7 @@ class ExactSearch {
   std::size_t since_lost_ = 1000;
   std::size_t best_ = 0;
 
-  std::vector<float> acc_, next_acc_, raw_, cost_, incoming_;
+  std::vector<float> acc_, next_acc_, raw_, cost_, prev_cost_, incoming_;
   std::vector<std::uint32_t> hist_, next_hist_, parent_;
   std::vector<std::uint8_t> len_, next_len_;
   std::vector<std::vector<std::uint32_t>> back_;          // per query: parent of each frame

@@ -111,6 +111,13 @@ void LazySearch::cost_children(const QueryCosts& costs) {
   evaluations_ = cached_costs_.size();
 }
 
+// Equal incoming values (common when hidden parents all carry m): the parent whose own node
+// cost was lower, then the lower (sequence, frame) - the exact search's rule too.
+bool LazySearch::better_parent(const Node& a, const Node& b) {
+  if (a.cost != b.cost) return a.cost < b.cost;
+  return a.ref < b.ref;
+}
+
 QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef>& candidates) {
   const bool use_candidates = needs_candidates();
   child_index_.clear();
@@ -133,7 +140,10 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       n.parent = parent;
       n.from_candidate = candidate;
       children_.push_back(n);
-    } else if (incoming < children_[idx].incoming) {
+    } else if (incoming < children_[idx].incoming ||
+               (incoming == children_[idx].incoming && parent != kNone &&
+                children_[idx].parent != kNone &&
+                better_parent(prev->nodes[parent], prev->nodes[children_[idx].parent]))) {
       children_[idx].incoming = incoming;
       children_[idx].parent = parent;
       children_[idx].from_candidate = candidate;
@@ -230,6 +240,9 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     const Node& x = children_[a];
     const Node& y = children_[b];
     if (x.acc != y.acc) return x.acc < y.acc;
+    // Equal accumulated costs are common among hidden nodes (each enters with m): the
+    // unclamped node cost still says which is more alike, so it decides before the frame.
+    if (x.cost != y.cost) return x.cost < y.cost;
     if (x.ref.sequence != y.ref.sequence) return x.ref.sequence < y.ref.sequence;
     return x.ref.frame < y.ref.frame;
   };

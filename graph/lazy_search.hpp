@@ -89,6 +89,7 @@ class LazySearch {
   void release(std::size_t row_index, std::uint32_t node);
   void commit_rows();
   static PathEntry entry(const Row& row, const Node& n);
+  static bool better_parent(const Node& a, const Node& b);
   void emit(const Row& row, const Node& n);
 
   const ReferenceLayout& layout_;
