@@ -9,22 +9,12 @@
 
 #include "features/distance.hpp"
 #include "features/error.hpp"
+#include "test_util.hpp"
 
 namespace seqloc {
 namespace {
 
-DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  DescriptorMatrix m = DescriptorMatrix::binary(rows, bits);
-  const std::size_t words = m.words_per_row();
-  const std::uint64_t last_mask = bits % 64 == 0 ? ~0ULL : (1ULL << (bits % 64)) - 1;
-  for (std::size_t r = 0; r < rows; ++r) {
-    std::uint64_t* c = m.mutable_code(r);
-    for (std::size_t w = 0; w < words; ++w) c[w] = rng();
-    c[words - 1] &= last_mask;
-  }
-  return m;
-}
+using test::random_codes;
 
 std::vector<HammingKernel> kernels_to_test() {
   std::vector<HammingKernel> k = available_hamming_kernels();

@@ -9,17 +9,12 @@
 #include "features/error.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/lsh_index.hpp"
+#include "test_util.hpp"
 
 namespace seqloc {
 namespace {
 
-DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::uint64_t seed) {
-  DescriptorMatrix m = DescriptorMatrix::binary(rows, bits);
-  std::mt19937_64 rng(seed);
-  for (std::size_t r = 0; r < rows; ++r)
-    for (std::size_t b = 0; b < bits; ++b) m.set_bit(r, b, rng() & 1u);
-  return m;
-}
+using test::random_codes;
 
 // Queries that are map rows (of `seq`, chosen at random) with `flips` distinct bits
 // flipped: each has a true near neighbour.

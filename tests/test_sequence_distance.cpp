@@ -6,17 +6,12 @@
 
 #include "features/error.hpp"
 #include "features/sequence_distance.hpp"
+#include "test_util.hpp"
 
 namespace seqloc {
 namespace {
 
-DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  DescriptorMatrix m = DescriptorMatrix::binary(rows, bits);
-  for (std::size_t r = 0; r < rows; ++r)
-    for (std::size_t b = 0; b < bits; ++b) m.set_bit(r, b, (rng() & 1) != 0);
-  return m;
-}
+using test::random_codes;
 
 // S(i, j) straight from the definition, one bit at a time.
 std::uint32_t definition(const DescriptorMatrix& q, const DescriptorMatrix& r, std::size_t i,

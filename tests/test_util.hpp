@@ -8,6 +8,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "features/descriptor_matrix.hpp"
+
 namespace seqloc::test {
 
 class TempDir {
@@ -39,5 +41,19 @@ inline cv::Mat random_image(int rows, int cols, int type, std::uint64_t seed) {
 }
 
 inline std::string shared_dir() { return SEQLOC_SHARED_DIR; }
+
+// Seeded random binary codes of any length; bits past the code's length stay zero.
+inline DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  DescriptorMatrix m = DescriptorMatrix::binary(rows, bits);
+  const std::size_t words = m.words_per_row();
+  const std::uint64_t last_mask = bits % 64 == 0 ? ~0ULL : (1ULL << (bits % 64)) - 1;
+  for (std::size_t r = 0; r < rows; ++r) {
+    std::uint64_t* c = m.mutable_code(r);
+    for (std::size_t w = 0; w < words; ++w) c[w] = rng();
+    c[words - 1] &= last_mask;
+  }
+  return m;
+}
 
 }  // namespace seqloc::test
