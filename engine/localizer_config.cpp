@@ -5,6 +5,7 @@
 
 #include "features/descriptor_config.hpp"
 #include "features/error.hpp"
+#include "features/yaml_fields.hpp"
 #include "hashing/candidate_index.hpp"
 
 namespace seqloc {
@@ -14,50 +15,35 @@ namespace {
 template <typename T>
 T get(const YAML::Node& node, const std::string& key, const std::string& where,
       const char* expected) {
-  const YAML::Node v = node[key];
-  if (!v) throw make_error(where, "missing key '" + key + "'");
-  try {
-    if (!v.IsScalar()) throw YAML::Exception(YAML::Mark::null_mark(), "not a scalar");
-    return v.as<T>();
-  } catch (const YAML::Exception&) {
-    throw make_error(where + "." + key, std::string("expected ") + expected);
-  }
+  return yaml::scalar<T>(node, key, where, expected);
 }
 
-const std::set<std::string> kLocalizerKeys = {"non_match_cost",
-                                              "step_min",
-                                              "step_max",
-                                              "transition_penalty",
-                                              "sigma",
-                                              "normalisation",
-                                              "normalisation_window",
-                                              "decay",
-                                              "expansion_rate",
-                                              "max_nodes",
-                                              "hypothesis_radius",
-                                              "switch_cost",
-                                              "lost_window",
-                                              "lost_fraction",
-                                              "relocalization_candidates",
-                                              "relocalization_cost",
-                                              "relocalization_interval",
-                                              "max_lag",
-                                              "float_metric",
-                                              "candidate_index"};
+const std::vector<std::string> kLocalizerKeys = {"non_match_cost",
+                                                 "step_min",
+                                                 "step_max",
+                                                 "transition_penalty",
+                                                 "sigma",
+                                                 "normalisation",
+                                                 "normalisation_window",
+                                                 "decay",
+                                                 "expansion_rate",
+                                                 "max_nodes",
+                                                 "hypothesis_radius",
+                                                 "switch_cost",
+                                                 "lost_window",
+                                                 "lost_fraction",
+                                                 "relocalization_candidates",
+                                                 "relocalization_cost",
+                                                 "relocalization_interval",
+                                                 "max_lag",
+                                                 "float_metric",
+                                                 "candidate_index"};
 
 }  // namespace
 
 void parse_localizer_section(const YAML::Node& node, const std::string& where,
                              LocalizerConfig& config) {
-  if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
-  for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
-    if (!kLocalizerKeys.count(key)) {
-      std::string list;
-      for (const auto& k : kLocalizerKeys) list += (list.empty() ? "" : ", ") + k;
-      throw make_error(where, "unknown key '" + key + "' (known keys: " + list + ")");
-    }
-  }
+  yaml::check_keys(node, where, kLocalizerKeys);
   SearchConfig& s = config.search;
   s.non_match_cost = get<float>(node, "non_match_cost", where, "a number");
   s.step_min = get<int>(node, "step_min", where, "a whole number");

@@ -7,44 +7,15 @@
 
 #include "features/error.hpp"
 #include "features/npy.hpp"
+#include "features/yaml_fields.hpp"
 
 namespace fs = std::filesystem;
 
 namespace seqloc {
 
-namespace {
-
-void check_keys(const YAML::Node& node, const std::string& where,
-                const std::set<std::string>& known) {
-  if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
-  for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
-    if (!known.count(key)) {
-      std::string list;
-      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-      throw make_error(where, "unknown key '" + key + "' (known keys: " + list + ")");
-    }
-  }
-}
-
-YAML::Node require(const YAML::Node& node, const std::string& key, const std::string& where) {
-  if (!node[key]) throw make_error(where, "missing key '" + key + "'");
-  return node[key];
-}
-
-template <typename T>
-T scalar(const YAML::Node& node, const std::string& key, const std::string& where,
-         const char* expected) {
-  const YAML::Node v = require(node, key, where);
-  try {
-    if (!v.IsScalar()) throw YAML::Exception(YAML::Mark::null_mark(), "not a scalar");
-    return v.as<T>();
-  } catch (const YAML::Exception&) {
-    throw make_error(where + "." + key, std::string("expected ") + expected);
-  }
-}
-
-}  // namespace
+using yaml::check_keys;
+using yaml::require;
+using yaml::scalar;
 
 DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::string& where,
                                          const std::string& base_dir) {

@@ -8,6 +8,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "features/error.hpp"
+#include "features/yaml_fields.hpp"
 #include "maps/csv.hpp"
 #include "maps/map_io.hpp"
 
@@ -23,44 +24,17 @@ std::string hex32(std::uint32_t v) {
 
 namespace {
 
-// --- strict YAML reading -----------------------------------------------------------------
-
-void check_keys(const YAML::Node& node, const std::string& where,
-                std::initializer_list<const char*> known) {
-  if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
-  for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
-    bool ok = false;
-    for (const char* k : known) ok = ok || key == k;
-    if (!ok) {
-      std::string list;
-      for (const char* k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-      throw make_error(where, "unknown key '" + key + "' (known keys: " + list + ")");
-    }
-  }
-}
-
-YAML::Node require(const YAML::Node& node, const char* key, const std::string& where) {
-  if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
-  const YAML::Node v = node[key];
-  if (!v) throw make_error(where, std::string("missing key '") + key + "'");
-  return v;
-}
+using yaml::check_keys;
+using yaml::require;
 
 template <typename T>
 T get(const YAML::Node& node, const char* key, const std::string& where, const char* expected) {
-  const YAML::Node v = require(node, key, where);
-  try {
-    if (!v.IsScalar()) throw YAML::Exception(YAML::Mark::null_mark(), "not a scalar");
-    return v.as<T>();
-  } catch (const YAML::Exception&) {
-    throw make_error(where + "." + key, std::string("expected ") + expected);
-  }
+  return yaml::scalar<T>(node, key, where, expected);
 }
 
 // `n` is the entry's node, `w` names it in messages.
 ManifestFile read_file_entry(const YAML::Node& n, const std::string& w,
-                             std::initializer_list<const char*> keys = {"file", "bytes", "crc32"}) {
+                             const std::vector<std::string>& keys = {"file", "bytes", "crc32"}) {
   check_keys(n, w, keys);
   ManifestFile f;
   f.name = get<std::string>(n, "file", w, "a file name");
