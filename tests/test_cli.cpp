@@ -22,20 +22,9 @@ namespace {
 const std::string kSeqloc = SEQLOC_BINARY;
 const std::string kConfig = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
 
-struct CommandRun {
-  int code;
-  std::string out;
-};
-
+using test::CommandRun;
 CommandRun run(const std::string& args, const test::TempDir& dir) {
-  const std::string log = dir.file("log.txt");
-  const std::string cmd = "cd '" + dir.path().string() + "' && '" + kSeqloc + "' " + args + " > '" +
-                          log + "' 2>&1 < /dev/null";
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(status), ss.str()};
+  return test::run_seqloc(args, dir);
 }
 
 class Cli : public ::testing::Test {

@@ -3,34 +3,22 @@
 // method runs, and every output file is written with the numbers in it.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <sys/wait.h>
 
 #include "test_util.hpp"
 
 namespace seqloc {
 namespace {
 
-const std::string kSeqloc = SEQLOC_BINARY;
 const std::string kConfig = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
 
-struct CommandRun {
-  int code;
-  std::string out;
-};
-
+using test::CommandRun;
 CommandRun run(const std::string& args, const test::TempDir& dir) {
-  const std::string log = dir.file("log.txt");
-  const std::string cmd = "cd '" + dir.path().string() + "' && '" + kSeqloc + "' " + args +
-                          " > '" + log + "' 2>&1 < /dev/null";
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(status), ss.str()};
+  return test::run_seqloc(args, dir);
 }
 
 std::string slurp(const std::string& path) {
@@ -42,7 +30,8 @@ std::string slurp(const std::string& path) {
 
 TEST(EvalCli, EveryMethodOnSyntheticDrives) {
   test::TempDir dir;
-  ASSERT_EQ(run("synth --out drives --seed 5 --traversals day,dusk,rain --frames 120", dir).code, 0);
+  ASSERT_EQ(run("synth --out drives --seed 5 --traversals day,dusk,rain --frames 120", dir).code,
+            0);
   const CommandRun b = run("build-map --config '" + kConfig +
                                "' --drive day=drives/day --poses drives/day/poses.csv"
                                " --drive dusk=drives/dusk --poses drives/dusk/poses.csv --out map",

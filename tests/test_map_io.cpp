@@ -32,13 +32,7 @@ DescriptorSpec ldb_spec(const std::string& selection = "even256") {
   return s;
 }
 
-DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::uint64_t seed) {
-  DescriptorMatrix m = DescriptorMatrix::binary(rows, bits);
-  std::mt19937_64 rng(seed);
-  for (std::size_t r = 0; r < rows; ++r)
-    for (std::size_t b = 0; b < bits; ++b) m.set_bit(r, b, rng() & 1u);
-  return m;
-}
+using test::random_codes;
 
 // A map with every kind of sequence and column: images (awkward paths, unknown positions,
 // timestamps, a skipped image, index gaps), a video, descriptors only.

@@ -11,6 +11,7 @@
 #include "maps/map.hpp"
 #include "maps/positions.hpp"
 #include "maps/topology.hpp"
+#include "test_util.hpp"
 
 #include <boost/range/iterator_range.hpp>
 
@@ -28,13 +29,7 @@ DescriptorSpec test_spec(std::size_t bits = 256) {
   return s;
 }
 
-DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::uint64_t seed) {
-  DescriptorMatrix m = DescriptorMatrix::binary(rows, bits);
-  std::mt19937_64 rng(seed);
-  for (std::size_t r = 0; r < rows; ++r)
-    for (std::size_t b = 0; b < bits; ++b) m.set_bit(r, b, rng() & 1u);
-  return m;
-}
+using test::random_codes;
 
 Sequence make_sequence(const std::string& name, std::vector<Position> positions,
                        std::uint64_t seed = 1) {

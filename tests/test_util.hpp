@@ -1,9 +1,14 @@
 #pragma once
 // Small helpers shared by the tests: a temporary folder that removes itself, and a
 // seeded random image.
+#include <sys/wait.h>
+
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -54,6 +59,23 @@ inline DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::ui
     c[words - 1] &= last_mask;
   }
   return m;
+}
+
+// Runs `seqloc ARGS` in `dir` with no standard input; the exit code and everything it
+// printed (stdout and stderr together).
+struct CommandRun {
+  int code;
+  std::string out;
+};
+inline CommandRun run_seqloc(const std::string& args, const TempDir& dir) {
+  const std::string log = dir.file("log.txt");
+  const std::string cmd = "cd '" + dir.path().string() + "' && '" + std::string(SEQLOC_BINARY) +
+                          "' " + args + " > '" + log + "' 2>&1 < /dev/null";
+  const int status = std::system(cmd.c_str());
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WEXITSTATUS(status), ss.str()};
 }
 
 }  // namespace seqloc::test
