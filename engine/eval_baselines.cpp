@@ -246,8 +246,19 @@ MethodRun run_seqslam(const Map& map, const DescriptorMatrix& queries, const Seq
   return run;
 }
 
-MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg) {
+namespace {
+std::vector<ScoredMatch> ranked_matches(const std::vector<Hypothesis>& h) {
+  std::vector<ScoredMatch> out;
+  out.reserve(h.size());
+  for (const Hypothesis& x : h) out.push_back({x.ref, x.cost});
+  return out;
+}
+}  // namespace
+
+MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
+                    std::size_t k) {
   check_queries(map, queries, "graph");
+  std::vector<Hypothesis> hyp;
   Localizer loc(map, cfg);
   MethodRun run = start("graph", queries.rows());
   run.decides = true;
@@ -258,15 +269,18 @@ MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const Local
     run.seconds[q] = since(t0);
     run.evaluations += r.evaluations;
     run.best[q] = {true, r.match, r.cost};
-    run.ranked[q] = {{r.match, r.cost}};
+    loc.ranked(k, hyp);
+    run.ranked[q] = ranked_matches(hyp);
     run.decided[q] = r.matched ? Answer{true, r.match, r.cost} : Answer{};
   }
   run.final_path = loc.finish();
   return run;
 }
 
-MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg) {
+MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
+                    std::size_t k) {
   check_queries(map, queries, "exact");
+  std::vector<Hypothesis> hyp;
   const MapLayout layout(map);
   DescriptorCosts costs(sequences_of(map), cfg.float_metric);
   ExactSearch search(layout, cfg.search, true);
@@ -280,7 +294,8 @@ MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const Local
     run.seconds[q] = since(t0);
     run.evaluations += a.evaluations;
     run.best[q] = {true, a.match, a.cost};
-    run.ranked[q] = {{a.match, a.cost}};
+    search.ranked(k, hyp);
+    run.ranked[q] = ranked_matches(hyp);
     run.decided[q] = a.real ? Answer{true, a.match, a.cost} : Answer{};
   }
   run.final_path = search.final_path();

@@ -69,10 +69,15 @@ struct SeqSlamConfig {
 MethodRun run_seqslam(const Map& map, const DescriptorMatrix& queries, const SeqSlamConfig& cfg,
                       FloatMetric metric, std::size_t k = 20);
 
-// The Localizer on the query descriptors; the answer's score is the head's node cost.
-MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg);
-// ExactSearch with the same costs and search config.
-MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg);
+// The Localizer on the query descriptors; the answer's score is the head's node cost. The
+// ranked list is the search's k best hypotheses after each query (the head first), scored
+// by their node costs.
+MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
+                    std::size_t k = 20);
+// ExactSearch with the same costs and search config; ranked: the k frames of lowest
+// accumulated cost.
+MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
+                    std::size_t k = 20);
 
 // The enhanced SeqSLAM matrix of one sequence (rows = queries), exposed for tests.
 std::vector<float> seqslam_enhance(const std::vector<float>& d, std::size_t rows,

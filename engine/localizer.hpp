@@ -72,6 +72,8 @@ class Localizer {
   const LocalizerConfig& config() const { return config_; }
   const ReferenceLayout& layout() const { return *layout_; }
   std::size_t queries() const { return search_->queries(); }
+  // The search's k best hypotheses after the last query, best first (the answer first).
+  void ranked(std::size_t k, std::vector<Hypothesis>& out) const { search_->ranked(k, out); }
   std::size_t matrix_rows() const { return matrix_ ? matrix_->rows() : 0; }
   // Frames the search made nodes of for the last query (for pictures of the explored
   // graph); recorded only after record_explored(true).

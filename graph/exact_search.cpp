@@ -195,4 +195,12 @@ std::vector<PathEntry> ExactSearch::final_path() const {
   return path;
 }
 
+void ExactSearch::ranked(std::size_t k, std::vector<Hypothesis>& out) const {
+  out.clear();
+  if (queries_ == 0) return;
+  for (std::size_t g = 0; g < total_; ++g)
+    if (std::isfinite(acc_[g])) out.push_back({refs_[g], acc_[g], cost_[g]});
+  rank_hypotheses(k, out);
+}
+
 }  // namespace seqloc

@@ -20,6 +20,8 @@ class ExactSearch {
   // The best path over every query so far (needs keep_path).
   std::vector<PathEntry> final_path() const;
   std::size_t queries() const { return queries_; }
+  // The k best frames after the last query (finite accumulated cost), best first.
+  void ranked(std::size_t k, std::vector<Hypothesis>& out) const;
 
  private:
   static constexpr std::uint32_t kNone = 0xffffffffu;

@@ -426,4 +426,22 @@ std::size_t LazySearch::live_nodes() const {
   return n;
 }
 
+void LazySearch::ranked(std::size_t k, std::vector<Hypothesis>& out) const {
+  out.clear();
+  if (rows_.empty()) return;
+  for (const Node& n : rows_.back().nodes) out.push_back({n.ref, n.acc, n.cost});
+  rank_hypotheses(k, out);
+}
+
+void rank_hypotheses(std::size_t k, std::vector<Hypothesis>& h) {
+  auto before = [](const Hypothesis& a, const Hypothesis& b) {
+    if (a.accumulated != b.accumulated) return a.accumulated < b.accumulated;
+    if (a.cost != b.cost) return a.cost < b.cost;
+    return a.ref < b.ref;
+  };
+  const std::size_t n = std::min(k, h.size());
+  std::partial_sort(h.begin(), h.begin() + static_cast<std::ptrdiff_t>(n), h.end(), before);
+  h.resize(n);
+}
+
 }  // namespace seqloc

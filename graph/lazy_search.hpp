@@ -58,6 +58,8 @@ class LazySearch {
     out.clear();
     for (const Node& n : children_) out.push_back(n.ref);
   }
+  // The newest row's k best hypotheses (every kept node is a distinct frame), best first.
+  void ranked(std::size_t k, std::vector<Hypothesis>& out) const;
   // Current spread estimate (sigma) used for penalties and the expansion margin.
   float sigma() const { return sigma_; }
 
@@ -115,5 +117,8 @@ class LazySearch {
 // Shared by the lazy and the exact search so both compute bit-identical node costs:
 // local contrast of window[center] against window[0 .. n).
 float local_contrast(const float* window, std::size_t n, std::size_t center);
+
+// Keeps the k best of `h` in ranked order (Hypothesis's order); shared by both searches.
+void rank_hypotheses(std::size_t k, std::vector<Hypothesis>& h);
 
 }  // namespace seqloc

@@ -152,6 +152,15 @@ struct QueryAnswer {
   std::size_t nodes = 0;         // nodes kept in this query's row
 };
 
+// One hypothesis a search holds after a query: a frame, its accumulated path cost and its
+// node cost. Ranked best first by (accumulated, node cost, frame), the head's own order,
+// so the first is the answer; for Recall@N and the "at least one" metric of the searches.
+struct Hypothesis {
+  FrameRef ref;
+  float accumulated = 0;
+  float cost = 0;
+};
+
 // One entry of the final best path (a query whose answer can no longer change).
 struct PathEntry {
   std::size_t query = 0;

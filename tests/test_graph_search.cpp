@@ -203,6 +203,21 @@ void expect_lazy_equals_exact(SearchConfig cfg, std::uint64_t seed) {
     ASSERT_EQ(a.real, b.real) << "query " << q;
     ASSERT_EQ(a.lost, b.lost) << "query " << q;
     ASSERT_FLOAT_EQ(a.accumulated, b.accumulated) << "query " << q;
+    // Their ranked hypotheses are the same frames in the same order, the answer first.
+    std::vector<Hypothesis> hl, he;
+    lazy.ranked(10, hl);
+    exact.ranked(10, he);
+    ASSERT_EQ(hl.size(), 10u) << "query " << q;
+    ASSERT_EQ(he.size(), 10u) << "query " << q;
+    EXPECT_EQ(hl[0].ref, a.match);
+    EXPECT_FLOAT_EQ(hl[0].accumulated, a.accumulated);
+    for (std::size_t i = 0; i < hl.size(); ++i) {
+      EXPECT_EQ(hl[i].ref, he[i].ref) << "query " << q << " rank " << i;
+      EXPECT_FLOAT_EQ(hl[i].accumulated, he[i].accumulated);
+      if (i > 0) {
+        EXPECT_LE(hl[i - 1].accumulated, hl[i].accumulated);
+      }
+    }
   }
   const auto lp = lazy.finish();
   const auto ep = exact.final_path();
