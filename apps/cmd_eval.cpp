@@ -15,10 +15,13 @@
 #include <opencv2/imgproc.hpp>
 
 #include "apps/command_registry.hpp"
+#include "apps/drive_inputs.hpp"
+#include "engine/calibrate.hpp"
 #include "engine/eval_baselines.hpp"
 #include "engine/eval_report.hpp"
 #include "engine/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
+#include "engine/query_stream.hpp"
 #include "features/describer.hpp"
 #include "features/error.hpp"
 #include "features/image_list.hpp"
@@ -30,10 +33,9 @@ namespace seqloc::app {
 namespace {
 
 struct EvalArgs {
-  std::string map, query, gt = "align:1", methods = "graph,exact,fi,ablem,seqslam", out, config;
-  std::string gt_sequence;
-  double gt_radius = 25.0;
-  bool gt_places = false, no_verify = false, seqslam_online = false;
+  std::string map, query, methods = "graph,exact,fi,ablem,seqslam", out, config;
+  TruthSpec truth;
+  bool no_verify = false, seqslam_online = false;
   std::size_t ablem_length = 300, sweep_points = 15;
   int seqslam_ds = 10;
 };
@@ -56,37 +58,6 @@ std::string machine() {
       break;
     }
   return model + ", " + std::to_string(std::thread::hardware_concurrency()) + " threads";
-}
-
-GroundTruth make_truth(const EvalArgs& a, const Map& map, std::size_t queries) {
-  std::uint32_t seq = 0;
-  if (!a.gt_sequence.empty()) {
-    const auto s = map.find_sequence(a.gt_sequence);
-    if (!s) throw make_error("--gt-sequence", "no sequence '" + a.gt_sequence + "' in the map");
-    seq = static_cast<std::uint32_t>(*s);
-  }
-  const auto len = static_cast<std::uint32_t>(map.sequence(seq).size());
-  GroundTruth gt;
-  if (a.gt == "align" || a.gt.rfind("align:", 0) == 0) {
-    long t = 1;
-    if (a.gt.size() > 6) {
-      char* end = nullptr;
-      t = std::strtol(a.gt.c_str() + 6, &end, 10);
-      if (*end != '\0' || t < 0) throw make_error("--gt", "align:T needs a frame count T >= 0");
-    }
-    gt = truth_by_alignment(queries, seq, len, static_cast<std::uint32_t>(t));
-  } else {
-    std::ifstream in(a.gt);
-    if (!in) throw make_error(a.gt, "cannot open ground truth (or give align:T)");
-    std::string header;
-    std::getline(in, header);
-    if (header.rfind("query_index,matching_ref_indices", 0) == 0)
-      gt = truth_from_csv(a.gt, seq, len, queries);
-    else
-      gt = truth_by_positions(read_query_positions(a.gt, map, queries), map, a.gt_radius);
-  }
-  if (a.gt_places) gt = widen_by_places(gt, map);
-  return gt;
 }
 
 // ---- pictures --------------------------------------------------------------------------
@@ -244,19 +215,11 @@ void run_eval(const EvalArgs& a) {
   for (const auto& m : methods)
     if (!kColours.count(m))
       throw make_error("--methods", "unknown method '" + m + "' (graph, exact, fi, ablem, seqslam)");
-  const LocalizerConfig cfg = a.config.empty() ? LocalizerConfig{} : load_localizer_config(a.config);
-  LoadMapOptions opt;
-  opt.verify_checksums = !a.no_verify;
-  const Map map = load_map(a.map, opt);
-  DescriptorMatrix queries;
-  if (a.query.size() > 4 && a.query.substr(a.query.size() - 4) == ".npy") {
-    queries = read_npy_descriptors(a.query);
-  } else {
-    const Describer d(cfg.descriptor);
-    std::printf("describing %s ...\n", a.query.c_str());
-    queries = describe_images(d, resolve_images(a.query)).descriptors;
-  }
-  const GroundTruth gt = make_truth(a, map, queries.rows());
+  const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify);
+  const LocalizerConfig& cfg = in.config;
+  const Map& map = in.map;
+  const DescriptorMatrix& queries = in.queries;
+  const GroundTruth gt = load_ground_truth(a.truth, map, queries.rows());
   std::filesystem::create_directories(a.out);
   std::printf("%zu queries (%zu with a match) against %zu frames; ground truth: %s\n",
               queries.rows(), gt.queries_with_match(), map.frame_count(), gt.rule.c_str());
@@ -270,25 +233,12 @@ void run_eval(const EvalArgs& a) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<AccuracyPoint> acc;
     if (m == "graph" || m == "exact") {
-      auto once = [&](const LocalizerConfig& c) {
-        return m == "graph" ? run_graph(map, queries, c) : run_exact(map, queries, c);
-      };
-      runs.push_back(once(cfg));
-      // Accuracy over m: one run per m, m from the spread of the head costs.
-      // The head costs are those of the default m; a larger m keeps more nodes real, so the
-      // sweep also goes a quarter and a half of the range beyond the largest.
-      std::vector<double> ms = sweep_thresholds(runs.back().best, a.sweep_points);
-      if (ms.size() > 1) {
-        const double span = ms.back() - ms.front();
-        ms.push_back(ms.back() + 0.25 * span);
-        ms.push_back(ms.back() + 0.25 * span);
-      }
-      ms.push_back(cfg.search.non_match_cost);
-      for (double mv : ms) {
-        LocalizerConfig c = cfg;
-        c.search.non_match_cost = static_cast<float>(mv);
-        acc.push_back({mv, accuracy_counts(gt, once(c).decided)});
-      }
+      runs.push_back(m == "graph" ? run_graph(map, queries, cfg) : run_exact(map, queries, cfg));
+      // Accuracy over m: one run per m (calibrate.hpp's grid over the default run's head costs).
+      acc = search_accuracy_over_m(map, queries, cfg, gt,
+                                   m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
+                                   m == "graph" ? SweptSearch::Graph : SweptSearch::Exact)
+                .points;
     } else if (m == "fi") {
       runs.push_back(run_fi(map, queries, cfg.float_metric));
     } else if (m == "ablem") {
@@ -361,13 +311,13 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   auto* cmd = app.add_subcommand("eval", "Evaluate graph, exact, fi, ablem, seqslam on one drive");
   cmd->add_option("--map", a->map, "Map directory")->required();
   cmd->add_option("--query", a->query, "Query images (folder or list) or descriptors (.npy)")->required();
-  cmd->add_option("--gt", a->gt,
+  cmd->add_option("--gt", a->truth.source,
                   "Ground truth: align:T (query k = frame k +- T), a matching-set CSV "
                   "(query_index,matching_ref_indices) or a query pose CSV (with --gt-radius)")
       ->capture_default_str();
-  cmd->add_option("--gt-radius", a->gt_radius, "Metres for a pose CSV")->capture_default_str();
-  cmd->add_option("--gt-sequence", a->gt_sequence, "Map sequence of align / CSV indices (default: the first)");
-  cmd->add_flag("--gt-places", a->gt_places, "Widen the truth to every frame of the same map place");
+  cmd->add_option("--gt-radius", a->truth.radius, "Metres for a pose CSV")->capture_default_str();
+  cmd->add_option("--gt-sequence", a->truth.sequence, "Map sequence of align / CSV indices (default: the first)");
+  cmd->add_flag("--gt-places", a->truth.places, "Widen the truth to every frame of the same map place");
   cmd->add_option("--methods", a->methods, "Comma-separated methods")->capture_default_str();
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->add_option("--config", a->config, "Localizer YAML config (default: built-in defaults)");

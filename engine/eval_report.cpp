@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "features/error.hpp"
+#include "features/json_text.hpp"
 
 namespace seqloc {
 
@@ -61,22 +62,8 @@ LazyVsExact compare_lazy_exact(const MethodRun& lazy, const MethodRun& exact,
 }
 
 namespace {
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.10g", v);
-  return b;
-}
-std::string str(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\', o += c;
-    else if (c == '\n') o += "\\n";
-    else if (static_cast<unsigned char>(c) < 0x20) o += ' ';
-    else o += c;
-  }
-  return o + "\"";
-}
+std::string num(double v) { return json::number(v); }
+std::string str(const std::string& s) { return json::string(s); }
 std::string counts_json(const AccuracyCounts& c) {
   return "{\"accuracy\": " + num(c.accuracy()) + ", \"tp\": " + num(c.tp) + ", \"tn\": " + num(c.tn) +
          ", \"fp\": " + num(c.fp) + ", \"fn\": " + num(c.fn) + "}";
@@ -207,8 +194,9 @@ std::string report_markdown(const EvalContext& ctx, const std::vector<MethodRepo
       << fmt(r.time.median * 1e3) << " | " << fmt(r.time.p95 * 1e3) << " | "
       << fmt(r.time.p99 * 1e3) << " | " << fmt(r.evaluations_per_query, 0) << " |\n";
   o << "\nRecall@N here drops queries without ground truth (VPR_Tutorial); metrics.csv also "
-       "has the variant that counts them as misses. graph and exact give one answer per query, "
-       "so only R@1 is defined for them. Accuracy follows paper 001 (a wrong answer where a "
+       "has the variant that counts them as misses. For graph and exact the ranked "
+       "list is the search's best hypotheses after the query (the answer first), so R@N > 1 "
+       "counts the alternatives the search holds. Accuracy follows paper 001 (a wrong answer where a "
        "match exists counts 0.5 FP + 0.5 FN), best over the swept non-match cost m; for fi, "
        "ablem and seqslam m is a threshold on their score, for graph and exact the search is "
        "re-run per m. evals/query of graph counts the search's cost evaluations plus the "

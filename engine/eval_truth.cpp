@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -168,6 +169,38 @@ GroundTruth widen_by_places(const GroundTruth& truth, const Map& map) {
     }
     sort_unique(gt.matches[q]);
   }
+  return gt;
+}
+
+GroundTruth load_ground_truth(const TruthSpec& a, const Map& map, std::size_t queries) {
+  std::uint32_t seq = 0;
+  if (!a.sequence.empty()) {
+    const auto s = map.find_sequence(a.sequence);
+    if (!s) throw make_error("--gt-sequence", "no sequence '" + a.sequence + "' in the map");
+    seq = static_cast<std::uint32_t>(*s);
+  }
+  if (map.sequence_count() == 0) throw make_error("--gt", "the map has no sequences");
+  const auto len = static_cast<std::uint32_t>(map.sequence(seq).size());
+  GroundTruth gt;
+  if (a.source == "align" || a.source.rfind("align:", 0) == 0) {
+    long t = 1;
+    if (a.source.size() > 6) {
+      char* end = nullptr;
+      t = std::strtol(a.source.c_str() + 6, &end, 10);
+      if (*end != '\0' || t < 0) throw make_error("--gt", "align:T needs a frame count T >= 0");
+    }
+    gt = truth_by_alignment(queries, seq, len, static_cast<std::uint32_t>(t));
+  } else {
+    std::ifstream in(a.source);
+    if (!in) throw make_error(a.source, "cannot open ground truth (or give align:T)");
+    std::string header;
+    std::getline(in, header);
+    if (header.rfind("query_index,matching_ref_indices", 0) == 0)
+      gt = truth_from_csv(a.source, seq, len, queries);
+    else
+      gt = truth_by_positions(read_query_positions(a.source, map, queries), map, a.radius);
+  }
+  if (a.places) gt = widen_by_places(gt, map);
   return gt;
 }
 

@@ -10,6 +10,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "features/describer.hpp"
 #include "features/descriptor_matrix.hpp"
 
 namespace seqloc {
@@ -36,5 +37,10 @@ class QueryStream {
 // `every` keeps every k-th frame of a video or camera (1 = all). `in` is read for "-".
 std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::istream& in,
                                                std::size_t every = 1);
+
+// A whole recorded drive as descriptors, for evaluation and calibration: a .npy file is read
+// as it is; anything else is a folder or list of images, described with `config` on every
+// core (features/describer.hpp).
+DescriptorMatrix read_query_drive(const std::string& path, const DescriptorConfig& config);
 
 }  // namespace seqloc

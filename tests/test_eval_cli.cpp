@@ -21,13 +21,6 @@ CommandRun run(const std::string& args, const test::TempDir& dir) {
   return test::run_seqloc(args, dir);
 }
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 TEST(EvalCli, EveryMethodOnSyntheticDrives) {
   test::TempDir dir;
   ASSERT_EQ(run("synth --out drives --seed 5 --traversals day,dusk,rain --frames 120", dir).code,
@@ -45,14 +38,21 @@ TEST(EvalCli, EveryMethodOnSyntheticDrives) {
   for (const char* f : {"report.json", "metrics.csv", "curves.csv", "answers.csv", "summary.md",
                         "pr.png", "accuracy.png", "matrix.png"})
     EXPECT_TRUE(std::filesystem::exists(dir.file(std::string("report/") + f))) << f;
-  const std::string json = slurp(dir.file("report/report.json"));
+  const std::string json = test::slurp(dir.file("report/report.json"));
   for (const char* m : {"\"graph\"", "\"exact\"", "\"fi\"", "\"ablem\"", "\"seqslam\"",
                         "\"lazy_vs_exact\"", "\"recall_at_100_precision\"", "\"p99\""})
     EXPECT_NE(json.find(m), std::string::npos) << m;
-  const std::string csv = slurp(dir.file("report/metrics.csv"));
+  const std::string csv = test::slurp(dir.file("report/metrics.csv"));
   EXPECT_NE(csv.find("graph,best_accuracy,"), std::string::npos);
   EXPECT_NE(csv.find("fi,recall_at_5_miss,"), std::string::npos);
-  EXPECT_NE(slurp(dir.file("report/summary.md")).find("| graph |"), std::string::npos);
+  // The searches rank their hypotheses too: Recall@20 is a number, not null.
+  for (const std::string m : {"graph", "exact"}) {
+    const std::size_t at = csv.find(m + ",recall_at_20_drop,");
+    ASSERT_NE(at, std::string::npos) << m;
+    const double r20 = std::stod(csv.substr(at + m.size() + 19));
+    EXPECT_GT(r20, 0.5) << m;
+  }
+  EXPECT_NE(test::slurp(dir.file("report/summary.md")).find("| graph |"), std::string::npos);
   // Errors name what is wrong.
   const CommandRun bad = run("eval --map map --query drives/rain --methods fi,magic --out r2", dir);
   EXPECT_EQ(bad.code, 1);

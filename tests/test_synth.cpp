@@ -15,6 +15,7 @@
 #include <string>
 
 #include "features/error.hpp"
+#include "test_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace seqloc;
@@ -28,12 +29,7 @@ fs::path scratch(const std::string& name) {
   return p;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+std::string slurp(const fs::path& p) { return seqloc::test::slurp(p.string()); }
 
 SynthShot shot_at(double m, std::uint64_t frame_seed = 7) {
   SynthShot s;

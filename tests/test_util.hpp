@@ -61,6 +61,14 @@ inline DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::ui
   return m;
 }
 
+// A whole file as bytes ("" when it cannot be read).
+inline std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
 // Runs `seqloc ARGS` in `dir` with no standard input; the exit code and everything it
 // printed (stdout and stderr together).
 struct CommandRun {
@@ -72,10 +80,7 @@ inline CommandRun run_seqloc(const std::string& args, const TempDir& dir) {
   const std::string cmd = "cd '" + dir.path().string() + "' && '" + std::string(SEQLOC_BINARY) +
                           "' " + args + " > '" + log + "' 2>&1 < /dev/null";
   const int status = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(status), ss.str()};
+  return {WEXITSTATUS(status), slurp(log)};
 }
 
 }  // namespace seqloc::test

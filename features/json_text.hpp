@@ -1,0 +1,37 @@
+#pragma once
+// The two pieces of JSON text every report writer needs (eval, calibrate, bench): a quoted,
+// escaped string and a number (null when not finite, since JSON has no NaN or infinity).
+// Reports are written by hand because they are flat and small; a JSON library would add a
+// dependency for no measured gain.
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+namespace seqloc::json {
+
+inline std::string string(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+// `digits` significant digits.
+inline std::string number(double v, int digits = 10) {
+  if (!std::isfinite(v)) return "null";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+}  // namespace seqloc::json
