@@ -4,15 +4,13 @@
 // resident memory at the start and the end, and the exact DP search over every frame as
 // the baseline measured in the same run.
 #include <benchmark/benchmark.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
-#include <random>
 
 #include "apps/bench_harness.hpp"
+#include "apps/bench_worlds.hpp"
 #include "engine/localizer.hpp"
 #include "graph/exact_search.hpp"
 
@@ -22,76 +20,22 @@ namespace {
 constexpr std::size_t kStream = 100'000;
 constexpr std::size_t kWindow = 2'000;
 
-double rss_mb() {
-  std::ifstream statm("/proc/self/statm");
-  std::size_t pages = 0, resident = 0;
-  statm >> pages >> resident;
-  return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / 1e6;
-}
-
 // A map of random codes and a query stream that drives along it at a speed drawn from
 // U(0.8, 1.2) (held 20-100 queries), each query its map frame with a quarter of the bits
-// flipped, wrapping at the end of the map.
-struct World {
-  DescriptorMatrix map_codes, queries;
-  std::vector<std::size_t> truth;
-};
-
-World make_world(std::size_t refs, std::size_t queries, std::uint64_t seed) {
-  World w;
-  std::mt19937_64 rng(seed);
-  w.map_codes = DescriptorMatrix::binary(refs, 256);
-  for (std::size_t r = 0; r < refs; ++r)
-    for (int k = 0; k < 4; ++k) w.map_codes.mutable_code(r)[k] = rng();
-  w.queries = DescriptorMatrix::binary(queries, 256);
-  std::uniform_real_distribution<double> speed(0.8, 1.2);
-  std::uniform_int_distribution<int> hold(20, 100);
-  double pos = static_cast<double>(refs / 3);
-  double v = speed(rng);
-  int left = hold(rng);
-  for (std::size_t q = 0; q < queries; ++q) {
-    const std::size_t j = static_cast<std::size_t>(pos) % refs;
-    w.truth.push_back(j);
-    for (int k = 0; k < 4; ++k)  // each bit flipped with probability 1/4
-      w.queries.mutable_code(q)[k] = w.map_codes.code(j)[k] ^ (rng() & rng());
-    if (--left == 0) v = speed(rng), left = hold(rng);
-    pos += v;
-  }
-  return w;
-}
-
-Map make_map(const World& w) {
-  Map map(Describer(DescriptorConfig{}).spec());
-  SequenceParts parts;
-  parts.name = "synthetic";
-  parts.descriptors = w.map_codes.clone();
-  map.add_sequence(Sequence(std::move(parts)));
-  return map;
-}
-
-struct Percentiles {
-  double median, p95, p99;
-};
-Percentiles percentiles(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  auto at = [&](double p) {
-    return v[std::min(v.size() - 1, static_cast<std::size_t>(p * v.size()))];
-  };
-  return {at(0.5), at(0.95), at(0.99)};
-}
-
-LocalizerConfig tracking_config() {
-  LocalizerConfig c;
-  c.search.relocalization_interval = 0;  // candidates only when lost
-  // Lost must be detectable: with local contrast a random frame's cost is about 0 and a
-  // true match's about -3 here, so m = -1 hides the first and keeps the second.
-  c.search.non_match_cost = -1.0f;
-  return c;
+// flipped, wrapping at the end of the map (apps/bench_worlds.hpp).
+DriveWorld make_world(std::size_t refs, std::size_t queries, std::uint64_t seed) {
+  DriveWorldParams p;
+  p.frames = refs;
+  p.queries = queries;
+  p.start = refs / 3;
+  p.flip_ands = 2;
+  p.seed = seed;
+  return make_drive_world(p);
 }
 
 void stream_benchmark(benchmark::State& state, std::size_t refs, LocalizerConfig config) {
-  const World w = make_world(refs, kStream, 42);
-  const Map map = make_map(w);
+  const DriveWorld w = make_world(refs, kStream, 42);
+  const Map map = single_sequence_map(w.map.clone());
   for (auto _ : state) {
     Localizer loc(map, config);
     std::vector<double> start, end;
@@ -107,9 +51,7 @@ void stream_benchmark(benchmark::State& state, std::size_t refs, LocalizerConfig
       if (q >= kStream - kWindow) end.push_back(us);
       if (q == kWindow) rss_start = rss_mb();
       evaluations += r.evaluations;
-      const std::size_t j = r.match.frame;
-      const std::size_t d = j > w.truth[q] ? j - w.truth[q] : w.truth[q] - j;
-      correct += r.matched && std::min(d, refs - d) <= 2;
+      correct += r.matched && frame_distance(r.match.frame, w.truth[q], refs, true) <= 2;
     }
     const Percentiles s = percentiles(start), e = percentiles(end);
     state.SetIterationTime(s.median * 1e-6);
@@ -132,13 +74,13 @@ void stream_benchmark(benchmark::State& state, std::size_t refs, LocalizerConfig
 void exact_benchmark(benchmark::State& state) {
   // The baseline: the same costs and transitions by dynamic programming over every frame,
   // on the first 2000 queries of the 10k stream, against the lazy search on the same queries.
-  const World w = make_world(10'000, kWindow, 42);
-  const Map map = make_map(w);
+  const DriveWorld w = make_world(10'000, kWindow, 42);
+  const Map map = single_sequence_map(w.map.clone());
   for (auto _ : state) {
     std::vector<double> lazy_us, exact_us;
     Localizer loc(map, LocalizerConfig{});
     DescriptorCosts costs({&map.sequence(0).descriptors()});
-    PlainLayout layout({static_cast<std::uint32_t>(w.map_codes.rows())});
+    PlainLayout layout({static_cast<std::uint32_t>(w.map.rows())});
     ExactSearch exact(layout, SearchConfig{}, false);
     for (std::size_t q = 0; q < kWindow; ++q) {
       auto t0 = std::chrono::steady_clock::now();
@@ -168,13 +110,13 @@ void register_graph_benchmarks() {
       ->Unit(benchmark::kMicrosecond);
   benchmark::RegisterBenchmark(
       "graph_stream_10k_tracking",
-      [](benchmark::State& s) { stream_benchmark(s, 10'000, tracking_config()); })
+      [](benchmark::State& s) { stream_benchmark(s, 10'000, tracking_localizer_config()); })
       ->Iterations(1)
       ->UseManualTime()
       ->Unit(benchmark::kMicrosecond);
   benchmark::RegisterBenchmark(
       "graph_stream_1M_tracking",
-      [](benchmark::State& s) { stream_benchmark(s, 1'000'000, tracking_config()); })
+      [](benchmark::State& s) { stream_benchmark(s, 1'000'000, tracking_localizer_config()); })
       ->Iterations(1)
       ->UseManualTime()
       ->Unit(benchmark::kMicrosecond);

@@ -9,11 +9,11 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <random>
 
 #include "apps/bench_harness.hpp"
+#include "apps/bench_worlds.hpp"
 #include "hashing/candidate_index.hpp"
 
 namespace seqloc::app {
@@ -31,36 +31,18 @@ struct Data {
 Data binary_data(std::size_t n, std::size_t queries, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   Data d{DescriptorMatrix::binary(n, 256), DescriptorMatrix::binary(queries, 256)};
-  for (std::size_t r = 0; r < n; ++r)
-    for (int w = 0; w < 4; ++w) d.map.mutable_code(r)[w] = rng();
-  for (std::size_t q = 0; q < queries; ++q) {
-    const std::size_t r = rng() % n;
-    for (int w = 0; w < 4; ++w)  // about 16 of 256 bits flipped
-      d.queries.mutable_code(q)[w] = d.map.code(r)[w] ^ (rng() & rng() & rng() & rng());
-  }
+  fill_random_codes(d.map, rng);
+  for (std::size_t q = 0; q < queries; ++q)  // about 16 of 256 bits flipped
+    flip_bits(d.map.code(rng() % n), d.queries.mutable_code(q), 4, 4, rng);
   return d;
 }
 
 Data float_data(std::size_t n, std::size_t dims, std::size_t queries, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
-  std::normal_distribution<float> g(0.0f, 1.0f);
   Data d{DescriptorMatrix::floats(n, dims), DescriptorMatrix::floats(queries, dims)};
-  for (std::size_t r = 0; r < n; ++r) {
-    float* v = d.map.mutable_vec(r);
-    double ss = 0;
-    for (std::size_t k = 0; k < dims; ++k) {
-      v[k] = g(rng);
-      ss += static_cast<double>(v[k]) * v[k];
-    }
-    const float inv = static_cast<float>(1.0 / std::sqrt(ss));
-    for (std::size_t k = 0; k < dims; ++k) v[k] *= inv;  // unit vectors, as NetVLAD's
-  }
-  const float noise = 0.3f / std::sqrt(static_cast<float>(dims));  // ~0.3 of the norm
-  for (std::size_t q = 0; q < queries; ++q) {
-    const float* src = d.map.vec(rng() % n);
-    float* v = d.queries.mutable_vec(q);
-    for (std::size_t k = 0; k < dims; ++k) v[k] = src[k] + noise * g(rng);
-  }
+  fill_unit_vectors(d.map, rng);             // unit vectors, as NetVLAD's
+  for (std::size_t q = 0; q < queries; ++q)  // noise of ~0.3 of the norm
+    add_noise(d.map.vec(rng() % n), d.queries.mutable_vec(q), dims, 0.3f, false, rng);
   return d;
 }
 
