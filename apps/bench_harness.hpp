@@ -10,6 +10,10 @@
 #include <string>
 #include <vector>
 
+namespace CLI {
+class App;
+}
+
 namespace seqloc::app {
 
 struct Measurement {
@@ -22,7 +26,6 @@ struct Measurement {
   std::string label;
   std::map<std::string, double> counters;  // user counters (state.counters)
 };
-
 
 // The measurement of one benchmark: the median over repetitions when there were some.
 class Results {
@@ -48,13 +51,16 @@ struct Target {
   // Speedup: time(slow) / time(fast) >= wanted. Rate: items per second of `fast` >= wanted.
   // AtMost / AtLeast: counter `slow` of benchmark `fast` <= / >= wanted (a ratio or a
   // size the benchmark measured within its own run, e.g. end-of-stream / start time).
-  enum class Kind { Speedup, Rate, AtMost, AtLeast };
+  // RatioAtMost: counter `counter` of benchmark `fast` / the same counter of benchmark
+  // `slow` <= wanted (e.g. time per query at 1M frames / at 1k frames).
+  enum class Kind { Speedup, Rate, AtMost, AtLeast, RatioAtMost };
   std::string what;
   Kind kind;
   std::string fast;
   std::string slow;
   double wanted;
-  std::string unit;  // printed after the numbers ("x", "images/s")
+  std::string unit;          // printed after the numbers ("x", "images/s")
+  std::string counter = {};  // RatioAtMost only
 };
 
 struct TargetOutcome {
@@ -72,7 +78,35 @@ struct BenchSuite {
   // Prints the suite's own tables from the results (may be empty).
   std::function<void(const Results&, std::ostream&)> summary;
   std::vector<Target> targets;
+  // Adds the suite's own options to its subcommand (may be empty); they are parsed before
+  // register_benchmarks runs.
+  std::function<void(CLI::App&)> add_options;
+  // Writes the suite's own members of the JSON object, each `"key": value` followed by a
+  // comma and a newline (may be empty).
+  std::function<void(const Results&, std::ostream&)> json;
 };
+
+// The machine a run measured, as every suite states it (apps/cmd_bench.cpp).
+struct MachineInfo {
+  std::string cpu_model;          // /proc/cpuinfo "model name"
+  unsigned hardware_threads = 0;  // std::thread::hardware_concurrency()
+  double memory_total_mb = 0;     // /proc/meminfo MemTotal
+  std::string os;                 // uname: system, release, machine
+  std::string compiler;           // compiler name and __VERSION__
+  std::string build_type;         // CMAKE_BUILD_TYPE, and whether asserts are compiled in
+  std::string hamming_kernel;     // the kernel the Auto choice resolves to here
+  // Google Benchmark's own view (benchmark::CPUInfo).
+  int benchmark_cpus = 0;
+  double benchmark_mhz = 0;
+  std::string cpu_scaling;          // "enabled", "disabled", "unknown"
+  std::vector<std::string> caches;  // "L1 Data 32 KiB (x2)"
+  std::vector<double> load_average;
+};
+MachineInfo describe_machine();
+// One line for the top of a suite's output.
+std::string machine_line(const MachineInfo& m);
+// The JSON object (no trailing comma or newline), its members indented by `indent` spaces.
+std::string machine_json(const MachineInfo& m, int indent);
 
 // Suites defined in other files, added after the ones of cmd_bench.cpp.
 std::vector<std::function<BenchSuite()>>& extra_bench_suites();

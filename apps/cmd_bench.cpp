@@ -7,11 +7,13 @@
 //
 // Targets are informational: the command exits 0 whenever the benchmarks ran, MISS or not.
 #include <benchmark/benchmark.h>
+#include <sys/utsname.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -22,6 +24,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -31,6 +34,7 @@
 #include "apps/command_registry.hpp"
 #include "features/distance.hpp"
 #include "features/error.hpp"
+#include "features/json_text.hpp"
 #include "features/ldb.hpp"
 #include "features/sequence_distance.hpp"
 
@@ -93,6 +97,15 @@ TargetOutcome evaluate(const Target& t, const Results& results) {
   if (fast == nullptr) return o;
   if (t.kind == Target::Kind::Rate) {
     o.value = fast->items_per_second;
+  } else if (t.kind == Target::Kind::RatioAtMost) {
+    const Measurement* slow = results.find(t.slow);
+    if (slow == nullptr) return o;
+    const auto a = fast->counters.find(t.counter), b = slow->counters.find(t.counter);
+    if (a == fast->counters.end() || b == slow->counters.end() || b->second <= 0) return o;
+    o.value = a->second / b->second;
+    o.measured = true;
+    o.pass = o.value <= t.wanted;
+    return o;
   } else if (t.kind == Target::Kind::AtMost || t.kind == Target::Kind::AtLeast) {
     const auto c = fast->counters.find(t.slow);
     if (c == fast->counters.end()) return o;
@@ -110,36 +123,13 @@ TargetOutcome evaluate(const Target& t, const Results& results) {
   return o;
 }
 
-
-std::string json_escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
-
-void write_json(const std::string& path, const BenchSuite& suite, const Results& results,
-                const std::vector<TargetOutcome>& outcomes) {
+void write_json(const std::string& path, const BenchSuite& suite, const MachineInfo& machine,
+                const Results& results, const std::vector<TargetOutcome>& outcomes) {
   std::ofstream out(path);
   if (!out) throw make_error(path, "cannot open the JSON file for writing");
-  out << "{\n  \"suite\": \"" << json_escape(suite.name) << "\",\n";
+  out << "{\n  \"suite\": " << json::string(suite.name) << ",\n";
+  out << "  \"machine\": " << machine_json(machine, 2) << ",\n";
+  if (suite.json) suite.json(results, out);
   out << "  \"hamming_kernels\": [";
   const auto kernels = available_hamming_kernels();
   for (std::size_t i = 0; i < kernels.size(); ++i)
@@ -148,20 +138,26 @@ void write_json(const std::string& path, const BenchSuite& suite, const Results&
       << "\",\n  \"benchmarks\": [\n";
   for (std::size_t i = 0; i < results.all().size(); ++i) {
     const Measurement& m = results.all()[i];
-    out << "    {\"name\": \"" << json_escape(m.name) << "\", \"aggregate\": \""
-        << json_escape(m.aggregate) << "\", \"label\": \"" << json_escape(m.label)
-        << "\", \"iterations\": " << m.iterations
-        << ", \"real_time_ns\": " << json_number(m.real_ns)
-        << ", \"cpu_time_ns\": " << json_number(m.cpu_ns)
-        << ", \"items_per_second\": " << json_number(m.items_per_second) << "}"
-        << (i + 1 < results.all().size() ? "," : "") << "\n";
+    out << "    {\"name\": " << json::string(m.name)
+        << ", \"aggregate\": " << json::string(m.aggregate)
+        << ", \"label\": " << json::string(m.label) << ", \"iterations\": " << m.iterations
+        << ", \"real_time_ns\": " << json::number(m.real_ns)
+        << ", \"cpu_time_ns\": " << json::number(m.cpu_ns)
+        << ", \"items_per_second\": " << json::number(m.items_per_second) << ", \"counters\": {";
+    bool first = true;
+    for (const auto& [key, value] : m.counters) {
+      out << (first ? "" : ", ") << json::string(key) << ": " << json::number(value);
+      first = false;
+    }
+    out << "}}" << (i + 1 < results.all().size() ? "," : "") << "\n";
   }
   out << "  ],\n  \"targets\": [\n";
   for (std::size_t i = 0; i < outcomes.size(); ++i) {
     const TargetOutcome& o = outcomes[i];
-    out << "    {\"target\": \"" << json_escape(o.target->what) << "\", \"unit\": \""
-        << json_escape(o.target->unit) << "\", \"wanted\": " << json_number(o.target->wanted)
-        << ", \"measured\": " << (o.measured ? json_number(o.value) : "null") << ", \"result\": \""
+    out << "    {\"target\": " << json::string(o.target->what)
+        << ", \"unit\": " << json::string(o.target->unit)
+        << ", \"wanted\": " << json::number(o.target->wanted)
+        << ", \"measured\": " << (o.measured ? json::number(o.value) : "null") << ", \"result\": \""
         << (o.measured ? (o.pass ? "PASS" : "MISS") : "NOT RUN") << "\"}"
         << (i + 1 < outcomes.size() ? "," : "") << "\n";
   }
@@ -178,16 +174,20 @@ void print_targets(const std::vector<TargetOutcome>& outcomes, std::ostream& os)
   for (const TargetOutcome& o : outcomes) {
     const Target::Kind kind = o.target->kind;
     const bool ratio = kind == Target::Kind::Speedup;
-    const bool counter = kind == Target::Kind::AtMost || kind == Target::Kind::AtLeast;
+    const bool counter = kind == Target::Kind::AtMost || kind == Target::Kind::AtLeast ||
+                         kind == Target::Kind::RatioAtMost;
     char measured[32], wanted[32];
     if (o.measured)
-      std::snprintf(measured, sizeof measured, ratio ? "%.1f%s" : counter ? "%.3g %s" : "%.0f %s",
+      std::snprintf(measured, sizeof measured,
+                    ratio     ? "%.1f%s"
+                    : counter ? "%.3g %s"
+                              : "%.0f %s",
                     o.value, o.target->unit.c_str());
     else
       std::snprintf(measured, sizeof measured, "-");
     if (counter)
-      std::snprintf(wanted, sizeof wanted, "%s %g", kind == Target::Kind::AtMost ? "<=" : ">=",
-                    o.target->wanted);
+      std::snprintf(wanted, sizeof wanted, "%s %g",
+                    kind == Target::Kind::AtLeast ? ">=" : "<=", o.target->wanted);
     else
       std::snprintf(wanted, sizeof wanted, ratio ? ">= %g%s" : ">= %g", o.target->wanted,
                     ratio ? o.target->unit.c_str() : "");
@@ -214,6 +214,8 @@ void run_suite(const BenchSuite& suite, const std::vector<std::string>& passthro
   argv.push_back(nullptr);
   int argc = static_cast<int>(args.size());
   benchmark::Initialize(&argc, argv.data());
+  const MachineInfo machine = describe_machine();
+  std::cout << machine_line(machine) << std::endl;
   if (benchmark::ReportUnrecognizedArguments(argc, argv.data()))
     throw Error("unrecognised Google Benchmark flag");
 
@@ -230,7 +232,7 @@ void run_suite(const BenchSuite& suite, const std::vector<std::string>& passthro
   for (const Target& t : suite.targets) outcomes.push_back(evaluate(t, results));
   print_targets(outcomes, std::cout);
   if (!json_path.empty()) {
-    write_json(json_path, suite, results, outcomes);
+    write_json(json_path, suite, machine, results, outcomes);
     std::cout << "\nResults written to " << json_path << "\n";
   }
   if (!reporter.errors().empty()) {
@@ -539,6 +541,7 @@ void add_bench_command(CLI::App& app) {
     auto shared_suite = std::make_shared<BenchSuite>(std::move(suite));
     CLI::App* sub = bench->add_subcommand(shared_suite->name, shared_suite->description);
     sub->add_option("--json", *json_path, "Also write the results as JSON to this file");
+    if (shared_suite->add_options) shared_suite->add_options(*sub);
     sub->allow_extras();  // --benchmark_filter=REGEX and other Google Benchmark flags
     sub->footer(
         "Google Benchmark flags pass through in --flag=value form, e.g. "
@@ -552,6 +555,116 @@ void add_bench_command(CLI::App& app) {
 const RegisterCommand registration("bench", 90, add_bench_command);
 
 }  // namespace
+
+namespace {
+std::string first_value(const std::string& path, const std::string& key) {
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(key, 0) != 0) continue;
+    const auto colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    std::string v = line.substr(colon + 1);
+    const auto first = v.find_first_not_of(" \t");
+    return first == std::string::npos ? "" : v.substr(first);
+  }
+  return "";
+}
+
+std::string human_bytes(int bytes) {
+  char buf[32];
+  if (bytes >= (1 << 20) && bytes % (1 << 20) == 0)
+    std::snprintf(buf, sizeof buf, "%d MiB", bytes >> 20);
+  else if (bytes >= 1024)
+    std::snprintf(buf, sizeof buf, "%d KiB", bytes >> 10);
+  else
+    std::snprintf(buf, sizeof buf, "%d B", bytes);
+  return buf;
+}
+}  // namespace
+
+MachineInfo describe_machine() {
+  MachineInfo m;
+  m.cpu_model = first_value("/proc/cpuinfo", "model name");
+  if (m.cpu_model.empty()) m.cpu_model = "unknown CPU";
+  m.hardware_threads = std::thread::hardware_concurrency();
+  const std::string mem = first_value("/proc/meminfo", "MemTotal");  // "24576000 kB"
+  if (!mem.empty()) m.memory_total_mb = std::atof(mem.c_str()) * 1024.0 / 1e6;
+  struct utsname u {};
+  if (uname(&u) == 0) m.os = std::string(u.sysname) + " " + u.release + " " + u.machine;
+#if defined(__clang__)
+  m.compiler = std::string("clang ") + __clang_version__;
+#elif defined(__GNUC__)
+  m.compiler = std::string("GCC ") + __VERSION__;
+#else
+  m.compiler = "unknown compiler";
+#endif
+#ifdef SEQLOC_BUILD_TYPE
+  m.build_type = SEQLOC_BUILD_TYPE;
+#endif
+  if (m.build_type.empty()) m.build_type = "unknown";
+#ifdef NDEBUG
+  m.build_type += " (asserts off)";
+#else
+  m.build_type += " (asserts on)";
+#endif
+  m.hamming_kernel = to_string(resolve_hamming_kernel(HammingKernel::Auto));
+  const benchmark::CPUInfo& cpu = benchmark::CPUInfo::Get();
+  m.benchmark_cpus = cpu.num_cpus;
+  m.benchmark_mhz = cpu.cycles_per_second / 1e6;
+  m.cpu_scaling = cpu.scaling == benchmark::CPUInfo::ENABLED    ? "enabled"
+                  : cpu.scaling == benchmark::CPUInfo::DISABLED ? "disabled"
+                                                                : "unknown";
+  for (const auto& c : cpu.caches)
+    m.caches.push_back(
+        "L" + std::to_string(c.level) + " " + c.type + " " + human_bytes(c.size) +
+        (c.num_sharing > 0 ? " (shared by " + std::to_string(c.num_sharing) + ")" : ""));
+  m.load_average = cpu.load_avg;
+  return m;
+}
+
+std::string machine_line(const MachineInfo& m) {
+  char buf[512];
+  std::string load;
+  for (double l : m.load_average) {
+    char one[16];
+    std::snprintf(one, sizeof one, " %.2f", l);
+    load += one;
+  }
+  std::snprintf(buf, sizeof buf,
+                "Machine: %s, %u hardware threads, %.1f GB RAM, %s; %s, %s build; Hamming %s; "
+                "load average%s",
+                m.cpu_model.c_str(), m.hardware_threads, m.memory_total_mb / 1e3, m.os.c_str(),
+                m.compiler.c_str(), m.build_type.c_str(), m.hamming_kernel.c_str(),
+                load.empty() ? " unknown" : load.c_str());
+  return buf;
+}
+
+std::string machine_json(const MachineInfo& m, int indent) {
+  const std::string pad(static_cast<std::size_t>(indent) + 2, ' ');
+  std::ostringstream j;
+  auto str = [&](const char* key, const std::string& v, bool last = false) {
+    j << pad << '"' << key << "\": " << json::string(v) << (last ? "\n" : ",\n");
+  };
+  j << "{\n";
+  str("cpu_model", m.cpu_model);
+  j << pad << "\"hardware_threads\": " << m.hardware_threads << ",\n";
+  j << pad << "\"memory_total_mb\": " << json::number(m.memory_total_mb) << ",\n";
+  str("os", m.os);
+  str("compiler", m.compiler);
+  str("build_type", m.build_type);
+  str("hamming_kernel", m.hamming_kernel);
+  j << pad << "\"google_benchmark\": {\"num_cpus\": " << m.benchmark_cpus
+    << ", \"mhz_per_cpu\": " << json::number(m.benchmark_mhz) << ", \"cpu_scaling\": \""
+    << m.cpu_scaling << "\", \"caches\": [";
+  for (std::size_t i = 0; i < m.caches.size(); ++i)
+    j << (i ? ", " : "") << json::string(m.caches[i]);
+  j << "], \"load_average\": [";
+  for (std::size_t i = 0; i < m.load_average.size(); ++i)
+    j << (i ? ", " : "") << json::number(m.load_average[i]);
+  j << "]}\n" << std::string(static_cast<std::size_t>(indent), ' ') << "}";
+  return j.str();
+}
 
 std::vector<std::function<BenchSuite()>>& extra_bench_suites() {
   static std::vector<std::function<BenchSuite()>> suites;

@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/bench_harness.hpp"
 #include "apps/command_registry.hpp"
 #include "features/error.hpp"
 #include "maps/correspondences.hpp"
@@ -268,6 +269,8 @@ void run_bench_map(const BenchMapArgs& a) {
     return;
   }
   if (a.sequences < 2) throw Error("--sequences must be at least 2");
+  const MachineInfo machine = describe_machine();
+  std::printf("%s\n", machine_line(machine).c_str());
   std::string tmpl = (fs::temp_directory_path() / "seqloc-bench-map-XXXXXX").string();
   if (a.keep.empty() && ::mkdtemp(tmpl.data()) == nullptr)
     throw Error("cannot create a scratch folder in /tmp");
@@ -347,7 +350,8 @@ void run_bench_map(const BenchMapArgs& a) {
   }
   if (!a.json.empty()) {
     std::ostringstream j;
-    j << "{\n  \"suite\": \"map\",\n  \"sequences\": " << a.sequences << ",\n  \"sizes\": [\n";
+    j << "{\n  \"suite\": \"map\",\n  \"machine\": " << machine_json(machine, 2)
+      << ",\n  \"sequences\": " << a.sequences << ",\n  \"sizes\": [\n";
     for (std::size_t i = 0; i < results.size(); ++i) {
       const auto& r = results[i];
       j << "    {\"frames\": " << r.frames << ", \"build_s\": " << r.build_s
