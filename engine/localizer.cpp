@@ -87,7 +87,8 @@ LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* q
                               std::size_t row) {
   std::vector<FrameRef> candidates;
   std::size_t candidate_costs = 0;
-  if (search_->needs_candidates()) {
+  const bool asked = search_->needs_candidates();
+  if (asked) {
     const std::size_t k = config_.search.relocalization_candidates;
     const DescriptorMatrix none;
     for (const Candidate& c : index_->search(query ? *query : none, row, k))
@@ -103,6 +104,7 @@ LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* q
   r.cost = a.cost;
   r.lost = a.lost;
   r.relocalized = a.relocalized;
+  r.candidates_searched = asked;
   r.evaluations = a.evaluations + candidate_costs;
   return r;
 }

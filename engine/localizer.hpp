@@ -43,6 +43,7 @@ struct LocalizeResult {
   float cost = 0;        // node cost of the head
   bool lost = false;
   bool relocalized = false;
+  bool candidates_searched = false;  // the candidate index was asked for this query
   std::size_t evaluations = 0;
 };
 

@@ -1,0 +1,484 @@
+// `seqloc bench scaling`: how the online search scales with the map. Synthetic maps of 1k,
+// 10k, 100k and 1M frames (--sizes), of binary 256-bit codes (as LDB gives) and of unit
+// float vectors of 256 dims (as NetVLAD after PCA gives), and a query stream that drives
+// along each map with noise (apps/bench_worlds.hpp). Per map size and kind, in one run:
+//   - the graph search while tracking: time per query of Localizer::localize (median, p95,
+//     p99) over the stream's queries that asked the candidate index nothing, and the
+//     accuracy of its online answers over the whole stream (within 1 and 2 frames);
+//   - relocalization: one candidate index query (the k nearest frames, as the Localizer
+//     asks when lost) with the exact scan and with the approximate index (LSH for binary
+//     codes, kd-trees for floats), its time and whether the true place is among the k;
+//   - the exhaustive search (FI of paper 001: every frame costed, the nearest taken), its
+//     time per query and accuracy;
+//   - memory: map bytes per frame, the approximate index, resident memory growth while
+//     building and over the stream, and the peak.
+// Ratios against the exhaustive search come from the same run. Every case runs once (one
+// Google Benchmark iteration); the times are per-query percentiles measured inside it.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "apps/bench_harness.hpp"
+#include "apps/bench_worlds.hpp"
+#include "engine/localizer.hpp"
+#include "features/distance.hpp"
+#include "features/error.hpp"
+#include "features/json_text.hpp"
+#include "hashing/candidate_index.hpp"
+
+namespace seqloc::app {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double us_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+}
+
+constexpr std::size_t kDims = 256;             // bits of a binary code, floats of a vector
+constexpr std::size_t kMinFrames = 100;        // smaller maps leave no room for the stream
+constexpr std::size_t kMaxFrames = 2'000'000;  // 2M floats of 256 dims: 2 GB of descriptors
+constexpr std::size_t kCandidates = 10;        // the shipped relocalization_candidates
+constexpr int kFlipAnds = 3;                   // binary queries: each bit flipped with p = 1/8
+constexpr float kFloatNoise = 0.3f;            // float queries: noise of 0.3 of the norm
+constexpr double kScanBytes = 4e9;             // descriptor bytes the exact scans read per case
+constexpr std::size_t kMinScans = 8, kMaxScans = 2000;  // queries timed for the scans
+constexpr std::size_t kApproxQueries = 500;             // queries timed for the approximate index
+constexpr std::size_t kAccurate = 2;                    // frames from the truth an answer may be
+
+struct ScalingOptions {
+  std::string sizes = "1k,10k,100k,1M";
+  std::string kinds = "binary,float";
+  std::size_t queries = 20'000;
+};
+
+// "1000", "10k", "1M" -> frames; throws naming the token.
+std::size_t parse_size(const std::string& token) {
+  std::size_t digits = 0;
+  while (digits < token.size() && token[digits] >= '0' && token[digits] <= '9') ++digits;
+  const std::string suffix = token.substr(digits);
+  std::size_t scale = 1;
+  if (suffix == "k" || suffix == "K")
+    scale = 1'000;
+  else if (suffix == "M" || suffix == "m")
+    scale = 1'000'000;
+  else if (!suffix.empty())
+    digits = 0;
+  if (digits == 0 || digits > 9)
+    throw Error("'" + token +
+                "' is not a frame count (a whole number, optionally with k or M, e.g. "
+                "1000,10k,1M)");
+  const std::size_t frames = std::stoull(token.substr(0, digits)) * scale;
+  if (frames < kMinFrames || frames > kMaxFrames)
+    throw Error(token + " frames is out of range (" + std::to_string(kMinFrames) + " to " +
+                std::to_string(kMaxFrames) + ")");
+  return frames;
+}
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::string item;
+  std::istringstream in(text);
+  while (std::getline(in, item, ',')) {
+    const auto first = item.find_first_not_of(" \t");
+    const auto last = item.find_last_not_of(" \t");
+    out.push_back(first == std::string::npos ? "" : item.substr(first, last - first + 1));
+  }
+  if (!text.empty() && text.back() == ',') out.push_back("");
+  return out;
+}
+
+std::vector<std::size_t> parse_sizes(const std::string& text) {
+  std::vector<std::size_t> sizes;
+  for (const std::string& token : split_list(text)) sizes.push_back(parse_size(token));
+  if (sizes.empty()) throw Error("no frame counts given (e.g. 1000,10k,1M)");
+  std::sort(sizes.begin(), sizes.end());
+  sizes.erase(std::unique(sizes.begin(), sizes.end()), sizes.end());
+  return sizes;
+}
+
+std::vector<DescriptorKind> parse_kinds(const std::string& text) {
+  std::vector<DescriptorKind> kinds;
+  for (const std::string& token : split_list(text)) {
+    DescriptorKind k;
+    if (token == "binary")
+      k = DescriptorKind::Binary;
+    else if (token == "float")
+      k = DescriptorKind::Float;
+    else
+      throw Error("'" + token + "' is not a descriptor kind (binary, float)");
+    if (std::find(kinds.begin(), kinds.end(), k) == kinds.end()) kinds.push_back(k);
+  }
+  if (kinds.empty()) throw Error("no descriptor kinds given (binary, float)");
+  return kinds;
+}
+
+// A CLI11 check that runs one of the parsers above: its message, or "" when the value is good.
+template <typename Parse>
+CLI::Validator parses_with(Parse parse, const char* name) {
+  return CLI::Validator(
+      [parse](std::string& value) {
+        try {
+          parse(value);
+        } catch (const Error& e) {
+          return std::string(e.what());
+        }
+        return std::string();
+      },
+      name);
+}
+
+std::string size_label(std::size_t frames) {
+  if (frames % 1'000'000 == 0) return std::to_string(frames / 1'000'000) + "M";
+  if (frames % 1'000 == 0) return std::to_string(frames / 1'000) + "k";
+  return std::to_string(frames);
+}
+std::string kind_label(DescriptorKind kind) {
+  return kind == DescriptorKind::Binary ? "binary256" : "float256";
+}
+std::string case_name(DescriptorKind kind, std::size_t frames) {
+  return "scaling/" + kind_label(kind) + "/" + size_label(frames);
+}
+
+// The approximate candidate index of a kind and size: LSH keys grow with the map (the
+// settings `bench hashing` measured at 10k, 100k, 1M), kd-trees as configs/default.yaml
+// documents them.
+std::string approx_spec(DescriptorKind kind, std::size_t frames) {
+  if (kind == DescriptorKind::Float) return "kdtree:trees=4,checks=256";
+  if (frames <= 3'000) return "lsh:tables=6,key=6,probe=1";
+  if (frames <= 30'000) return "lsh:tables=6,key=9,probe=1";
+  if (frames <= 300'000) return "lsh:tables=6,key=13,probe=1";
+  return "lsh:tables=8,key=20,probe=1";
+}
+
+// `count` query rows spread evenly over a stream of `queries`.
+std::vector<std::size_t> spread(std::size_t count, std::size_t queries) {
+  count = std::min(count, queries);
+  std::vector<std::size_t> rows(count);
+  for (std::size_t i = 0; i < count; ++i) rows[i] = i * queries / count;
+  return rows;
+}
+
+// The nearest map frame by the kernels (Hamming or L2, the first on ties) and the distances.
+std::size_t exhaustive_nearest(const DescriptorMatrix& refs, const DescriptorMatrix& queries,
+                               std::size_t row, std::vector<std::uint32_t>& bits,
+                               std::vector<float>& dist) {
+  if (refs.is_binary()) {
+    hamming_one_to_many(queries.code(row), refs, bits.data());
+    return static_cast<std::size_t>(std::min_element(bits.begin(), bits.end()) - bits.begin());
+  }
+  float_one_to_many(queries.vec(row), refs, dist.data(), FloatMetric::L2);
+  return static_cast<std::size_t>(std::min_element(dist.begin(), dist.end()) - dist.begin());
+}
+
+void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t frames,
+                  std::size_t queries) {
+  for (auto _ : state) {
+    release_free_memory();
+    const bool peak_known = reset_peak_rss();
+    const double rss_before = rss_mb();
+    auto t0 = Clock::now();
+
+    DriveWorldParams p;
+    p.kind = kind;
+    p.dims = kDims;
+    p.frames = frames;
+    p.queries = queries;
+    p.start = frames / 20;
+    p.flip_ands = kFlipAnds;
+    p.noise_norm = kFloatNoise;
+    p.seed = 1000 + frames + (kind == DescriptorKind::Float ? 1 : 0);
+    DriveWorld w = make_drive_world(p);
+    const Map map = single_sequence_map(std::move(w.map));
+    const DescriptorMatrix& refs = map.sequence(0).descriptors();
+    const double world_s = us_since(t0) / 1e6;
+    auto near_truth = [&](std::size_t frame, std::size_t q) {
+      return frame_distance(frame, w.truth[q], frames, true) <= kAccurate;
+    };
+
+    // The graph search over the stream.
+    t0 = Clock::now();
+    Localizer loc(map, tracking_localizer_config());
+    const double localizer_s = us_since(t0) / 1e6;
+    const double rss_built = rss_mb();
+    std::vector<double> tracking_us;
+    tracking_us.reserve(queries);
+    std::size_t online = 0, within1 = 0, within2 = 0, searched = 0, evaluations = 0;
+    auto score_final = [&](const std::vector<PathEntry>& entries) {
+      for (const PathEntry& e : entries) {
+        if (!e.real) continue;
+        const std::size_t d = frame_distance(e.match.frame, w.truth[e.query], frames, true);
+        within1 += d <= 1;
+        within2 += d <= 2;
+      }
+    };
+    double rss_stream_start = rss_built;
+    const std::size_t warm = std::min<std::size_t>(1000, queries / 10);
+    for (std::size_t q = 0; q < queries; ++q) {
+      t0 = Clock::now();
+      const LocalizeResult r = loc.localize(w.queries, q);
+      const double us = us_since(t0);
+      score_final(loc.take_final_path());  // a consumer takes final answers as they come
+      if (q == warm) rss_stream_start = rss_mb();
+      if (r.candidates_searched)
+        ++searched;
+      else
+        tracking_us.push_back(us), evaluations += r.evaluations;
+      online += r.matched && near_truth(r.match.frame, q);
+    }
+    const double rss_stream_end = rss_mb();
+    score_final(loc.finish());
+    const Percentiles graph = percentiles(tracking_us);
+
+    // The exhaustive search and the exact-scan relocalization on the same spread queries.
+    const std::size_t scans = std::clamp<std::size_t>(
+        static_cast<std::size_t>(kScanBytes / static_cast<double>(refs.size_bytes())), kMinScans,
+        kMaxScans);
+    std::vector<std::uint32_t> bits(refs.is_binary() ? frames : 0);
+    std::vector<float> dist(refs.is_binary() ? 0 : frames);
+    std::vector<double> exhaustive_us, exact_us;
+    std::size_t exhaustive_right = 0, exact_found = 0;
+    ExactScanIndex exact(FloatMetric::L2);
+    exact.add_sequence(refs);
+    const std::vector<std::size_t> scan_rows = spread(scans, queries);
+    for (std::size_t q : scan_rows) {
+      t0 = Clock::now();
+      const std::size_t best = exhaustive_nearest(refs, w.queries, q, bits, dist);
+      exhaustive_us.push_back(us_since(t0));
+      exhaustive_right += near_truth(best, q);
+      t0 = Clock::now();
+      const std::vector<Candidate> got = exact.search(w.queries, q, kCandidates);
+      exact_us.push_back(us_since(t0));
+      exact_found += std::any_of(got.begin(), got.end(),
+                                 [&](const Candidate& c) { return near_truth(c.frame.frame, q); });
+    }
+
+    // The approximate index.
+    const std::string spec = approx_spec(kind, frames);
+    t0 = Clock::now();
+    const auto approx = make_candidate_index(spec, FloatMetric::L2);
+    approx->add_sequence(refs);
+    approx->build();
+    const double approx_build_s = us_since(t0) / 1e6;
+    std::vector<double> approx_us;
+    std::size_t approx_found = 0;
+    double approx_costed = 0;
+    const std::vector<std::size_t> approx_rows = spread(kApproxQueries, queries);
+    for (std::size_t q : approx_rows) {
+      t0 = Clock::now();
+      const std::vector<Candidate> got = approx->search(w.queries, q, kCandidates);
+      approx_us.push_back(us_since(t0));
+      approx_costed += static_cast<double>(approx->last_search_cost());
+      approx_found += std::any_of(got.begin(), got.end(),
+                                  [&](const Candidate& c) { return near_truth(c.frame.frame, q); });
+    }
+    const double peak = peak_rss_mb();
+
+    const Percentiles ex = percentiles(exhaustive_us), ex_scan = percentiles(exact_us),
+                      ap = percentiles(approx_us);
+    const double nq = static_cast<double>(queries);
+    const double nf = static_cast<double>(frames);
+    auto& c = state.counters;
+    c["frames"] = nf;
+    c["dims"] = static_cast<double>(kDims);
+    c["binary"] = kind == DescriptorKind::Binary ? 1 : 0;
+    c["stream_queries"] = nq;
+    c["tracking_queries"] = static_cast<double>(tracking_us.size());
+    c["relocalizing_share"] = static_cast<double>(searched) / nq;
+    c["graph_median_us"] = graph.median;
+    c["graph_p95_us"] = graph.p95;
+    c["graph_p99_us"] = graph.p99;
+    c["graph_evals_per_query"] =
+        tracking_us.empty() ? 0 : static_cast<double>(evaluations) / tracking_us.size();
+    c["accuracy_online_2"] = static_cast<double>(online) / nq;
+    c["accuracy_1"] = static_cast<double>(within1) / nq;
+    c["accuracy_2"] = static_cast<double>(within2) / nq;
+    c["exhaustive_median_us"] = ex.median;
+    c["exhaustive_p95_us"] = ex.p95;
+    c["exhaustive_queries"] = static_cast<double>(scan_rows.size());
+    c["exhaustive_accuracy_2"] = static_cast<double>(exhaustive_right) / scan_rows.size();
+    c["speedup_vs_exhaustive"] = graph.median > 0 ? ex.median / graph.median : 0;
+    c["reloc_exact_median_us"] = ex_scan.median;
+    c["reloc_exact_p95_us"] = ex_scan.p95;
+    c["reloc_exact_found"] = static_cast<double>(exact_found) / scan_rows.size();
+    c["reloc_approx_median_us"] = ap.median;
+    c["reloc_approx_p95_us"] = ap.p95;
+    c["reloc_approx_p99_us"] = ap.p99;
+    c["reloc_approx_queries"] = static_cast<double>(approx_rows.size());
+    c["reloc_approx_found"] = static_cast<double>(approx_found) / approx_rows.size();
+    c["reloc_approx_frames_costed"] = approx_costed / approx_rows.size();
+    c["reloc_approx_speedup"] = ap.median > 0 ? ex_scan.median / ap.median : 0;
+    c["approx_build_s"] = approx_build_s;
+    c["approx_index_mb"] = static_cast<double>(approx->memory_bytes()) / 1e6;
+    c["map_bytes_per_frame"] =
+        static_cast<double>(map.descriptor_bytes() + map.metadata_bytes()) / nf;
+    c["map_mb"] = static_cast<double>(map.descriptor_bytes() + map.metadata_bytes()) / 1e6;
+    c["world_s"] = world_s;
+    c["localizer_build_s"] = localizer_s;
+    c["rss_build_growth_mb"] = rss_built - rss_before;
+    c["rss_stream_growth_mb"] = rss_stream_end - rss_stream_start;
+    c["rss_peak_growth_mb"] =
+        peak_known ? peak - rss_before : std::numeric_limits<double>::quiet_NaN();
+    state.SetIterationTime(graph.median * 1e-6);
+    state.SetLabel(spec);
+  }
+}
+
+struct Case {
+  DescriptorKind kind;
+  std::size_t frames;
+};
+
+double counter(const Measurement& m, const char* key) {
+  const auto it = m.counters.find(key);
+  return it == m.counters.end() ? std::numeric_limits<double>::quiet_NaN() : it->second;
+}
+
+void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const Results& r,
+                     std::ostream& os) {
+  os << "\nScaling: " << queries << "-query stream along the map; times in us per query "
+     << "(graph: tracking queries; reloc: k = " << kCandidates << " nearest; exhaustive: "
+     << "every frame, nearest)\n";
+  char line[400];
+  std::snprintf(line, sizeof line,
+                "  %-6s %-9s | %8s %8s %8s %6s %6s | %9s %9s %6s | %10s %9s %7s | %7s %8s %8s "
+                "%8s\n",
+                "frames", "kind", "graph", "p95", "p99", "online", "final2", "reloc ex", "reloc ap",
+                "found", "exhaustive", "speedup", "FI acc", "B/frame", "index MB", "stream",
+                "peak MB");
+  os << line;
+  std::vector<Case> rows = cases;
+  std::stable_sort(rows.begin(), rows.end(),
+                   [](const Case& a, const Case& b) { return a.frames < b.frames; });
+  for (const Case& cs : rows) {
+    const Measurement* m = r.find(case_name(cs.kind, cs.frames));
+    if (m == nullptr) continue;
+    auto v = [&](const char* k) { return counter(*m, k); };
+    std::snprintf(line, sizeof line,
+                  "  %-6s %-9s | %8.2f %8.2f %8.2f %6.3f %6.3f | %9.1f %9.1f %6.2f | %10.1f "
+                  "%8.0fx %7.3f | %7.0f %8.1f %+7.1f %8.0f\n",
+                  size_label(cs.frames).c_str(), kind_label(cs.kind).c_str(), v("graph_median_us"),
+                  v("graph_p95_us"), v("graph_p99_us"), v("accuracy_online_2"), v("accuracy_2"),
+                  v("reloc_exact_median_us"), v("reloc_approx_median_us"), v("reloc_approx_found"),
+                  v("exhaustive_median_us"), v("speedup_vs_exhaustive"), v("exhaustive_accuracy_2"),
+                  v("map_bytes_per_frame"), v("approx_index_mb"), v("rss_stream_growth_mb"),
+                  v("rss_peak_growth_mb"));
+    os << line;
+  }
+  os << "  graph/p95/p99: Localizer::localize on queries that asked no candidates (config: "
+        "shipped defaults, relocalization only when lost, m = -1, exact-scan index);\n"
+        "  online / final2: share of all stream queries whose answer is a match within 2 frames of"
+        " the truth, as answered when the query came / on the final path (revised answers);\n"
+        "  reloc ex / ap: one candidate query, exact scan / approximate index (lsh for binary, "
+        "kdtree for float; label in the JSON), found = the true place (+-2) among its k;\n"
+        "  speedup = exhaustive / graph median; B/frame = map bytes per frame; stream = resident"
+        " MB growth over the stream; peak = peak resident MB above the case's start.\n"
+        "  Queries: binary = the map frame with each bit flipped with p = 1/8; float = the map "
+        "vector + noise of 0.3 of its norm, renormalised.\n";
+}
+
+void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Results& r,
+                  std::ostream& out) {
+  out << "  \"scaling\": {\n    \"dims\": " << kDims << ", \"stream_queries\": " << queries
+      << ", \"candidates\": " << kCandidates << ", \"accurate_within_frames\": " << kAccurate
+      << ",\n    \"binary_queries\": \"map code with each bit flipped with p = 1/8\", "
+      << "\"float_queries\": \"unit map vector + normal noise of norm 0.3, renormalised\",\n"
+      << "    \"graph_config\": \"shipped defaults, relocalization_interval 0, non_match_cost "
+         "-1, candidate_index exact\",\n    \"rows\": [\n";
+  bool first = true;
+  for (const Case& cs : cases) {
+    const Measurement* m = r.find(case_name(cs.kind, cs.frames));
+    if (m == nullptr) continue;
+    out << (first ? "" : ",\n") << "      {\"frames\": " << cs.frames << ", \"kind\": \""
+        << (cs.kind == DescriptorKind::Binary ? "binary" : "float")
+        << "\", \"approx_index\": " << json::string(m->label);
+    for (const auto& [key, value] : m->counters)
+      if (key != "frames" && key != "binary")  // written above
+        out << ", " << json::string(key) << ": " << json::number(value);
+    out << "}";
+    first = false;
+  }
+  out << "\n    ]\n  },\n";
+}
+
+BenchSuite make_scaling_suite() {
+  auto opts = std::make_shared<ScalingOptions>();
+  auto cases = std::make_shared<std::vector<Case>>();
+  BenchSuite s;
+  s.name = "scaling";
+  s.description =
+      "Graph search, relocalization and exhaustive search on 1k-1M frame maps, binary and "
+      "float: time per query, accuracy, memory";
+  s.add_options = [opts](CLI::App& sub) {
+    sub.add_option("--sizes", opts->sizes,
+                   "Map sizes in frames, comma-separated, k and M allowed (default 1k,10k,100k,1M)")
+        ->check(parses_with(parse_sizes, "SIZES"));
+    sub.add_option("--kinds", opts->kinds, "Descriptor kinds: binary,float (default both)")
+        ->check(parses_with(parse_kinds, "KINDS"));
+    sub.add_option("--queries", opts->queries, "Queries in each stream (default 20000)")
+        ->check(CLI::Range(static_cast<std::size_t>(100), static_cast<std::size_t>(1'000'000)));
+  };
+  s.register_benchmarks = [opts, cases] {
+    cases->clear();
+    const std::vector<std::size_t> sizes = parse_sizes(opts->sizes);
+    for (DescriptorKind kind : parse_kinds(opts->kinds))
+      for (std::size_t frames : sizes) {
+        cases->push_back({kind, frames});
+        const std::size_t queries = opts->queries;
+        benchmark::RegisterBenchmark(case_name(kind, frames).c_str(),
+                                     [kind, frames, queries](benchmark::State& st) {
+                                       scaling_case(st, kind, frames, queries);
+                                     })
+            ->Iterations(1)
+            ->UseManualTime()
+            ->Unit(benchmark::kMicrosecond);
+      }
+  };
+  s.summary = [opts, cases](const Results& r, std::ostream& os) {
+    scaling_summary(*cases, opts->queries, r, os);
+  };
+  s.json = [opts, cases](const Results& r, std::ostream& out) {
+    scaling_json(*cases, opts->queries, r, out);
+  };
+  using K = Target::Kind;
+  const std::string b1k = case_name(DescriptorKind::Binary, 1'000),
+                    b1m = case_name(DescriptorKind::Binary, 1'000'000),
+                    f1k = case_name(DescriptorKind::Float, 1'000),
+                    f1m = case_name(DescriptorKind::Float, 1'000'000);
+  s.targets = {
+      {"graph tracking vs exhaustive, 1M binary (speed-up)", K::AtLeast, b1m,
+       "speedup_vs_exhaustive", 100.0, "x"},
+      {"graph tracking vs exhaustive, 1M float (speed-up)", K::AtLeast, f1m,
+       "speedup_vs_exhaustive", 100.0, "x"},
+      {"graph tracking median, 1M binary", K::AtMost, b1m, "graph_median_us", 20.0, "us"},
+      {"graph tracking median, 1M float", K::AtMost, f1m, "graph_median_us", 20.0, "us"},
+      {"graph tracking p99, 1M binary", K::AtMost, b1m, "graph_p99_us", 50.0, "us"},
+      {"graph tracking median 1M / 1k, binary (flat)", K::RatioAtMost, b1m, b1k, 3.0, "",
+       "graph_median_us"},
+      {"graph tracking median 1M / 1k, float (flat)", K::RatioAtMost, f1m, f1k, 3.0, "",
+       "graph_median_us"},
+      {"graph accuracy (within 2 frames), 1M binary", K::AtLeast, b1m, "accuracy_2", 0.95, ""},
+      {"graph accuracy (within 2 frames), 1M float", K::AtLeast, f1m, "accuracy_2", 0.95, ""},
+      {"resident MB growth over the stream, 1M float", K::AtMost, f1m, "rss_stream_growth_mb", 16.0,
+       "MB"},
+      {"relocalization, LSH vs exact scan, 1M binary (speed-up)", K::AtLeast, b1m,
+       "reloc_approx_speedup", 10.0, "x"},
+      {"relocalization, kd-tree vs exact scan, 1M float (speed-up)", K::AtLeast, f1m,
+       "reloc_approx_speedup", 10.0, "x"},
+  };
+  return s;
+}
+
+const RegisterBenchSuite scaling_suite(make_scaling_suite);
+
+}  // namespace
+}  // namespace seqloc::app
