@@ -19,7 +19,7 @@ if(SEQLOC_WERROR)
   target_compile_options(seqloc_warnings INTERFACE -Werror)
 endif()
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d highgui)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d flann highgui)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
@@ -29,9 +29,10 @@ find_package(benchmark REQUIRED)
 configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/seqloc/version.hpp @ONLY)
 
 # One library per module; dependencies point one way:
-# apps -> engine -> graph / hashing / maps -> features.
+# apps -> engine -> graph / hashing / maps / fabmap -> features.
 add_subdirectory(features)
 add_subdirectory(maps)
+add_subdirectory(fabmap)
 add_subdirectory(hashing)
 add_subdirectory(graph)
 add_subdirectory(engine)

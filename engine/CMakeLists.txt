@@ -2,5 +2,5 @@
 # results files; correspondences from appearance.
 file(GLOB SEQLOC_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(seqloc_engine ${SEQLOC_ENGINE_SOURCES})
-target_link_libraries(seqloc_engine PUBLIC seqloc_maps seqloc_hashing seqloc_graph
+target_link_libraries(seqloc_engine PUBLIC seqloc_maps seqloc_hashing seqloc_graph seqloc_fabmap
                                     PRIVATE seqloc_warnings)

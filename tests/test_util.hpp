@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <sstream>
 #include <string>
@@ -14,6 +15,7 @@
 #include <opencv2/core.hpp>
 
 #include "features/descriptor_matrix.hpp"
+#include "features/error.hpp"
 
 namespace seqloc::test {
 
@@ -46,6 +48,16 @@ inline cv::Mat random_image(int rows, int cols, int type, std::uint64_t seed) {
 }
 
 inline std::string shared_dir() { return SEQLOC_SHARED_DIR; }
+
+// The message of the seqloc::Error that `f` throws, or "(no error)".
+inline std::string error_message(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
 
 // Seeded random binary codes of any length; bits past the code's length stay zero.
 inline DescriptorMatrix random_codes(std::size_t rows, std::size_t bits, std::uint64_t seed) {
