@@ -133,12 +133,19 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     bool inserted = false;
     const std::uint32_t idx =
         child_index_.insert(ref, static_cast<std::uint32_t>(children_.size()), &inserted);
+    // A candidate starts its grace period; a child inherits what is left of its parent's.
+    const std::uint8_t grace =
+        candidate ? kCandidateGrace
+                  : (parent != kNone && prev->nodes[parent].grace > 0
+                         ? static_cast<std::uint8_t>(prev->nodes[parent].grace - 1)
+                         : std::uint8_t{0});
     if (inserted) {
       Node n;
       n.ref = ref;
       n.incoming = incoming;
       n.parent = parent;
       n.from_candidate = candidate;
+      n.grace = grace;
       children_.push_back(n);
     } else if (incoming < children_[idx].incoming ||
                (incoming == children_[idx].incoming && parent != kNone &&
@@ -147,6 +154,7 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       children_[idx].incoming = incoming;
       children_[idx].parent = parent;
       children_[idx].from_candidate = candidate;
+      children_[idx].grace = grace;
     }
   };
 
@@ -262,9 +270,9 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     const std::int64_t r = config_.hypothesis_radius;
     kept_index_.clear();
     std::size_t out = 0;
-    for (std::size_t k = 0; k < order_.size() && out < config_.max_nodes; ++k) {
+    auto keep = [&](std::size_t k) {
       const FrameRef ref = children_[order_[k]].ref;
-      if (r > 0 && kept_index_.find(ref) != detail::FrameTable::kMissing) continue;
+      if (r > 0 && kept_index_.find(ref) != detail::FrameTable::kMissing) return false;
       order_[out++] = order_[k];
       if (r > 0) {
         const std::int64_t len = layout_.sequence_length(ref.sequence);
@@ -273,7 +281,18 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
              f <= std::min<std::int64_t>(len - 1, ref.frame + r); ++f)
           kept_index_.insert(FrameRef{ref.sequence, static_cast<std::uint32_t>(f)}, 0, &inserted);
       }
-    }
+      return true;
+    };
+    std::size_t k = 0;
+    for (; k < order_.size() && out < config_.max_nodes; ++k) keep(k);
+    // Beyond the cap, up to relocalization_candidates hypotheses born of a recent candidate
+    // (in their grace period): a candidate enters relocalization_cost above the best path
+    // and needs some queries of better costs to overtake it, while the best path's own
+    // fan-out would fill the cap at once. Measured on Nordland (LDB 256): without this the
+    // lazy search collapsed to accuracy 0 at m = -0.21 (exact search 0.82).
+    std::size_t extra = 0;
+    for (; k < order_.size() && extra < config_.relocalization_candidates; ++k)
+      if (children_[order_[k]].grace > 0 && keep(k)) ++extra;
     order_.resize(out);
   }
 

@@ -65,6 +65,8 @@ class LazySearch {
 
  private:
   static constexpr std::uint32_t kNone = 0xffffffffu;
+  // Queries a relocalization candidate's path is kept beyond max_nodes (see step()).
+  static constexpr std::uint8_t kCandidateGrace = 8;
 
   struct Node {
     FrameRef ref;
@@ -78,6 +80,7 @@ class LazySearch {
     std::uint8_t hist_len = 0;
     bool real = false;
     bool from_candidate = false;
+    std::uint8_t grace = 0;  // queries left in which a candidate-born path may pass the cap
   };
   struct Row {
     std::size_t query = 0;

@@ -51,6 +51,16 @@ TEST(EvalRealData, NordlandGraphBeatsExhaustiveSearch) {
   EXPECT_GT(g.decided.accuracy(), a.accuracy.best_accuracy());
   EXPECT_GE(g.decided.accuracy(), 0.98 * e.decided.accuracy());
   EXPECT_GE(g.decided.accuracy(), 0.95);
+
+  // A low non-match cost hides most nodes; the lazy search must still find the route
+  // through its relocalization candidates (before candidate paths were kept past the node
+  // cap it gave 0.0 here, the exact search 0.82).
+  LocalizerConfig low = cfg;
+  low.search.non_match_cost = -0.21f;
+  const double low_lazy = accuracy_counts(gt, run_graph(map, winter, low).decided).accuracy();
+  const double low_exact = accuracy_counts(gt, run_exact(map, winter, low).decided).accuracy();
+  std::printf("accuracy at m = -0.21: graph %.4f, exact %.4f\n", low_lazy, low_exact);
+  EXPECT_GE(low_lazy, 0.85 * low_exact);
 }
 
 }  // namespace

@@ -88,6 +88,35 @@ TEST(GraphSearch, DetourOffTheMapIsHiddenThenRelocalizes) {
   EXPECT_TRUE(answers[60].used_candidates);
 }
 
+TEST(GraphSearch, CandidatePathSurvivesTheNodeCapUntilItOvertakes) {
+  // The search starts on a fair wrong route (frames 10.., cost 0.25 on and beside it, so it
+  // is never lost); the true route (frames 500.., cost 0.1) is offered as a candidate from
+  // query 5 on. The wrong route's own nodes fill the cap of 3 and the candidate enters
+  // relocalization_cost above them: only the grace beyond the cap lets its path live the
+  // few queries it needs to overtake.
+  TableCosts costs(40, {1000}, 6);
+  for (std::uint32_t q = 0; q < 40; ++q) {
+    costs.plant(q, 0, 10 + q, 0.25f, 0.25f);
+    costs.plant(q, 0, 500 + q, 0.1f, 0.4f);
+  }
+  PlainLayout layout({1000});
+  SearchConfig cfg = test::raw_config();
+  cfg.max_nodes = 3;
+  cfg.relocalization_cost = 4.0f;
+  cfg.relocalization_interval = 1;
+  LazySearch search(layout, cfg);
+  std::vector<QueryAnswer> answers;
+  for (std::uint32_t q = 0; q < 40; ++q) {
+    costs.set_query(q);
+    std::vector<FrameRef> cands;
+    if (search.needs_candidates()) cands.push_back({0, q < 5 ? 10 + q : 500 + q});
+    answers.push_back(search.step(costs, cands));
+    EXPECT_LE(answers.back().nodes, cfg.max_nodes + cfg.relocalization_candidates);
+  }
+  EXPECT_EQ(answers[4].match.frame, 14u);
+  for (std::uint32_t q = 20; q < 40; ++q) expect_match(answers[q], 0, 500 + q);
+}
+
 TEST(GraphSearch, RepeatedLoopIsRelocalizedWithoutWrongAnswers) {
   // The reference drove A (0..49), a loop B (50..99), then C (100..149). The query
   // drives A, the loop twice, then C: after the first loop it jumps back from frame 99
