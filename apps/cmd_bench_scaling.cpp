@@ -8,12 +8,15 @@
 //   - relocalization: one candidate index query (the k nearest frames, as the Localizer
 //     asks when lost) with the exact scan and with the approximate index (LSH for binary
 //     codes, kd-trees for floats), its time and whether the true place is among the k;
+//   - the shipped config (candidates every 2 queries) with the approximate index: the mean
+//     and p99 time over all queries and the final-path accuracy;
 //   - the exhaustive search (FI of paper 001: every frame costed, the nearest taken), its
 //     time per query and accuracy;
 //   - memory: map bytes per frame, the approximate index, resident memory growth while
 //     building and over the stream, and the peak.
 // Ratios against the exhaustive search come from the same run. Every case runs once (one
-// Google Benchmark iteration); the times are per-query percentiles measured inside it.
+// Google Benchmark iteration); the times are per-query wall-clock percentiles measured
+// inside it (on a loaded machine a p99 of a query longer than ~0.1 ms includes preemption).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -180,6 +183,58 @@ std::size_t exhaustive_nearest(const DescriptorMatrix& refs, const DescriptorMat
   return static_cast<std::size_t>(std::min_element(dist.begin(), dist.end()) - dist.begin());
 }
 
+// One pass of a Localizer over the whole stream: time per query (all, and those that asked
+// the candidate index nothing), online and final-path accuracy, resident memory.
+struct StreamRun {
+  std::vector<double> all_us, tracking_us;  // all_us: every query but the first
+  double first_us = 0;  // the first query: it asks the index, which may build on first use
+  std::size_t online = 0, within1 = 0, within2 = 0, searched = 0, tracking_evaluations = 0;
+  double rss_start = 0, rss_end = 0;  // MB after the warm-up and at the end
+};
+
+StreamRun run_stream(const Map& map, const LocalizerConfig& config, const DriveWorld& w) {
+  const std::size_t frames = map.frame_count(), queries = w.queries.rows();
+  Localizer loc(map, config);
+  StreamRun run;
+  run.all_us.reserve(queries);
+  run.tracking_us.reserve(queries);
+  auto score_final = [&](const std::vector<PathEntry>& entries) {
+    for (const PathEntry& e : entries) {
+      if (!e.real) continue;
+      const std::size_t d = frame_distance(e.match.frame, w.truth[e.query], frames, true);
+      run.within1 += d <= 1;
+      run.within2 += d <= 2;
+    }
+  };
+  const std::size_t warm = std::min<std::size_t>(1000, queries / 10);
+  run.rss_start = rss_mb();
+  for (std::size_t q = 0; q < queries; ++q) {
+    const auto t0 = Clock::now();
+    const LocalizeResult r = loc.localize(w.queries, q);
+    const double us = us_since(t0);
+    score_final(loc.take_final_path());  // a consumer takes final answers as they come
+    if (q == warm) run.rss_start = rss_mb();
+    if (q == 0)
+      run.first_us = us;
+    else
+      run.all_us.push_back(us);
+    if (r.candidates_searched)
+      ++run.searched;
+    else
+      run.tracking_us.push_back(us), run.tracking_evaluations += r.evaluations;
+    run.online += r.matched && frame_distance(r.match.frame, w.truth[q], frames, true) <= kAccurate;
+  }
+  run.rss_end = rss_mb();
+  score_final(loc.finish());
+  return run;
+}
+
+double mean(const std::vector<double>& v) {
+  double sum = 0;
+  for (double x : v) sum += x;
+  return v.empty() ? 0 : sum / static_cast<double>(v.size());
+}
+
 void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t frames,
                   std::size_t queries) {
   for (auto _ : state) {
@@ -205,39 +260,10 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
       return frame_distance(frame, w.truth[q], frames, true) <= kAccurate;
     };
 
-    // The graph search over the stream.
-    t0 = Clock::now();
-    Localizer loc(map, tracking_localizer_config());
-    const double localizer_s = us_since(t0) / 1e6;
+    // The graph search over the stream, set up for tracking.
     const double rss_built = rss_mb();
-    std::vector<double> tracking_us;
-    tracking_us.reserve(queries);
-    std::size_t online = 0, within1 = 0, within2 = 0, searched = 0, evaluations = 0;
-    auto score_final = [&](const std::vector<PathEntry>& entries) {
-      for (const PathEntry& e : entries) {
-        if (!e.real) continue;
-        const std::size_t d = frame_distance(e.match.frame, w.truth[e.query], frames, true);
-        within1 += d <= 1;
-        within2 += d <= 2;
-      }
-    };
-    double rss_stream_start = rss_built;
-    const std::size_t warm = std::min<std::size_t>(1000, queries / 10);
-    for (std::size_t q = 0; q < queries; ++q) {
-      t0 = Clock::now();
-      const LocalizeResult r = loc.localize(w.queries, q);
-      const double us = us_since(t0);
-      score_final(loc.take_final_path());  // a consumer takes final answers as they come
-      if (q == warm) rss_stream_start = rss_mb();
-      if (r.candidates_searched)
-        ++searched;
-      else
-        tracking_us.push_back(us), evaluations += r.evaluations;
-      online += r.matched && near_truth(r.match.frame, q);
-    }
-    const double rss_stream_end = rss_mb();
-    score_final(loc.finish());
-    const Percentiles graph = percentiles(tracking_us);
+    const StreamRun tracking = run_stream(map, tracking_localizer_config(), w);
+    const Percentiles graph = percentiles(tracking.tracking_us);
 
     // The exhaustive search and the exact-scan relocalization on the same spread queries.
     const std::size_t scans = std::clamp<std::size_t>(
@@ -281,6 +307,12 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
       approx_found += std::any_of(got.begin(), got.end(),
                                   [&](const Candidate& c) { return near_truth(c.frame.frame, q); });
     }
+    // The shipped config (configs/default.yaml: candidates every 2 queries, m = 1.5) with the
+    // approximate index instead of the exact scan, which at 1M frames would take minutes.
+    LocalizerConfig shipped;
+    shipped.candidate_index = spec;
+    const StreamRun shipped_run = run_stream(map, shipped, w);
+    const Percentiles shipped_times = percentiles(shipped_run.all_us);
     const double peak = peak_rss_mb();
 
     const Percentiles ex = percentiles(exhaustive_us), ex_scan = percentiles(exact_us),
@@ -292,16 +324,24 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     c["dims"] = static_cast<double>(kDims);
     c["binary"] = kind == DescriptorKind::Binary ? 1 : 0;
     c["stream_queries"] = nq;
-    c["tracking_queries"] = static_cast<double>(tracking_us.size());
-    c["relocalizing_share"] = static_cast<double>(searched) / nq;
+    c["tracking_queries"] = static_cast<double>(tracking.tracking_us.size());
+    c["relocalizing_share"] = static_cast<double>(tracking.searched) / nq;
     c["graph_median_us"] = graph.median;
     c["graph_p95_us"] = graph.p95;
     c["graph_p99_us"] = graph.p99;
     c["graph_evals_per_query"] =
-        tracking_us.empty() ? 0 : static_cast<double>(evaluations) / tracking_us.size();
-    c["accuracy_online_2"] = static_cast<double>(online) / nq;
-    c["accuracy_1"] = static_cast<double>(within1) / nq;
-    c["accuracy_2"] = static_cast<double>(within2) / nq;
+        tracking.tracking_us.empty()
+            ? 0
+            : static_cast<double>(tracking.tracking_evaluations) / tracking.tracking_us.size();
+    c["accuracy_online_2"] = static_cast<double>(tracking.online) / nq;
+    c["accuracy_1"] = static_cast<double>(tracking.within1) / nq;
+    c["accuracy_2"] = static_cast<double>(tracking.within2) / nq;
+    c["shipped_mean_us"] = mean(shipped_run.all_us);
+    c["shipped_median_us"] = shipped_times.median;
+    c["shipped_p99_us"] = shipped_times.p99;
+    c["shipped_first_query_ms"] = shipped_run.first_us / 1e3;
+    c["shipped_accuracy_online_2"] = static_cast<double>(shipped_run.online) / nq;
+    c["shipped_accuracy_2"] = static_cast<double>(shipped_run.within2) / nq;
     c["exhaustive_median_us"] = ex.median;
     c["exhaustive_p95_us"] = ex.p95;
     c["exhaustive_queries"] = static_cast<double>(scan_rows.size());
@@ -323,9 +363,8 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
         static_cast<double>(map.descriptor_bytes() + map.metadata_bytes()) / nf;
     c["map_mb"] = static_cast<double>(map.descriptor_bytes() + map.metadata_bytes()) / 1e6;
     c["world_s"] = world_s;
-    c["localizer_build_s"] = localizer_s;
     c["rss_build_growth_mb"] = rss_built - rss_before;
-    c["rss_stream_growth_mb"] = rss_stream_end - rss_stream_start;
+    c["rss_stream_growth_mb"] = tracking.rss_end - tracking.rss_start;
     c["rss_peak_growth_mb"] =
         peak_known ? peak - rss_before : std::numeric_limits<double>::quiet_NaN();
     state.SetIterationTime(graph.median * 1e-6);
@@ -345,45 +384,62 @@ double counter(const Measurement& m, const char* key) {
 
 void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const Results& r,
                      std::ostream& os) {
-  os << "\nScaling: " << queries << "-query stream along the map; times in us per query "
-     << "(graph: tracking queries; reloc: k = " << kCandidates << " nearest; exhaustive: "
-     << "every frame, nearest)\n";
-  char line[400];
-  std::snprintf(line, sizeof line,
-                "  %-6s %-9s | %8s %8s %8s %6s %6s | %9s %9s %6s | %10s %9s %7s | %7s %8s %8s "
-                "%8s\n",
-                "frames", "kind", "graph", "p95", "p99", "online", "final2", "reloc ex", "reloc ap",
-                "found", "exhaustive", "speedup", "FI acc", "B/frame", "index MB", "stream",
-                "peak MB");
-  os << line;
-  std::vector<Case> rows = cases;
+  std::vector<std::pair<Case, const Measurement*>> rows;
+  for (const Case& cs : cases)
+    if (const Measurement* m = r.find(case_name(cs.kind, cs.frames))) rows.push_back({cs, m});
   std::stable_sort(rows.begin(), rows.end(),
-                   [](const Case& a, const Case& b) { return a.frames < b.frames; });
-  for (const Case& cs : rows) {
-    const Measurement* m = r.find(case_name(cs.kind, cs.frames));
-    if (m == nullptr) continue;
-    auto v = [&](const char* k) { return counter(*m, k); };
-    std::snprintf(line, sizeof line,
-                  "  %-6s %-9s | %8.2f %8.2f %8.2f %6.3f %6.3f | %9.1f %9.1f %6.2f | %10.1f "
-                  "%8.0fx %7.3f | %7.0f %8.1f %+7.1f %8.0f\n",
-                  size_label(cs.frames).c_str(), kind_label(cs.kind).c_str(), v("graph_median_us"),
-                  v("graph_p95_us"), v("graph_p99_us"), v("accuracy_online_2"), v("accuracy_2"),
-                  v("reloc_exact_median_us"), v("reloc_approx_median_us"), v("reloc_approx_found"),
-                  v("exhaustive_median_us"), v("speedup_vs_exhaustive"), v("exhaustive_accuracy_2"),
-                  v("map_bytes_per_frame"), v("approx_index_mb"), v("rss_stream_growth_mb"),
-                  v("rss_peak_growth_mb"));
+                   [](const auto& a, const auto& b) { return a.first.frames < b.first.frames; });
+  char line[400];
+  auto print = [&](auto&&... args) {
+    std::snprintf(line, sizeof line, args...);
     os << line;
+  };
+
+  os << "\nScaling: time per query, us (" << queries << "-query stream along the map; "
+     << "reloc = one query for the k = " << kCandidates << " nearest frames)\n";
+  print("  %-6s %-9s | %8s %8s %8s | %9s %9s | %10s %10s | %10s %9s\n", "frames", "kind", "graph",
+        "p95", "p99", "reloc ex", "reloc ap", "shipped", "p99", "exhaustive", "speedup");
+  for (const auto& [cs, m] : rows) {
+    auto v = [&](const char* k) { return counter(*m, k); };
+    print("  %-6s %-9s | %8.2f %8.2f %8.2f | %9.1f %9.1f | %10.1f %10.1f | %10.1f %8.0fx\n",
+          size_label(cs.frames).c_str(), kind_label(cs.kind).c_str(), v("graph_median_us"),
+          v("graph_p95_us"), v("graph_p99_us"), v("reloc_exact_median_us"),
+          v("reloc_approx_median_us"), v("shipped_mean_us"), v("shipped_p99_us"),
+          v("exhaustive_median_us"), v("speedup_vs_exhaustive"));
   }
-  os << "  graph/p95/p99: Localizer::localize on queries that asked no candidates (config: "
-        "shipped defaults, relocalization only when lost, m = -1, exact-scan index);\n"
-        "  online / final2: share of all stream queries whose answer is a match within 2 frames of"
-        " the truth, as answered when the query came / on the final path (revised answers);\n"
-        "  reloc ex / ap: one candidate query, exact scan / approximate index (lsh for binary, "
-        "kdtree for float; label in the JSON), found = the true place (+-2) among its k;\n"
-        "  speedup = exhaustive / graph median; B/frame = map bytes per frame; stream = resident"
-        " MB growth over the stream; peak = peak resident MB above the case's start.\n"
-        "  Queries: binary = the map frame with each bit flipped with p = 1/8; float = the map "
-        "vector + noise of 0.3 of its norm, renormalised.\n";
+  os << "  graph / p95 / p99: Localizer::localize while tracking (queries that asked the "
+        "candidate index nothing; shipped config but relocalization only when lost, m = -1);\n"
+        "  reloc ex / ap: the exact scan / the approximate index (lsh for binary, kdtree for "
+        "float, as below);\n"
+        "  shipped / p99: mean and p99 over all queries but the first (which builds the index) "
+        "with the shipped config (candidates every 2 queries, m = 1.5) and the approximate index;"
+        "\n  exhaustive: every frame costed, the nearest taken (FI); speedup = exhaustive / graph "
+        "median.\n";
+
+  os << "\nScaling: accuracy and memory\n";
+  print("  %-6s %-9s | %6s %6s %6s %7s %6s | %6s %6s | %7s %8s %8s %7s %7s | %s\n", "frames",
+        "kind", "online", "final1", "final2", "shipped", "FI", "ex fnd", "ap fnd", "B/frame",
+        "index MB", "build s", "stream", "peak MB", "approximate index");
+  for (const auto& [cs, m] : rows) {
+    auto v = [&](const char* k) { return counter(*m, k); };
+    print(
+        "  %-6s %-9s | %6.3f %6.3f %6.3f %7.3f %6.3f | %6.2f %6.2f | %7.0f %8.1f %8.2f %+7.1f "
+        "%7.0f "
+        "| %s\n",
+        size_label(cs.frames).c_str(), kind_label(cs.kind).c_str(), v("accuracy_online_2"),
+        v("accuracy_1"), v("accuracy_2"), v("shipped_accuracy_2"), v("exhaustive_accuracy_2"),
+        v("reloc_exact_found"), v("reloc_approx_found"), v("map_bytes_per_frame"),
+        v("approx_index_mb"), v("approx_build_s"), v("rss_stream_growth_mb"),
+        v("rss_peak_growth_mb"), m->label.c_str());
+  }
+  os << "  online: share of all queries answered with a match within 2 frames of the truth when "
+        "they came; final1 / final2: on the final path (revised answers), within 1 / 2;\n"
+        "  shipped: final2 with the shipped config; FI: the exhaustive search's answers within 2;"
+        " ex / ap fnd: the true place (+-2) among the k candidates of the exact scan / the index;\n"
+        "  B/frame: map bytes per frame (descriptors and metadata); index MB / build s: the "
+        "approximate index; stream: resident MB growth over the tracking stream; peak: peak\n"
+        "  resident MB above the case's start. Queries: binary = the map frame with each bit "
+        "flipped with p = 1/8; float = the map vector + noise of 0.3 of its norm, renormalised.\n";
 }
 
 void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Results& r,
@@ -393,7 +449,8 @@ void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Res
       << ",\n    \"binary_queries\": \"map code with each bit flipped with p = 1/8\", "
       << "\"float_queries\": \"unit map vector + normal noise of norm 0.3, renormalised\",\n"
       << "    \"graph_config\": \"shipped defaults, relocalization_interval 0, non_match_cost "
-         "-1, candidate_index exact\",\n    \"rows\": [\n";
+         "-1, candidate_index exact\", \"shipped_config\": \"shipped defaults, candidate_index "
+         "= approx_index\",\n    \"rows\": [\n";
   bool first = true;
   for (const Case& cs : cases) {
     const Measurement* m = r.find(case_name(cs.kind, cs.frames));

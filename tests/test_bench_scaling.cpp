@@ -45,7 +45,8 @@ TEST(BenchScaling, TinyRunWritesEveryMeasuredFieldAndTheMachine) {
   ASSERT_EQ(r.code, 0) << r.out;
   // The machine is stated first, then the table with one row per kind.
   EXPECT_EQ(r.out.rfind("Machine: ", 0), 0u) << r.out.substr(0, 200);
-  EXPECT_NE(r.out.find("Scaling: 3000-query stream"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("(3000-query stream along the map"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Scaling: accuracy and memory"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("1k     binary256"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("1k     float256"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("NOT RUN"), std::string::npos);  // the 1M targets
@@ -85,6 +86,7 @@ TEST(BenchScaling, TinyRunWritesEveryMeasuredFieldAndTheMachine) {
     // The stream is easy: the final path and the exhaustive search find the place, and so
     // does every candidate search on a map this small.
     EXPECT_GE(row["accuracy_2"].as<double>(), 0.9);
+    EXPECT_GE(row["shipped_accuracy_2"].as<double>(), 0.9);
     EXPECT_LE(row["accuracy_1"].as<double>(), row["accuracy_2"].as<double>());
     EXPECT_GE(row["exhaustive_accuracy_2"].as<double>(), 0.95);
     EXPECT_GE(row["reloc_exact_found"].as<double>(), 0.95);
