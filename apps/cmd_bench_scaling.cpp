@@ -4,7 +4,8 @@
 // along each map with noise (apps/bench_worlds.hpp). Per map size and kind, in one run:
 //   - the graph search while tracking: time per query of Localizer::localize (median, p95,
 //     p99) over the stream's queries that asked the candidate index nothing, and the
-//     accuracy of its online answers over the whole stream (within 1 and 2 frames);
+//     accuracy over the whole stream: of the online answers (within 2 frames of the truth)
+//     and of the final path (within 1 and 2);
 //   - relocalization: one candidate index query (the k nearest frames, as the Localizer
 //     asks when lost) with the exact scan and with the approximate index (LSH for binary
 //     codes, kd-trees for floats), its time and whether the true place is among the k;
@@ -21,7 +22,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <limits>
 #include <memory>
