@@ -36,7 +36,8 @@ struct EvalArgs {
   std::string map, query, methods = "graph,exact,fi,ablem,seqslam", out, config;
   TruthSpec truth;
   bool no_verify = false, seqslam_online = false;
-  std::size_t ablem_length = 300, sweep_points = 15;
+  std::size_t ablem_length = 300, sweep_points = 15, matrix_side = 900;
+  bool matrix_jpeg = false;
   int seqslam_ds = 10;
 };
 
@@ -160,11 +161,12 @@ void plot_accuracy(const std::string& path, const std::vector<MethodReport>& rep
 // The FI cost matrix of the ground truth's first sequence, rows = queries, grey (dark =
 // alike, each row stretched to its range), the truth in green and each method's answers.
 void plot_matrix(const std::string& path, const Map& map, const DescriptorMatrix& queries,
-                 FloatMetric metric, const GroundTruth& gt, const std::vector<MethodRun>& runs) {
+                 FloatMetric metric, const GroundTruth& gt, const std::vector<MethodRun>& runs,
+                 std::size_t side) {
   const std::uint32_t seq = 0;
   const std::size_t n = map.sequence(seq).size(), nq = queries.rows();
-  const int w = static_cast<int>(std::min<std::size_t>(n, 900));
-  const int h = static_cast<int>(std::min<std::size_t>(nq, 900));
+  const int w = static_cast<int>(std::min<std::size_t>(n, side));
+  const int h = static_cast<int>(std::min<std::size_t>(nq, side));
   cv::Mat img(h + 40, w + 20, CV_8UC3, cv::Scalar(255, 255, 255));
   DescriptorCosts costs({&map.sequence(seq).descriptors()}, metric);
   std::vector<float> row(n);
@@ -296,14 +298,15 @@ void run_eval(const EvalArgs& a) {
   write_text(dir + "answers.csv", ans.str());
   plot_pr(dir + "pr.png", reports);
   plot_accuracy(dir + "accuracy.png", reports);
-  plot_matrix(dir + "matrix.png", map, queries, cfg.float_metric, gt, runs);
-  write_text(dir + "summary.md", report_markdown(ctx, reports, {"pr.png", "accuracy.png", "matrix.png"}));
+  const std::string matrix = a.matrix_jpeg ? "matrix.jpg" : "matrix.png";
+  plot_matrix(dir + matrix, map, queries, cfg.float_metric, gt, runs, a.matrix_side);
+  write_text(dir + "summary.md", report_markdown(ctx, reports, {"pr.png", "accuracy.png", matrix}));
   if (ctx.has_lazy_vs_exact)
     std::printf("lazy vs exact: %.1f%% same answers, %.1f%% of its best accuracy, %.2f%% of its cost evaluations\n",
                 100 * ctx.lazy_vs_exact.agreement, 100 * ctx.lazy_vs_exact.accuracy_ratio,
                 100 * ctx.lazy_vs_exact.evaluation_fraction);
-  std::printf("wrote %s{summary.md,report.json,metrics.csv,curves.csv,answers.csv,pr.png,accuracy.png,matrix.png}\n",
-              dir.c_str());
+  std::printf("wrote %s{summary.md,report.json,metrics.csv,curves.csv,answers.csv,pr.png,accuracy.png,%s}\n",
+              dir.c_str(), matrix.c_str());
 }
 
 const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
@@ -327,6 +330,10 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
                 "SeqSLAM trajectories end at the query (default: centred, as the original)");
   cmd->add_option("--sweep-points", a->sweep_points, "Runs per method for graph / exact accuracy over m")
       ->capture_default_str();
+  cmd->add_option("--matrix-side", a->matrix_side, "Largest side of the cost-matrix picture, pixels")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 4000));
+  cmd->add_flag("--matrix-jpeg", a->matrix_jpeg, "Cost-matrix picture as matrix.jpg (smaller) instead of PNG");
   cmd->add_flag("--no-verify", a->no_verify, "Skip the map's checksums");
   cmd->callback([a] { run_eval(*a); });
 });

@@ -53,6 +53,15 @@ TEST(EvalCli, EveryMethodOnSyntheticDrives) {
     EXPECT_GT(r20, 0.5) << m;
   }
   EXPECT_NE(test::slurp(dir.file("report/summary.md")).find("| graph |"), std::string::npos);
+  // A smaller cost-matrix picture as JPEG.
+  const CommandRun j = run("eval --map map --query drives/rain --config '" + kConfig +
+                               "' --gt drives/rain/poses.csv --gt-radius 10 --methods fi"
+                               " --matrix-side 64 --matrix-jpeg --out rj",
+                           dir);
+  ASSERT_EQ(j.code, 0) << j.out;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("rj/matrix.jpg")));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("rj/matrix.png")));
+  EXPECT_NE(test::slurp(dir.file("rj/summary.md")).find("matrix.jpg"), std::string::npos);
   // Errors name what is wrong.
   const CommandRun bad = run("eval --map map --query drives/rain --methods fi,magic --out r2", dir);
   EXPECT_EQ(bad.code, 1);

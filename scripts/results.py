@@ -1,0 +1,269 @@
+#!/usr/bin/python3
+"""Regenerates docs/results.md (and its pictures in docs/results/) from ../shared/data.
+
+Run through scripts/results.sh, which builds seqloc first. Every number in the page comes
+from the seqloc commands this script runs (build-map, eval, calibrate, fabmap train); the
+words that compare methods are written from those numbers, so they stay true when the
+numbers change. Debian's python3 only (no packages beyond the standard library).
+"""
+import argparse
+import datetime
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def run(cmd, log):
+    """Runs a seqloc command, its output into `log`; stops with the log's tail on failure."""
+    with open(log, "w") as out:
+        p = subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT)
+    if p.returncode != 0:
+        with open(log) as f:
+            tail = f.read()[-3000:]
+        sys.exit("results: failed (%d): %s\n%s" % (p.returncode, " ".join(cmd), tail))
+
+
+def fmt(v, d=3):
+    if v is None:
+        return "-"
+    return "%.*f" % (d, v)
+
+
+class Dataset:
+    def __init__(self, key, title, map_drive, query, gt, ablem_lengths, note):
+        self.key, self.title, self.map_drive, self.query = key, title, map_drive, query
+        self.gt, self.ablem_lengths, self.note = gt, ablem_lengths, note
+        self.methods = []  # (label, method dict, report)
+        self.reports = []
+        self.calibration = None
+        self.fabmap = []
+
+
+def method_row(label, m):
+    r = m["recall_at_n"]
+    t = m["time_per_query_s"]
+    cm = m.get("at_configured_m")
+    return "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %.0f |" % (
+        label, fmt(m["best_accuracy"]), fmt(m["best_m"], 2), fmt(cm["accuracy"]) if cm else "-",
+        fmt(m["pr"]["auc"]), fmt(m["pr"]["recall_at_100_precision"]),
+        fmt(r["1"]["drop"]), fmt(r["5"]["drop"]), fmt(r["10"]["drop"]), fmt(r["20"]["drop"]),
+        fmt(m["at_least_one"]["auc"]), fmt(t["median"] * 1e3, 3), fmt(t["p99"] * 1e3, 3),
+        m["evaluations_per_query"])
+
+
+HEADER = ("| method | best acc | at m | acc at config m | PR AUC | R@100%P | R@1 | R@5 | R@10 | "
+          "R@20 | at-least-one AUC | ms/query median | p99 | evals/query |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def best_other(ds, key, exclude=("graph",)):
+    """The method (label, value) with the highest `key` among those not excluded."""
+    best = None
+    for label, m, _ in ds.methods:
+        if m["name"] in exclude:
+            continue
+        v = key(m)
+        if v is not None and (best is None or v > best[1]):
+            best = (label, v)
+    return best
+
+
+def words(ds):
+    """Comparisons computed from the numbers: where the graph search wins and where it loses."""
+    g = next(m for _, m, _ in ds.methods if m["name"] == "graph")
+    fi = next(m for _, m, _ in ds.methods if m["name"] == "fi")
+    out = []
+    da = g["best_accuracy"] - fi["best_accuracy"]
+    dauc = g["pr"]["auc"] - fi["pr"]["auc"]
+    verdict = "beats" if da > 0 and dauc > 0 else "does NOT beat"
+    out.append("- **Graph search against exhaustive single-image search (fi)**: the graph %s it: "
+               "best accuracy %s vs %s (%+.3f), PR AUC %s vs %s (%+.3f)." % (
+                   verdict, fmt(g["best_accuracy"]), fmt(fi["best_accuracy"]), da,
+                   fmt(g["pr"]["auc"]), fmt(fi["pr"]["auc"]), dauc))
+    metrics = [("best accuracy", lambda m: m["best_accuracy"]),
+               ("PR AUC", lambda m: m["pr"]["auc"]),
+               ("recall at 100% precision", lambda m: m["pr"]["recall_at_100_precision"]),
+               ("R@1", lambda m: m["recall_at_n"]["1"]["drop"]),
+               ("R@20", lambda m: m["recall_at_n"]["20"]["drop"]),
+               ("at-least-one AUC", lambda m: m["at_least_one"]["auc"])]
+    wins, ties, losses = [], [], []
+    for name, key in metrics:
+        other = best_other(ds, key)
+        gv = key(g)
+        if other is None or gv is None:
+            continue
+        if abs(gv - other[1]) < 5e-4:  # equal at the table's three decimals
+            ties.append("%s (%s, with %s)" % (name, fmt(gv), other[0]))
+        elif gv > other[1]:
+            wins.append("%s (%s; next %s %s)" % (name, fmt(gv), other[0], fmt(other[1])))
+        else:
+            losses.append("%s: %s %s against the graph's %s" % (name, other[0], fmt(other[1]), fmt(gv)))
+    if wins:
+        out.append("- **Where the graph search is first**: " + "; ".join(wins) + ".")
+    if ties:
+        out.append("- **Where it ties**: " + "; ".join(ties) + ".")
+    if losses:
+        out.append("- **Where another method is better**: " + "; ".join(losses) + ".")
+    r = g["recall_at_n"]
+    out.append("- **Recall@N of the graph search**: R@1 %s, R@5 %s, R@20 %s: the correct frame "
+               "is among the search's %s hypotheses on %s of the queries." % (
+                   fmt(r["1"]["drop"]), fmt(r["5"]["drop"]), fmt(r["20"]["drop"]), "20",
+                   fmt(r["20"]["drop"])))
+    for r in ds.reports:
+        lve = r.get("lazy_vs_exact")
+        if lve:
+            out.append("- **Lazy against exact search** (same costs and rules, every frame): the "
+                       "lazy search gives the exact search's online answer on %.1f%% of queries, "
+                       "%.1f%% of its best accuracy, with %.1f%% of its cost evaluations (these "
+                       "include the relocalization scans of the exact candidate index)." % (
+                           100 * lve["agreement"], 100 * lve["accuracy_ratio"],
+                           100 * lve["evaluation_fraction"]))
+            break
+    gt = g["time_per_query_s"]
+    ex = next((m for _, m, _ in ds.methods if m["name"] == "exact"), None)
+    if ex:
+        out.append("- **Time**: graph %s ms median, %s ms p99 per query; the exact search %s ms "
+                   "median (%.1fx the graph's)." % (
+                       fmt(gt["median"] * 1e3), fmt(gt["p99"] * 1e3), fmt(ex["time_per_query_s"]["median"] * 1e3),
+                       ex["time_per_query_s"]["median"] / max(gt["median"], 1e-12)))
+    return out
+
+
+def calibration_words(c):
+    if c is None:
+        return []
+    w, b = c["with_truth"], c["without_truth"]
+    return ["- **Calibration** (`seqloc calibrate`): with the ground truth the best m is %s "
+            "(accuracy %s; within 0.01 of it for m in [%s, %s]); the configured m = %s gives %s. "
+            "Without ground truth (head costs of the drive forwards vs backwards, off-map share "
+            "0.1) it chooses m = %s, which gives %s; the two cost samples separate with "
+            "P(on < off) = %s." % (
+                fmt(w["m"], 2), fmt(w["accuracy"]), fmt(w["range"][0], 2), fmt(w["range"][1], 2),
+                fmt(c["configured_m"], 2), fmt(w["configured_accuracy"]), fmt(b["m"], 2),
+                fmt(w["without_truth_accuracy"]), fmt(b["separation"]))]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--seqloc", default=os.path.join(ROOT, "build", "apps", "seqloc"))
+    ap.add_argument("--shared", default=os.path.join(os.path.dirname(ROOT), "shared"))
+    ap.add_argument("--work", default=os.path.join(ROOT, "build", "results"))
+    ap.add_argument("--docs", default=os.path.join(ROOT, "docs"))
+    ap.add_argument("--config", default=os.path.join(ROOT, "configs", "default.yaml"))
+    a = ap.parse_args()
+    data = os.path.join(a.shared, "data")
+    if not os.path.isdir(data):
+        sys.exit("results: no %s (the shared data folder must sit beside the project)" % data)
+    S = [a.seqloc]
+    os.makedirs(a.work, exist_ok=True)
+    nord = os.path.join(data, "nordland_summer_winter")
+    cor = os.path.join(data, "corridor")
+    sets = [
+        Dataset("nordland", "Nordland: summer map, winter query",
+                "summer=" + os.path.join(nord, "summer"), os.path.join(nord, "winter"), ["--gt", "align:1"],
+                [300, 80],
+                "1788 winter queries against 1788 summer frames (64x32 grey), correct = the same "
+                "frame +-1; every query has a match, so \"no match\" is never right here."),
+        Dataset("corridor", "Corridor: reference traversal map, shifted query traversal",
+                "ref=" + os.path.join(cor, "ref"), os.path.join(cor, "query"),
+                ["--gt", os.path.join(cor, "ground_truth.csv")], [10],
+                "111 queries against 111 reference frames (160x120 colour), correct = the listed "
+                "matching set (reference k-2 .. k+2)."),
+    ]
+    step = 0
+    for ds in sets:
+        w = os.path.join(a.work, ds.key)
+        os.makedirs(w, exist_ok=True)
+        mp = os.path.join(w, "map")
+        step += 1
+        print("[%d] %s: map" % (step, ds.key), flush=True)
+        if os.path.exists(mp):
+            shutil.rmtree(mp)
+        run(S + ["build-map", "--config", a.config, "--drive", ds.map_drive, "--out", mp],
+            os.path.join(w, "build-map.log"))
+        for i, L in enumerate(ds.ablem_lengths):
+            out = os.path.join(w, "eval" if i == 0 else "eval_ablem%d" % L)
+            methods = "graph,exact,fi,ablem,seqslam" if i == 0 else "ablem"
+            print("[%d] %s: eval %s (ABLE-M L = %d)" % (step, ds.key, methods, L), flush=True)
+            run(S + ["eval", "--map", mp, "--query", ds.query, "--config", a.config] + ds.gt +
+                ["--methods", methods, "--ablem-length", str(L), "--matrix-side", "500",
+                 "--matrix-jpeg", "--out", out], out + ".log")
+            with open(os.path.join(out, "report.json")) as f:
+                rep = json.load(f)
+            ds.reports.append(rep)
+            for name, m in rep["methods"].items():
+                m["name"] = name
+                label = "ablem (L = %d)" % L if name == "ablem" else (
+                    "seqslam (centred)" if name == "seqslam" else name)
+                ds.methods.append((label, m, rep))
+        print("[%d] %s: calibrate" % (step, ds.key), flush=True)
+        cj = os.path.join(w, "calibrate.json")
+        run(S + ["calibrate", "--map", mp, "--query", ds.query, "--config", a.config] + ds.gt +
+            ["--json", cj], os.path.join(w, "calibrate.log"))
+        with open(cj) as f:
+            ds.calibration = json.load(f)
+
+    # Pictures of the first eval of each data set.
+    pics = os.path.join(a.docs, "results")
+    for ds in sets:
+        d = os.path.join(pics, ds.key)
+        os.makedirs(d, exist_ok=True)
+        for p in ("pr.png", "accuracy.png", "matrix.jpg"):
+            shutil.copyfile(os.path.join(a.work, ds.key, "eval", p), os.path.join(d, p))
+
+    commit = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"],
+                            capture_output=True, text=True).stdout.strip() or "unknown"
+    rep0 = sets[0].reports[0]
+    lines = ["# Results", "",
+             "Generated by `scripts/results.sh` from `../shared/data` (commit %s, %s, %s). Do not "
+             "edit by hand: change the script and run it again." % (
+                 commit, datetime.date.today().isoformat(), rep0["machine"]), "",
+             "Descriptors: %s for every method but FAB-MAP (local features); search config: "
+             "`configs/default.yaml`. Definitions: `docs/evaluation.md` (accuracy is paper 001's "
+             "with a wrong answer counting 0.5 FP + 0.5 FN, best over the non-match cost m; "
+             "PR on the single best match per query; Recall@N drops queries without truth; time "
+             "is the method's own work per query, descriptors computed beforehand)." % rep0["descriptor"], ""]
+    for ds in sets:
+        lines += ["## " + ds.title, "", ds.note, "", HEADER]
+        for label, m, _ in ds.methods:
+            lines.append(method_row(label, m))
+        lines += [""] + words(ds) + calibration_words(ds.calibration) + [""]
+        lines += ["![precision-recall](results/%s/pr.png)" % ds.key, "",
+                  "![accuracy against m](results/%s/accuracy.png)" % ds.key, "",
+                  "![cost matrix with each method's answers; truth in green](results/%s/matrix.jpg)" % ds.key, ""]
+    lines += ["## What the numbers say", ""] + HONEST + [""]
+    md = "\n".join(lines)
+    tmp = os.path.join(a.docs, ".results.md.tmp")
+    with open(tmp, "w") as f:
+        f.write(md)
+    os.replace(tmp, os.path.join(a.docs, "results.md"))
+    print("wrote %s and %s/" % (os.path.join(a.docs, "results.md"), pics))
+
+
+# The parts of the reading that do not change with a rerun (how the methods work), kept
+# apart from the computed comparisons above.
+HONEST = [
+    "- Exhaustive single-image search (fi) is near chance on Nordland (the field reports "
+    "0.07-0.12 for one LDB image): one 64x32 winter frame does not identify a summer frame. "
+    "Every sequence method is far above it; this is the gap the graph search exists for.",
+    "- ABLE-M answers only from its L-th query on (it needs a full sequence), so its best "
+    "accuracy is capped at (queries - L + 1) / queries; where it answers it is almost always "
+    "right (its R@100%P equals its recall). A shorter L answers earlier but errs more.",
+    "- SeqSLAM runs centred, as the original: a query's answer uses d_s/2 later queries, so it "
+    "is not an online method; the graph search, the exact search and ABLE-M are online.",
+    "- The graph search's accuracy at the configured m is below its best: m = 1.5 was chosen "
+    "for drives with off-map stretches; on these data sets every query has a match, so a "
+    "larger m (never \"no match\") scores best. `seqloc calibrate` finds that m from the truth.",
+    "- The graph and exact searches rank their hypotheses for Recall@N and the at-least-one "
+    "metric: the paths they hold after the query, best first. Many of those are neighbours "
+    "of the best path with low node costs, and the at-least-one metric scores every ranked "
+    "match by its node cost, so its AUC is low for them where a method whose ranked list is "
+    "of independent matches (ABLE-M) scores higher.",
+]
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+// scripts/results.py, the generator of docs/results.md, end to end on ../shared/data into a
+// temporary folder: it runs, writes the page and its pictures, and the page says the graph
+// search beats exhaustive single-image search on both data sets (issue 6's requirement,
+// computed from the numbers, not written by hand). Skips when ../shared is absent.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "test_util.hpp"
+
+namespace seqloc {
+namespace {
+
+TEST(ResultsScript, RegeneratesThePageFromSharedData) {
+  const std::string data = test::shared_dir() + "/data";
+  if (!std::filesystem::exists(data + "/nordland_summer_winter") ||
+      !std::filesystem::exists(data + "/corridor"))
+    GTEST_SKIP() << "no " << data << " (../shared absent): results script not run";
+  test::TempDir dir;
+  const std::string cmd = "/usr/bin/python3 '" + std::string(SEQLOC_SOURCE_DIR) +
+                          "/scripts/results.py' --seqloc '" + SEQLOC_BINARY + "' --shared '" +
+                          test::shared_dir() + "' --work '" + dir.file("work") + "' --docs '" +
+                          dir.path().string() + "' > '" + dir.file("log.txt") + "' 2>&1";
+  const int status = std::system(cmd.c_str());
+  ASSERT_EQ(WEXITSTATUS(status), 0) << test::slurp(dir.file("log.txt"));
+  const std::string md = test::slurp(dir.file("results.md"));
+  ASSERT_FALSE(md.empty());
+  for (const char* s : {"## Nordland", "## Corridor", "| graph |", "| exact |", "| fi |",
+                        "| seqslam (centred) |", "| ablem (L = 80) |", "**Calibration**"})
+    EXPECT_NE(md.find(s), std::string::npos) << s;
+  // Both data sets: "the graph beats it" (exhaustive search), never "does NOT beat".
+  std::size_t beats = 0;
+  for (std::size_t at = md.find("the graph beats it"); at != std::string::npos;
+       at = md.find("the graph beats it", at + 1))
+    ++beats;
+  EXPECT_EQ(beats, 2u) << md;
+  EXPECT_EQ(md.find("does NOT beat"), std::string::npos);
+  for (const char* p : {"results/nordland/pr.png", "results/nordland/accuracy.png",
+                        "results/nordland/matrix.jpg", "results/corridor/pr.png"})
+    EXPECT_TRUE(std::filesystem::exists(dir.file(p))) << p;
+}
+
+}  // namespace
+}  // namespace seqloc
