@@ -106,7 +106,7 @@ void run_calibrate(CalibrateArgs& a) {
   chosen = blind.m;
 
   if (a.has_truth) {
-    const GroundTruth gt = load_ground_truth(a.truth, map, queries.rows());
+    const GroundTruth gt = load_ground_truth(a.truth, map, queries.rows(), in.query_images);
     std::printf("\nwith ground truth (%s, %zu of %zu queries with a match): the %s search re-run "
                 "per m, accuracy by paper 001's rule\n",
                 gt.rule.c_str(), gt.queries_with_match(), gt.queries(), a.search.c_str());
@@ -170,9 +170,9 @@ const RegisterCommand calibrate_command("calibrate", 45, [](CLI::App& app) {
       ->required();
   cmd->add_option("--config", a->config, "Localizer YAML config (default: built-in defaults)");
   auto* gt = cmd->add_option("--gt", a->truth.source,
-                             "Ground truth (as seqloc eval: align:T, a matching-set CSV or a "
+                             "Ground truth (as seqloc eval: align:T, names, a matching-set CSV or a "
                              "query pose CSV); without it m is chosen from the costs alone");
-  cmd->add_option("--gt-radius", a->truth.radius, "Metres for a pose CSV")->capture_default_str();
+  cmd->add_option("--gt-radius", a->truth.radius, "Metres for a pose CSV or names")->capture_default_str();
   cmd->add_option("--gt-sequence", a->truth.sequence, "Map sequence of align / CSV indices");
   cmd->add_flag("--gt-places", a->truth.places, "Widen the truth to every frame of the same place");
   cmd->add_option("--off-map-share", a->off_map_share,

@@ -221,7 +221,7 @@ void run_eval(const EvalArgs& a) {
   const LocalizerConfig& cfg = in.config;
   const Map& map = in.map;
   const DescriptorMatrix& queries = in.queries;
-  const GroundTruth gt = load_ground_truth(a.truth, map, queries.rows());
+  const GroundTruth gt = load_ground_truth(a.truth, map, queries.rows(), in.query_images);
   std::filesystem::create_directories(a.out);
   std::printf("%zu queries (%zu with a match) against %zu frames; ground truth: %s\n",
               queries.rows(), gt.queries_with_match(), map.frame_count(), gt.rule.c_str());
@@ -315,10 +315,10 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   cmd->add_option("--map", a->map, "Map directory")->required();
   cmd->add_option("--query", a->query, "Query images (folder or list) or descriptors (.npy)")->required();
   cmd->add_option("--gt", a->truth.source,
-                  "Ground truth: align:T (query k = frame k +- T), a matching-set CSV "
+                  "Ground truth: align:T (query k = frame k +- T), names (@utm image names), a matching-set CSV "
                   "(query_index,matching_ref_indices) or a query pose CSV (with --gt-radius)")
       ->capture_default_str();
-  cmd->add_option("--gt-radius", a->truth.radius, "Metres for a pose CSV")->capture_default_str();
+  cmd->add_option("--gt-radius", a->truth.radius, "Metres for a pose CSV or names")->capture_default_str();
   cmd->add_option("--gt-sequence", a->truth.sequence, "Map sequence of align / CSV indices (default: the first)");
   cmd->add_flag("--gt-places", a->truth.places, "Widen the truth to every frame of the same map place");
   cmd->add_option("--methods", a->methods, "Comma-separated methods")->capture_default_str();

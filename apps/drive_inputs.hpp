@@ -14,6 +14,7 @@ struct DriveInputs {
   LocalizerConfig config;
   Map map;
   DescriptorMatrix queries;
+  std::vector<std::string> query_images;  // empty when the drive is a .npy
 };
 
 inline DriveInputs load_drive_inputs(const std::string& config, const std::string& map,
@@ -25,8 +26,9 @@ inline DriveInputs load_drive_inputs(const std::string& config, const std::strin
   opt.verify_checksums = verify_checksums;
   Map m = load_map(map, opt);
   std::printf("reading %s ...\n", query.c_str());
-  DescriptorMatrix q = read_query_drive(query, cfg.descriptor);
-  return {std::move(cfg), std::move(m), std::move(q)};
+  std::vector<std::string> images;
+  DescriptorMatrix q = read_query_drive(query, cfg.descriptor, &images);
+  return {std::move(cfg), std::move(m), std::move(q), std::move(images)};
 }
 
 }  // namespace seqloc::app

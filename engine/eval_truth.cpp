@@ -172,7 +172,8 @@ GroundTruth widen_by_places(const GroundTruth& truth, const Map& map) {
   return gt;
 }
 
-GroundTruth load_ground_truth(const TruthSpec& a, const Map& map, std::size_t queries) {
+GroundTruth load_ground_truth(const TruthSpec& a, const Map& map, std::size_t queries,
+                              const std::vector<std::string>& query_images) {
   std::uint32_t seq = 0;
   if (!a.sequence.empty()) {
     const auto s = map.find_sequence(a.sequence);
@@ -190,6 +191,23 @@ GroundTruth load_ground_truth(const TruthSpec& a, const Map& map, std::size_t qu
       if (*end != '\0' || t < 0) throw make_error("--gt", "align:T needs a frame count T >= 0");
     }
     gt = truth_by_alignment(queries, seq, len, static_cast<std::uint32_t>(t));
+  } else if (a.source == "names") {
+    if (query_images.size() != queries)
+      throw make_error("--gt names", "needs the query drive as images whose names carry "
+                                     "their positions (not descriptors)");
+    std::vector<Position> pos(queries);
+    for (std::size_t q = 0; q < queries; ++q) {
+      const auto p = utm_from_file_name(query_images[q]);
+      if (!p)
+        throw make_error(query_images[q], "the name does not start with @<utm_east>@<utm_north>@ "
+                                          "(needed by --gt names)");
+      pos[q] = *p;
+    }
+    if (map.position_frame().kind != PositionKind::Metric)
+      throw make_error("--gt names", "the map's positions are not metric x/y (UTM), so UTM query "
+                                     "positions cannot be compared with them");
+    gt = truth_by_positions(pos, map, a.radius);
+    gt.rule = "positions from query image names (@utm): " + gt.rule;
   } else {
     std::ifstream in(a.source);
     if (!in) throw make_error(a.source, "cannot open ground truth (or give align:T)");

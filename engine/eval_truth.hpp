@@ -60,14 +60,17 @@ GroundTruth truth_by_positions(const std::vector<Position>& query_positions, con
 GroundTruth widen_by_places(const GroundTruth& truth, const Map& map);
 
 // The ground truth a user names on the command line (`--gt` and its options of `seqloc
-// eval` and `seqloc calibrate`): "align" / "align:T", a matching-set CSV (recognised by its
-// header), or any other CSV as query poses.
+// eval` and `seqloc calibrate`): "align" / "align:T", "names" (query positions from image
+// names "@<utm_east>@<utm_north>@...", the VPR-methods-evaluation convention; needs
+// `query_images`), a matching-set CSV (recognised by its header), or any other CSV as query
+// poses. Positions match map frames within `radius` metres.
 struct TruthSpec {
   std::string source = "align:1";
   std::string sequence;  // map sequence of align / CSV indices; empty = the first
   double radius = 25.0;  // metres, for poses
   bool places = false;   // widen to map places
 };
-GroundTruth load_ground_truth(const TruthSpec& spec, const Map& map, std::size_t queries);
+GroundTruth load_ground_truth(const TruthSpec& spec, const Map& map, std::size_t queries,
+                              const std::vector<std::string>& query_images = {});
 
 }  // namespace seqloc

@@ -145,10 +145,15 @@ std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::ist
   return std::make_unique<ImageListStream>(read_image_list(spec));
 }
 
-DescriptorMatrix read_query_drive(const std::string& path, const DescriptorConfig& config) {
+DescriptorMatrix read_query_drive(const std::string& path, const DescriptorConfig& config,
+                                  std::vector<std::string>* images) {
+  if (images) images->clear();
   if (path.size() > 4 && path.substr(path.size() - 4) == ".npy") return read_npy_descriptors(path);
   const Describer d(config);
-  return describe_images(d, resolve_images(path)).descriptors;
+  std::vector<std::string> paths = resolve_images(path);
+  DescriptorMatrix m = describe_images(d, paths).descriptors;
+  if (images) *images = std::move(paths);
+  return m;
 }
 
 }  // namespace seqloc

@@ -7,6 +7,7 @@
 #include <istream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -40,7 +41,9 @@ std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::ist
 
 // A whole recorded drive as descriptors, for evaluation and calibration: a .npy file is read
 // as it is; anything else is a folder or list of images, described with `config` on every
-// core (features/describer.hpp).
-DescriptorMatrix read_query_drive(const std::string& path, const DescriptorConfig& config);
+// core (features/describer.hpp). `images` (optional) receives the image paths in order
+// (empty for .npy).
+DescriptorMatrix read_query_drive(const std::string& path, const DescriptorConfig& config,
+                                  std::vector<std::string>* images = nullptr);
 
 }  // namespace seqloc

@@ -100,6 +100,16 @@ TEST(EvalTruth, PositionsWithinRadiusAndPlaces) {
   const auto pos = read_query_positions(dir.file("q.csv"), map, 3);
   EXPECT_DOUBLE_EQ(pos[0].x, 9);
   EXPECT_FALSE(pos[2].known());
+  // Positions from @utm image names (the map's x/y are metres in the same frame).
+  TruthSpec names;
+  names.source = "names";
+  names.radius = 2.0;
+  const GroundTruth by_name = load_ground_truth(
+      names, map, 2, {"/q/@9.0@0.0@10@S@0@0@.jpg", "/q/@100@0@10@S@0@0@.jpg"});
+  EXPECT_EQ(by_name.matches[0], gt.matches[0]);
+  EXPECT_TRUE(by_name.matches[1].empty());
+  EXPECT_THROW(load_ground_truth(names, map, 2, {"/q/a.jpg", "/q/b.jpg"}), Error);
+  EXPECT_THROW(load_ground_truth(names, map, 2), Error);  // descriptors: no names
 }
 
 // Paper 001's rule: q0 right (TP 1), q1 wrong where truth exists (0.5 FP + 0.5 FN), q2 an
