@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <set>
@@ -18,6 +20,7 @@
 #include "features/vocabulary.hpp"
 #include "test_util.hpp"
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace seqloc {
@@ -407,6 +410,53 @@ TEST(FabMapHarness, FindsThePlacesOfSyntheticImagesWithAndWithoutGrouping) {
   EXPECT_GE(gright, n * 3 / 4);
   const std::vector<float> gcosts = fabmap_cost_matrix(map, map_words, query_words, model, cfg);
   for (std::size_t j = 0; j < 5; ++j) EXPECT_EQ(gcosts[7 * n + j], gcosts[5 * n + 4 - j]);  // one block, one place
+}
+
+}  // namespace
+}  // namespace seqloc
+
+namespace seqloc {
+namespace {
+
+TEST(FabMapCli, TrainAndEvalAsAUserRunsThem) {
+  test::TempDir dir;
+  std::filesystem::create_directories(dir.path() / "train");
+  std::filesystem::create_directories(dir.path() / "ref");
+  std::filesystem::create_directories(dir.path() / "query");
+  char name[64];
+  for (int i = 0; i < 12; ++i) {
+    std::snprintf(name, sizeof name, "%04d.png", i);
+    cv::imwrite((dir.path() / "train" / name).string(), route_frame(9, i, 0, static_cast<std::uint64_t>(i)));
+    cv::imwrite((dir.path() / "ref" / name).string(), route_frame(4, i, 0, 1));
+    cv::imwrite((dir.path() / "query" / name).string(), route_frame(4, i, 2, 2));
+  }
+  std::ofstream(dir.file("c.yaml")) << config_text("kaze", "", 100);
+  const auto train = test::run_seqloc("fabmap train --images train --config c.yaml --out m.fabmap", dir);
+  ASSERT_EQ(train.code, 0) << train.out;
+  EXPECT_NE(train.out.find("100 words"), std::string::npos) << train.out;
+  const std::string cfg = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
+  const auto map = test::run_seqloc("build-map --config " + cfg + " --drive ref=ref --out cmap", dir);
+  ASSERT_EQ(map.code, 0) << map.out;
+  const auto eval = test::run_seqloc(
+      "fabmap eval --model m.fabmap --map cmap --query query --config c.yaml --gt align:0 "
+      "--answers a.csv --matrix costs.npy",
+      dir);
+  ASSERT_EQ(eval.code, 0) << eval.out;
+  EXPECT_NE(eval.out.find("R@1"), std::string::npos) << eval.out;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("a.csv")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("costs.npy")));
+  // Too many words for the training images: a clear error, exit 1, no model written.
+  std::ofstream(dir.file("big.yaml")) << config_text("kaze", "", 100000);
+  const auto big = test::run_seqloc("fabmap train --images train --config big.yaml --out big.fabmap", dir);
+  EXPECT_EQ(big.code, 1);
+  EXPECT_NE(big.out.find("100000 words"), std::string::npos) << big.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("big.fabmap")));
+  // A model of another feature type than the config's: refused, naming the model.
+  std::ofstream(dir.file("orb.yaml")) << config_text("orb", "", 100);
+  const auto orb = test::run_seqloc(
+      "fabmap eval --model m.fabmap --map cmap --query query --config orb.yaml --gt align:0", dir);
+  EXPECT_EQ(orb.code, 1);
+  EXPECT_NE(orb.out.find("m.fabmap"), std::string::npos) << orb.out;
 }
 
 }  // namespace
