@@ -268,6 +268,7 @@ MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const Local
     const LocalizeResult r = loc.localize(queries, q);
     run.seconds[q] = since(t0);
     run.evaluations += r.evaluations;
+    run.candidate_evaluations += r.candidate_evaluations;
     run.best[q] = {true, r.match, r.cost};
     loc.ranked(k, hyp);
     run.ranked[q] = ranked_matches(hyp);

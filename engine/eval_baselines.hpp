@@ -34,7 +34,8 @@ struct MethodRun {
   bool decides = false;                           // graph / exact: own real / hidden state
   std::vector<Answer> decided;                    // when decides: present = real
   std::vector<double> seconds;                    // per query
-  std::size_t evaluations = 0;                    // cost evaluations, all queries
+  std::size_t evaluations = 0;                    // cost evaluations, all queries ...
+  std::size_t candidate_evaluations = 0;          // ... of which relocalization scans (graph)
   std::vector<PathEntry> final_path;              // graph / exact: the final best path
 };
 

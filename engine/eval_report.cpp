@@ -39,6 +39,8 @@ MethodReport make_report(const GroundTruth& truth, const MethodRun& run,
   r.time = time_stats(run.seconds);
   r.evaluations_per_query =
       r.queries ? static_cast<double>(run.evaluations) / static_cast<double>(r.queries) : 0;
+  r.candidate_evaluations_per_query =
+      r.queries ? static_cast<double>(run.candidate_evaluations) / static_cast<double>(r.queries) : 0;
   return r;
 }
 
@@ -58,6 +60,10 @@ LazyVsExact compare_lazy_exact(const MethodRun& lazy, const MethodRun& exact,
                          ? lr.accuracy.best_accuracy() / er.accuracy.best_accuracy() : 0;
   c.evaluation_fraction =
       exact.evaluations ? static_cast<double>(lazy.evaluations) / static_cast<double>(exact.evaluations) : 0;
+  c.search_evaluation_fraction =
+      exact.evaluations ? static_cast<double>(lazy.evaluations - lazy.candidate_evaluations) /
+                              static_cast<double>(exact.evaluations)
+                        : 0;
   return c;
 }
 
@@ -101,7 +107,8 @@ std::string report_json(const EvalContext& ctx, const std::vector<MethodReport>&
   if (ctx.has_lazy_vs_exact)
     o << ",\n  \"lazy_vs_exact\": {\"agreement\": " << num(ctx.lazy_vs_exact.agreement)
       << ", \"accuracy_ratio\": " << num(ctx.lazy_vs_exact.accuracy_ratio)
-      << ", \"evaluation_fraction\": " << num(ctx.lazy_vs_exact.evaluation_fraction) << "}";
+      << ", \"evaluation_fraction\": " << num(ctx.lazy_vs_exact.evaluation_fraction)
+      << ", \"search_evaluation_fraction\": " << num(ctx.lazy_vs_exact.search_evaluation_fraction) << "}";
   o << ",\n  \"methods\": {";
   for (std::size_t k = 0; k < reports.size(); ++k) {
     const MethodReport& r = reports[k];
@@ -127,7 +134,8 @@ std::string report_json(const EvalContext& ctx, const std::vector<MethodReport>&
     o << "},\n      \"time_per_query_s\": {\"count\": " << r.time.count << ", \"mean\": " << num(r.time.mean)
       << ", \"median\": " << num(r.time.median) << ", \"p95\": " << num(r.time.p95)
       << ", \"p99\": " << num(r.time.p99) << "},\n      \"evaluations_per_query\": "
-      << num(r.evaluations_per_query) << "\n    }";
+      << num(r.evaluations_per_query) << ",\n      \"candidate_evaluations_per_query\": "
+      << num(r.candidate_evaluations_per_query) << "\n    }";
   }
   o << "\n  }\n}\n";
   return o.str();
@@ -156,6 +164,7 @@ std::string report_metrics_csv(const std::vector<MethodReport>& reports) {
     row("time_p95_s", r.time.p95);
     row("time_p99_s", r.time.p99);
     row("evaluations_per_query", r.evaluations_per_query);
+    row("candidate_evaluations_per_query", r.candidate_evaluations_per_query);
   }
   return o.str();
 }
@@ -183,7 +192,7 @@ std::string report_markdown(const EvalContext& ctx, const std::vector<MethodRepo
     << ctx.queries_with_truth << " with a match)\n- ground truth: " << ctx.truth_rule
     << "\n- descriptor: " << ctx.descriptor << "\n- machine: " << ctx.machine << "\n\n"
     << "| method | best acc (0.5 rule) | at m | acc at config m | PR AUC | R@100%P | R@1 | R@5 | "
-       "R@10 | R@20 | at-least-one AUC | ms/query median | p95 | p99 | evals/query |\n"
+       "R@10 | R@20 | at-least-one AUC | ms/query median | p95 | p99 | evals/query (reloc) |\n"
     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const MethodReport& r : reports)
     o << "| " << r.name << " | " << fmt(r.accuracy.best_accuracy()) << " | "
@@ -192,7 +201,9 @@ std::string report_markdown(const EvalContext& ctx, const std::vector<MethodRepo
       << fmt(r.recall_drop[0]) << " | " << fmt(r.recall_drop[1]) << " | " << fmt(r.recall_drop[2])
       << " | " << fmt(r.recall_drop[3]) << " | " << fmt(r.at_least_one.auc) << " | "
       << fmt(r.time.median * 1e3) << " | " << fmt(r.time.p95 * 1e3) << " | "
-      << fmt(r.time.p99 * 1e3) << " | " << fmt(r.evaluations_per_query, 0) << " |\n";
+      << fmt(r.time.p99 * 1e3) << " | " << fmt(r.evaluations_per_query, 0)
+      << (r.candidate_evaluations_per_query > 0 ? " (" + fmt(r.candidate_evaluations_per_query, 0) + ")" : "")
+      << " |\n";
   o << "\nRecall@N here drops queries without ground truth (VPR_Tutorial); metrics.csv also "
        "has the variant that counts them as misses. For graph and exact the ranked "
        "list is the search's best hypotheses after the query (the answer first), so R@N > 1 "
@@ -200,13 +211,15 @@ std::string report_markdown(const EvalContext& ctx, const std::vector<MethodRepo
        "match exists counts 0.5 FP + 0.5 FN), best over the swept non-match cost m; for fi, "
        "ablem and seqslam m is a threshold on their score, for graph and exact the search is "
        "re-run per m. evals/query of graph counts the search's cost evaluations plus the "
-       "relocalization candidate scans (with the `exact` candidate index a scan costs every map "
-       "frame).\n";
+       "relocalization candidate scans, in brackets (with the `exact` candidate index a scan "
+       "costs every map frame).\n";
   if (ctx.has_lazy_vs_exact)
     o << "\nLazy vs exact: the same online answer on " << fmt(100 * ctx.lazy_vs_exact.agreement, 1)
       << "% of queries; best accuracy " << fmt(100 * ctx.lazy_vs_exact.accuracy_ratio, 1)
       << "% of the exact search's, with " << fmt(100 * ctx.lazy_vs_exact.evaluation_fraction, 2)
-      << "% of its cost evaluations.\n";
+      << "% of its cost evaluations (the search alone "
+      << fmt(100 * ctx.lazy_vs_exact.search_evaluation_fraction, 2)
+      << "%, the rest relocalization scans).\n";
   if (!pictures.empty()) {
     o << "\n";
     for (const auto& p : pictures) o << "![" << p << "](" << p << ")\n";

@@ -27,6 +27,7 @@ struct MethodReport {
   std::size_t candidates = 0;      // longest ranked list
   TimeStats time;
   double evaluations_per_query = 0;
+  double candidate_evaluations_per_query = 0;  // the relocalization scans' share (graph)
 };
 
 // Metrics of one run. `accuracy` is given for methods that must be re-run per m; empty =
@@ -42,6 +43,7 @@ struct LazyVsExact {
   double agreement = 0;
   double accuracy_ratio = 0;       // best accuracy lazy / exact
   double evaluation_fraction = 0;  // lazy evaluations / exact evaluations
+  double search_evaluation_fraction = 0;  // the same without the relocalization scans
 };
 LazyVsExact compare_lazy_exact(const MethodRun& lazy, const MethodRun& exact,
                                const MethodReport& lazy_report, const MethodReport& exact_report);

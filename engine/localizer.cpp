@@ -106,6 +106,7 @@ LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* q
   r.relocalized = a.relocalized;
   r.candidates_searched = asked;
   r.evaluations = a.evaluations + candidate_costs;
+  r.candidate_evaluations = candidate_costs;
   return r;
 }
 

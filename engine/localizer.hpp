@@ -44,7 +44,8 @@ struct LocalizeResult {
   bool lost = false;
   bool relocalized = false;
   bool candidates_searched = false;  // the candidate index was asked for this query
-  std::size_t evaluations = 0;
+  std::size_t evaluations = 0;            // all cost evaluations for this query ...
+  std::size_t candidate_evaluations = 0;  // ... of which the candidate index's search
 };
 
 class Localizer {

@@ -47,16 +47,17 @@ def method_row(label, m):
     r = m["recall_at_n"]
     t = m["time_per_query_s"]
     cm = m.get("at_configured_m")
-    return "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %.0f |" % (
+    reloc = m.get("candidate_evaluations_per_query", 0)
+    evals = "%.0f" % m["evaluations_per_query"] + (" (%.0f)" % reloc if reloc else "")
+    return "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
         label, fmt(m["best_accuracy"]), fmt(m["best_m"], 2), fmt(cm["accuracy"]) if cm else "-",
         fmt(m["pr"]["auc"]), fmt(m["pr"]["recall_at_100_precision"]),
         fmt(r["1"]["drop"]), fmt(r["5"]["drop"]), fmt(r["10"]["drop"]), fmt(r["20"]["drop"]),
-        fmt(m["at_least_one"]["auc"]), fmt(t["median"] * 1e3, 3), fmt(t["p99"] * 1e3, 3),
-        m["evaluations_per_query"])
+        fmt(m["at_least_one"]["auc"]), fmt(t["median"] * 1e3, 3), fmt(t["p99"] * 1e3, 3), evals)
 
 
 HEADER = ("| method | best acc | at m | acc at config m | PR AUC | R@100%P | R@1 | R@5 | R@10 | "
-          "R@20 | at-least-one AUC | ms/query median | p99 | evals/query |\n"
+          "R@20 | at-least-one AUC | ms/query median | p99 | evals/query (reloc) |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
@@ -118,10 +119,11 @@ def words(ds):
         if lve:
             out.append("- **Lazy against exact search** (same costs and rules, every frame): the "
                        "lazy search gives the exact search's online answer on %.1f%% of queries, "
-                       "%.1f%% of its best accuracy, with %.1f%% of its cost evaluations (these "
-                       "include the relocalization scans of the exact candidate index)." % (
+                       "%.1f%% of its best accuracy, with %.1f%% of its cost evaluations: "
+                       "%.1f%% by the search itself, the rest by the relocalization scans of the "
+                       "exact candidate index (every map frame, every second query)." % (
                            100 * lve["agreement"], 100 * lve["accuracy_ratio"],
-                           100 * lve["evaluation_fraction"]))
+                           100 * lve["evaluation_fraction"], 100 * lve["search_evaluation_fraction"]))
             break
     gt = g["time_per_query_s"]
     ex = next((m for _, m, _ in ds.methods if m["name"] == "exact"), None)

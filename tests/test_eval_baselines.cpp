@@ -205,6 +205,10 @@ TEST(EvalBaselines, GraphAndExactFindTheRevisit) {
   // Lazy: relocalization scans (every other query here) cost the whole map, so a map of a
   // few thousand frames is where the lazy search starts to pay.
   EXPECT_LT(graph.evaluations, exact.evaluations);
+  // Those scans are counted apart: every second query (interval 2) scans the 2000 frames.
+  EXPECT_GE(graph.candidate_evaluations, 29u * 2000u);
+  EXPECT_LT(graph.candidate_evaluations, graph.evaluations);
+  EXPECT_EQ(exact.candidate_evaluations, 0u);
   EXPECT_EQ(exact.final_path.size(), 60u);
   EXPECT_FALSE(graph.final_path.empty());
 }
