@@ -17,6 +17,8 @@
 #include "fabmap/model.hpp"
 #include "features/describer.hpp"
 #include "features/error.hpp"
+#include "features/image_list.hpp"
+#include "maps/map_io.hpp"
 #include "features/vocabulary.hpp"
 #include "test_util.hpp"
 
@@ -443,8 +445,28 @@ TEST(FabMapCli, TrainAndEvalAsAUserRunsThem) {
       dir);
   ASSERT_EQ(eval.code, 0) << eval.out;
   EXPECT_NE(eval.out.find("R@1"), std::string::npos) << eval.out;
-  EXPECT_TRUE(std::filesystem::exists(dir.file("a.csv")));
   EXPECT_TRUE(std::filesystem::exists(dir.file("costs.npy")));
+  // run_fabmap on the map's own image paths gives the answers the command wrote.
+  {
+    const fabmap::FabMapConfig c = fabmap::load_fabmap_config(dir.file("c.yaml"));
+    const fabmap::FabMapModel model = fabmap::FabMapModel::load(dir.file("m.fabmap"), &c);
+    const Map loaded = load_map(dir.file("cmap"));
+    FabMapRunStats stats;
+    const MethodRun run = run_fabmap(loaded, list_images(dir.file("query")), model, c, 20, &stats);
+    EXPECT_EQ(stats.places, 12u);
+    std::ifstream answers(dir.file("a.csv"));
+    std::string line;
+    std::getline(answers, line);
+    std::size_t q = 0;
+    while (std::getline(answers, line)) {
+      // query,sequence,frame,score,correct
+      const auto c1 = line.find(','), c2 = line.find(',', c1 + 1), c3 = line.find(',', c2 + 1);
+      ASSERT_LT(q, run.best.size());
+      EXPECT_EQ(std::to_string(run.best[q].match.frame), line.substr(c2 + 1, c3 - c2 - 1));
+      ++q;
+    }
+    EXPECT_EQ(q, 12u);
+  }
   // Too many words for the training images: a clear error, exit 1, no model written.
   std::ofstream(dir.file("big.yaml")) << config_text("kaze", "", 100000);
   const auto big = test::run_seqloc("fabmap train --images train --config big.yaml --out big.fabmap", dir);
