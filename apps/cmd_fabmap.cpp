@@ -75,6 +75,7 @@ struct EvalArgs {
   std::string model, map, query, config, answers, matrix;
   TruthSpec truth;
   int group = 0, min_count = 0;
+  bool motion = false;
   std::size_t k = 20;
 };
 
@@ -82,6 +83,7 @@ void run_eval(const EvalArgs& a) {
   fabmap::FabMapConfig cfg = fabmap::load_fabmap_config(a.config);
   if (a.group > 0) cfg.grouping.size = static_cast<std::size_t>(a.group);
   if (a.min_count > 0) cfg.grouping.min_count = static_cast<std::uint32_t>(a.min_count);
+  if (a.motion) cfg.motion = true;
   cfg.validate(a.config + ": fabmap");
   const fabmap::FabMapModel model = fabmap::FabMapModel::load(a.model, &cfg);
   const Map map = load_map(a.map);
@@ -110,8 +112,9 @@ void run_eval(const EvalArgs& a) {
   const PRCurve pr = precision_recall(truth, run.best);
   const PRCurve alo = at_least_one_pr(truth, run.ranked);
   const TimeStats ts = time_stats(run.seconds);
-  std::printf("fabmap: %zu queries, %zu places (group %zu, min count %u), %zu words\n",
-              queries.size(), stats.places, cfg.grouping.size, cfg.grouping.min_count, model.words());
+  std::printf("fabmap: %zu queries, %zu places (group %zu, min count %u%s), %zu words\n",
+              queries.size(), stats.places, cfg.grouping.size, cfg.grouping.min_count,
+              cfg.motion ? ", motion model" : "", model.words());
   std::printf("  words per bag: queries %.1f, places %.1f; index entries visited per query %.0f\n",
               stats.mean_query_words, stats.mean_place_words, stats.postings_per_query);
   std::printf("  R@1 %.3f  R@5 %.3f  R@10 %.3f  R@20 %.3f\n", recall[0], recall[1], recall[2],
@@ -172,6 +175,7 @@ const RegisterCommand fabmap_command("fabmap", 65, [](CLI::App& app) {
   ev->add_option("--gt-sequence", e->truth.sequence, "Map sequence of align / CSV indices");
   ev->add_option("--group", e->group, "Override fabmap.grouping.size");
   ev->add_option("--min-count", e->min_count, "Override fabmap.grouping.min_count");
+  ev->add_flag("--motion", e->motion, "Turn on fabmap.motion (FAB-MAP's simple motion model)");
   ev->add_option("--k", e->k, "Ranked places per query")->capture_default_str();
   ev->add_option("--answers", e->answers, "Write the best answer per query to this CSV");
   ev->add_option("--matrix", e->matrix, "Write the -log p cost matrix (.npy) for localize --matrix");

@@ -30,3 +30,7 @@ fabmap:
   grouping:
     size: 1
     min_count: 1
+  motion:
+    enabled: false
+    window: 2
+    uniform: 0.1

@@ -44,3 +44,10 @@ fabmap:
     # times over the group (paper 002: 2). size 1, min_count 1 = every frame on its own.
     size: 1
     min_count: 1
+  motion:
+    # FAB-MAP's simple motion model: the last query's place posterior, moved forward by up
+    # to `window` places, mixed with `uniform` of an even spread, is the next prior. Off:
+    # every query on its own (the single-image baseline beside fi).
+    enabled: false
+    window: 2
+    uniform: 0.1

@@ -60,9 +60,16 @@ void for_blocks(const Map& map, const std::vector<fabmap::WordCounts>& map_words
   for (const auto& b : places.bags) fm.add_place(b);
   const std::vector<fabmap::Bag> blocks = fabmap::group_bags(query_words, cfg.grouping);
   double query_words_total = 0, postings = 0;
+  std::vector<double> previous, prior;  // the motion model's state
   for (std::size_t b = 0; b < blocks.size(); ++b) {
     const auto t0 = Clock::now();
-    const fabmap::Posterior post = fm.query(blocks[b]);
+    const bool moved = cfg.motion && b > 0;
+    if (moved) prior = fabmap::motion_prior(previous, cfg.motion_window, cfg.motion_uniform);
+    const fabmap::Posterior post = fm.query(blocks[b], moved ? &prior : nullptr);
+    if (cfg.motion) {
+      previous.resize(post.log_p_place.size());
+      for (std::size_t i = 0; i < previous.size(); ++i) previous[i] = std::exp(post.log_p_place[i]);
+    }
     const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     f(b, places.places, post, secs);
     query_words_total += static_cast<double>(blocks[b].size());

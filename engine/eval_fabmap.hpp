@@ -11,6 +11,10 @@
 // the place's frames); so a grouped run is not online: a query's answer waits for the rest
 // of its block. Time per query = the block's inference time / its queries.
 //
+// With fabmap.motion enabled, FAB-MAP's simple motion model carries each block's posterior
+// to the next as its prior (fabmap/inference.hpp motion_prior): then fabmap uses the
+// sequence; off (the default) it is a single-image method like fi.
+//
 // Per query: the best place's frame, score = -log p(place | Z) (lower = better; the
 // posterior includes "new place", so a query FAB-MAP thinks is new gets a high score), the
 // k most probable places as frames (same offset rule), and the time of the inference

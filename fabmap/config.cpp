@@ -32,6 +32,8 @@ void FabMapConfig::validate(const std::string& where) const {
   if (!(tree.smoothing > 0)) throw make_error(where + ".tree.smoothing", "must be positive");
   if (grouping.size < 1) throw make_error(where + ".grouping.size", "must be at least 1");
   if (grouping.min_count < 1) throw make_error(where + ".grouping.min_count", "must be at least 1");
+  if (!(motion_uniform > 0 && motion_uniform <= 1))
+    throw make_error(where + ".motion.uniform", "must be in (0, 1]");
 }
 
 namespace {
@@ -47,7 +49,8 @@ YAML::Node section(const YAML::Node& node, const std::string& key, const std::st
 
 FabMapConfig parse_fabmap_config(const YAML::Node& node, const std::string& where) {
   check_keys(node, where,
-             {"features", "channels", "vocabulary", "tree", "detector", "new_place", "grouping"});
+             {"features", "channels", "vocabulary", "tree", "detector", "new_place", "grouping",
+              "motion"});
   FabMapConfig c;
   {
     const std::string w = where + ".features";
@@ -123,6 +126,15 @@ FabMapConfig parse_fabmap_config(const YAML::Node& node, const std::string& wher
     if (mc < 1) throw make_error(w + ".min_count", "must be at least 1");
     c.grouping.size = static_cast<std::size_t>(size);
     c.grouping.min_count = static_cast<std::uint32_t>(mc);
+  }
+  {
+    const std::string w = where + ".motion";
+    const YAML::Node m = section(node, "motion", where, {"enabled", "window", "uniform"});
+    c.motion = scalar<bool>(m, "enabled", w, "true or false");
+    const long win = scalar<long>(m, "window", w, "a whole number");
+    if (win < 0) throw make_error(w + ".window", "must be >= 0");
+    c.motion_window = static_cast<std::size_t>(win);
+    c.motion_uniform = scalar<double>(m, "uniform", w, "a number in (0, 1]");
   }
   c.validate(where);
   return c;

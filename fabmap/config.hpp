@@ -35,6 +35,11 @@ struct FabMapConfig {
   std::uint64_t new_place_seed = 1;
   double new_place_prior = 0.9;         // p(new place) before the observation
   Grouping grouping;                    // size 1, min_count 1 = every frame on its own
+  // FAB-MAP's simple motion model (inference.hpp motion_prior): off = every query on its
+  // own with a uniform prior over places (the single-image baseline).
+  bool motion = false;
+  std::size_t motion_window = 2;  // places the vehicle may move forward per query
+  double motion_uniform = 0.1;    // share of the prior spread over every place
   void validate(const std::string& where) const;
 };
 

@@ -8,8 +8,9 @@ FabMap::FabMap(const FabMapModel& model, const FabMapConfig& config)
   for (const Bag& b : model.samples) samples_.add_place(b);
 }
 
-Posterior FabMap::query(const Bag& bag) const {
-  return posterior(places_.log_likelihoods(bag), samples_.log_likelihoods(bag), new_place_prior_);
+Posterior FabMap::query(const Bag& bag, const std::vector<double>* place_prior) const {
+  return posterior(places_.log_likelihoods(bag), samples_.log_likelihoods(bag), new_place_prior_,
+                   place_prior);
 }
 
 }  // namespace seqloc::fabmap

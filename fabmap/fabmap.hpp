@@ -18,7 +18,8 @@ class FabMap {
   std::size_t places() const { return places_.places(); }
   const PlaceIndex& place_index() const { return places_; }
   const PlaceIndex& sample_index() const { return samples_; }
-  Posterior query(const Bag& bag) const;
+  // With `place_prior` (one weight per place, e.g. motion_prior), else a uniform prior.
+  Posterior query(const Bag& bag, const std::vector<double>* place_prior = nullptr) const;
   // Posting entries of the places and of the samples a query visits.
   std::size_t postings_visited(const Bag& bag) const {
     return places_.postings_visited(bag) + samples_.postings_visited(bag);

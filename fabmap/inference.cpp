@@ -149,15 +149,24 @@ double log_sum_exp(const std::vector<double>& v) {
 }
 
 Posterior posterior(const std::vector<double>& place_ll, const std::vector<double>& sample_ll,
-                    double new_place_prior) {
+                    double new_place_prior, const std::vector<double>* place_prior) {
   if (!(new_place_prior >= 0 && new_place_prior < 1))
     throw make_error("fabmap.new_place.prior", "must be in [0, 1)");
   const double ninf = -std::numeric_limits<double>::infinity();
   Posterior out;
   const std::size_t n = place_ll.size();
   std::vector<double> a(n);
-  const double place_prior = n ? std::log((1 - new_place_prior) / static_cast<double>(n)) : ninf;
-  for (std::size_t i = 0; i < n; ++i) a[i] = place_ll[i] + place_prior;
+  const double uniform_prior = n ? std::log((1 - new_place_prior) / static_cast<double>(n)) : ninf;
+  if (place_prior) {
+    if (place_prior->size() != n) throw make_error("fabmap", "place prior of another length");
+    double total = 0;
+    for (double w : *place_prior) total += w;
+    if (!(total > 0)) throw make_error("fabmap", "place prior without mass");
+    for (std::size_t i = 0; i < n; ++i)
+      a[i] = place_ll[i] + std::log((1 - new_place_prior) * (*place_prior)[i] / total);
+  } else {
+    for (std::size_t i = 0; i < n; ++i) a[i] = place_ll[i] + uniform_prior;
+  }
   double a_new = ninf;
   if (new_place_prior > 0 && !sample_ll.empty())
     a_new = log_sum_exp(sample_ll) - std::log(static_cast<double>(sample_ll.size())) +
@@ -177,6 +186,28 @@ Posterior posterior(const std::vector<double>& place_ll, const std::vector<doubl
   out.log_p_place.resize(n);
   for (std::size_t i = 0; i < n; ++i) out.log_p_place[i] = i == arg ? -std::log1p(rest) : a[i] - lse;
   out.log_p_new = arg == n ? -std::log1p(rest) : a_new - lse;
+  return out;
+}
+
+std::vector<double> motion_prior(const std::vector<double>& previous, std::size_t window,
+                                 double uniform) {
+  if (!(uniform > 0 && uniform <= 1)) throw make_error("fabmap.motion.uniform", "must be in (0, 1]");
+  const std::size_t n = previous.size();
+  std::vector<double> out(n, 0.0);
+  if (n == 0) return out;
+  double total = 0;
+  for (double p : previous) total += p;
+  // Running sum of previous[i - window .. i].
+  double run = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    run += previous[i];
+    if (i >= window + 1) run -= previous[i - window - 1];
+    out[i] = std::max(0.0, run);
+  }
+  double moved = 0;
+  for (double w : out) moved += w;
+  const double u = moved > 0 && total > 0 ? uniform : 1.0;
+  for (double& w : out) w = (moved > 0 ? (1 - u) * w / moved : 0.0) + u / static_cast<double>(n);
   return out;
 }
 

@@ -87,8 +87,18 @@ struct Posterior {
 double log_sum_exp(const std::vector<double>& v);
 
 // The posterior of the map places and "new place" from the places' log-likelihoods and the
-// new-place samples' log-likelihoods. Probabilities sum to one.
+// new-place samples' log-likelihoods. Probabilities sum to one. The places share
+// 1 - new_place_prior equally, or as `place_prior` says (one weight per place, >= 0, any
+// scale; the motion model's prior).
 Posterior posterior(const std::vector<double>& place_log_likelihoods,
-                    const std::vector<double>& sample_log_likelihoods, double new_place_prior);
+                    const std::vector<double>& sample_log_likelihoods, double new_place_prior,
+                    const std::vector<double>* place_prior = nullptr);
+
+// FAB-MAP's simple motion model, in map order: the weight of place i after a query whose
+// place posterior was `previous` is the previous mass of places i - window .. i (the
+// vehicle stays or moves forward up to `window` places), mixed with a uniform share
+// `uniform` so that a jump anywhere stays possible. Sums to one.
+std::vector<double> motion_prior(const std::vector<double>& previous, std::size_t window,
+                                 double uniform);
 
 }  // namespace seqloc::fabmap

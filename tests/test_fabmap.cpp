@@ -162,6 +162,24 @@ TEST(FabMapInference, PosteriorOfPlacesAndNewPlaceSumsToOne) {
   }
 }
 
+TEST(FabMapInference, MotionPriorByHand) {
+  // All mass on place 1; window 1: places 1 and 2 share half, everyone gets 0.5 / 5.
+  const auto prior = fabmap::motion_prior({0, 1, 0, 0, 0}, 1, 0.5);
+  const std::vector<double> want{0.1, 0.35, 0.35, 0.1, 0.1};
+  ASSERT_EQ(prior.size(), want.size());
+  for (std::size_t i = 0; i < want.size(); ++i) EXPECT_NEAR(prior[i], want[i], 1e-12);
+  // With a prior the posterior still sums to one, and the prior moves the answer.
+  const std::vector<double> ll{-10, -10, -10.2, -10, -10};
+  const auto flat = fabmap::posterior(ll, {-11}, 0.5);
+  const auto moved = fabmap::posterior(ll, {-11}, 0.5, &prior);
+  double sum = std::exp(moved.log_p_new);
+  for (double lp : moved.log_p_place) sum += std::exp(lp);
+  EXPECT_NEAR(sum, 1.0, 1e-12);
+  EXPECT_GT(moved.log_p_place[2], moved.log_p_place[0]);
+  EXPECT_LT(flat.log_p_place[2], flat.log_p_place[0]);
+  EXPECT_NEAR(std::exp(moved.log_p_new), std::exp(flat.log_p_new), 0.2);
+}
+
 TEST(FabMapVocabulary, KMajorityByHand) {
   // Two clusters of one-byte codes: {0x00, 0x01, 0x02} and {0xFF, 0xFE, 0xFD}: the majority
   // bits are 0x00 and 0xFF whichever rows start.
@@ -277,7 +295,8 @@ std::string config_text(const std::string& type = "kaze", const std::string& ext
          "  tree: {candidates: 64, smoothing: 1.0}\n"
          "  detector: {p_z_given_e: 0.39, p_z_given_not_e: 0.0}\n"
          "  new_place: {samples: 0, seed: 1, prior: 0.5}\n"
-         "  grouping: {size: 1, min_count: 1" + extra + "}\n";
+         "  grouping: {size: 1, min_count: 1" + extra + "}\n"
+         "  motion: {enabled: false, window: 2, uniform: 0.1}\n";
 }
 
 fabmap::FabMapConfig config_from(const std::string& text, const test::TempDir& dir) {
@@ -410,6 +429,13 @@ TEST(FabMapHarness, FindsThePlacesOfSyntheticImagesWithAndWithoutGrouping) {
     EXPECT_EQ(grouped.ranked[q].size(), 4u);
   }
   EXPECT_GE(gright, n * 3 / 4);
+  // The motion model keeps the grouped answers (the route runs forward).
+  cfg.motion = true;
+  const MethodRun motion = run_fabmap_words(map, map_words, query_words, model, cfg, 20);
+  std::size_t mright = 0;
+  for (std::size_t q = 0; q < n; ++q) mright += motion.best[q].match.frame == q;
+  EXPECT_GE(mright, gright);
+  cfg.motion = false;
   const std::vector<float> gcosts = fabmap_cost_matrix(map, map_words, query_words, model, cfg);
   for (std::size_t j = 0; j < 5; ++j) EXPECT_EQ(gcosts[7 * n + j], gcosts[5 * n + 4 - j]);  // one block, one place
 }
