@@ -10,6 +10,7 @@
 #include <set>
 
 #include "engine/eval_fabmap.hpp"
+#include "engine/localizer.hpp"
 #include "fabmap/chow_liu.hpp"
 #include "fabmap/config.hpp"
 #include "fabmap/fabmap.hpp"
@@ -416,6 +417,16 @@ TEST(FabMapHarness, FindsThePlacesOfSyntheticImagesWithAndWithoutGrouping) {
   ASSERT_EQ(costs.size(), n * n);
   for (std::size_t q = 0; q < n; ++q)
     EXPECT_NEAR(costs[q * n + run.best[q].match.frame], run.best[q].score, 1e-4 * (1 + run.best[q].score));
+  // The graph search runs on those costs (Localizer over MatrixCosts).
+  {
+    Localizer loc(fabmap_matrix_costs(map, map_words, query_words, model, cfg), LocalizerConfig{});
+    std::size_t near = 0;
+    for (std::size_t q = 0; q < n; ++q) {
+      const LocalizeResult r = loc.localize_next_row();
+      near += r.matched && r.match.frame + 1 >= q && r.match.frame <= q + 1;
+    }
+    EXPECT_GE(near, n / 2);
+  }
   // Grouped by 5: 4 places; each query answers the frame at its offset in its block.
   cfg.grouping.size = 5;
   cfg.grouping.min_count = 2;
