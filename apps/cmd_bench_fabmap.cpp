@@ -123,7 +123,11 @@ void query_benchmark(benchmark::State& state, std::size_t places) {
       b.erase(std::unique(b.begin(), b.end()), b.end());
       queries.push_back(b);
     }
-    std::vector<double> fast, slow;
+    // 500 new-place samples, as configs/fabmap.yaml: the whole query of the harness is both
+    // indices plus the posterior over every place.
+    fabmap::PlaceIndex samples(synthetic_tree(), fabmap::DetectorModel{});
+    for (int i = 0; i < 500; ++i) samples.add_place(synthetic_bag(rng, kBagWords));
+    std::vector<double> fast, slow, full;
     double postings = 0;
     for (const auto& q : queries) {
       const auto t0 = Clock::now();
@@ -131,6 +135,10 @@ void query_benchmark(benchmark::State& state, std::size_t places) {
       benchmark::DoNotOptimize(std::max_element(ll.begin(), ll.end()));
       fast.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
       postings += static_cast<double>(index.postings_visited(q));
+      const auto t1 = Clock::now();
+      const auto post = fabmap::posterior(index.log_likelihoods(q), samples.log_likelihoods(q), 0.9);
+      benchmark::DoNotOptimize(post.log_p_new);
+      full.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t1).count());
     }
     // The full evaluation over every word of every place: a few queries are enough.
     const std::size_t brute_queries = places >= 100'000 ? 3 : 10;
@@ -144,6 +152,7 @@ void query_benchmark(benchmark::State& state, std::size_t places) {
     state.SetIterationTime(f * 1e-6);
     state.counters["index_median_us"] = f;
     state.counters["brute_median_us"] = s;
+    state.counters["posterior_median_us"] = median(full);
     state.counters["speedup"] = s / f;
     state.counters["postings_per_query"] = postings / static_cast<double>(queries.size());
     state.counters["index_mb"] = static_cast<double>(index.memory_bytes()) / 1e6;
@@ -180,9 +189,10 @@ void fabmap_summary(const Results& r, std::ostream& os) {
       os << line;
     }
   }
-  os << "\nFAB-MAP query, 2000 words, 40 per place (us per query; inverted index vs every word of every place)\n";
-  std::snprintf(line, sizeof line, "  %-18s %10s %12s %9s %10s %9s %8s\n", "map", "index", "full eval",
-                "speedup", "postings", "index MB", "rss MB");
+  os << "\nFAB-MAP query, 2000 words, 40 per place (us per query; inverted index vs every word of every\n"
+        "place; +posterior = the harness's whole query: places, 500 new-place samples, posterior)\n";
+  std::snprintf(line, sizeof line, "  %-18s %10s %12s %9s %12s %10s %9s %8s\n", "map", "index",
+                "full eval", "speedup", "+posterior", "postings", "index MB", "rss MB");
   os << line;
   for (const char* name : {"fabmap_query_1k", "fabmap_query_10k", "fabmap_query_100k"}) {
     const Measurement* m = r.find(name);
@@ -191,9 +201,9 @@ void fabmap_summary(const Results& r, std::ostream& os) {
       auto it = m->counters.find(k);
       return it == m->counters.end() ? 0.0 : it->second;
     };
-    std::snprintf(line, sizeof line, "  %-18s %10.1f %12.1f %8.0fx %10.0f %9.1f %8.0f\n", name,
-                  c("index_median_us"), c("brute_median_us"), c("speedup"), c("postings_per_query"),
-                  c("index_mb"), c("rss_mb"));
+    std::snprintf(line, sizeof line, "  %-18s %10.1f %12.1f %8.0fx %12.1f %10.0f %9.1f %8.0f\n", name,
+                  c("index_median_us"), c("brute_median_us"), c("speedup"), c("posterior_median_us"),
+                  c("postings_per_query"), c("index_mb"), c("rss_mb"));
     os << line;
   }
 }
