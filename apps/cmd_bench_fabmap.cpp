@@ -21,8 +21,8 @@ namespace seqloc::app {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr std::size_t kWords = 2000;     // vocabulary of the word-set benchmarks
-constexpr std::size_t kBagWords = 40;    // words per place (density 0.02, as on Nordland)
+constexpr std::size_t kWords = 2000;   // vocabulary of the word-set benchmarks
+constexpr std::size_t kBagWords = 40;  // words per place (density 0.02, as on Nordland)
 constexpr std::size_t kQueries = 200;
 
 double rss_mb() {
@@ -82,7 +82,8 @@ void vocabulary_benchmark(benchmark::State& state, bool binary) {
   cfg.iterations = 10;
   for (auto _ : state) {
     const auto t0 = Clock::now();
-    const Vocabulary v = Vocabulary::train(data, binary ? LocalFeatureType::Orb : LocalFeatureType::Kaze, cfg);
+    const Vocabulary v =
+        Vocabulary::train(data, binary ? LocalFeatureType::Orb : LocalFeatureType::Kaze, cfg);
     benchmark::DoNotOptimize(v.size());
     state.SetIterationTime(std::chrono::duration<double>(Clock::now() - t0).count());
   }
@@ -136,7 +137,8 @@ void query_benchmark(benchmark::State& state, std::size_t places) {
       fast.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
       postings += static_cast<double>(index.postings_visited(q));
       const auto t1 = Clock::now();
-      const auto post = fabmap::posterior(index.log_likelihoods(q), samples.log_likelihoods(q), 0.9);
+      const auto post =
+          fabmap::posterior(index.log_likelihoods(q), samples.log_likelihoods(q), 0.9);
       benchmark::DoNotOptimize(post.log_p_new);
       full.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t1).count());
     }
@@ -182,15 +184,18 @@ void register_fabmap_benchmarks() {
 void fabmap_summary(const Results& r, std::ostream& os) {
   char line[256];
   os << "\nFAB-MAP training (one run each)\n";
-  for (const char* name : {"fabmap_vocabulary_kmeans_50k_to_1000", "fabmap_vocabulary_kmajority_50k_to_1000",
-                           "fabmap_chow_liu_2000_words_2000_bags"}) {
+  for (const char* name :
+       {"fabmap_vocabulary_kmeans_50k_to_1000", "fabmap_vocabulary_kmajority_50k_to_1000",
+        "fabmap_chow_liu_2000_words_2000_bags"}) {
     if (const Measurement* m = r.find(name)) {
       std::snprintf(line, sizeof line, "  %-42s %9.2f s\n", name, m->real_ns * 1e-9);
       os << line;
     }
   }
-  os << "\nFAB-MAP query, 2000 words, 40 per place (us per query; inverted index vs every word of every\n"
-        "place; +posterior = the harness's whole query: places, 500 new-place samples, posterior)\n";
+  os << "\nFAB-MAP query, 2000 words, 40 per place (us per query; inverted index vs every word of "
+        "every\n"
+        "place; +posterior = the harness's whole query: places, 500 new-place samples, "
+        "posterior)\n";
   std::snprintf(line, sizeof line, "  %-18s %10s %12s %9s %12s %10s %9s %8s\n", "map", "index",
                 "full eval", "speedup", "+posterior", "postings", "index MB", "rss MB");
   os << line;
@@ -201,9 +206,9 @@ void fabmap_summary(const Results& r, std::ostream& os) {
       auto it = m->counters.find(k);
       return it == m->counters.end() ? 0.0 : it->second;
     };
-    std::snprintf(line, sizeof line, "  %-18s %10.1f %12.1f %8.0fx %12.1f %10.0f %9.1f %8.0f\n", name,
-                  c("index_median_us"), c("brute_median_us"), c("speedup"), c("posterior_median_us"),
-                  c("postings_per_query"), c("index_mb"), c("rss_mb"));
+    std::snprintf(line, sizeof line, "  %-18s %10.1f %12.1f %8.0fx %12.1f %10.0f %9.1f %8.0f\n",
+                  name, c("index_median_us"), c("brute_median_us"), c("speedup"),
+                  c("posterior_median_us"), c("postings_per_query"), c("index_mb"), c("rss_mb"));
     os << line;
   }
 }

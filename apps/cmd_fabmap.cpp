@@ -56,7 +56,8 @@ void run_train(const TrainArgs& a) {
   auto progress = std::make_shared<StageProgress>();
   const auto t0 = Clock::now();
   const fabmap::FabMapModel model = fabmap::train_fabmap_model(
-      paths, cfg, [progress](const std::string& s, std::size_t d, std::size_t t) { (*progress)(s, d, t); });
+      paths, cfg,
+      [progress](const std::string& s, std::size_t d, std::size_t t) { (*progress)(s, d, t); });
   progress->line.reset();
   const double secs = since(t0);
   for (std::size_t c = 0; c < model.channels.size(); ++c)
@@ -92,7 +93,9 @@ void run_eval(const EvalArgs& a) {
   const GroundTruth truth = load_ground_truth(a.truth, map, queries.size());
 
   auto progress = std::make_shared<StageProgress>();
-  auto report = [progress](const std::string& s, std::size_t d, std::size_t t) { (*progress)(s, d, t); };
+  auto report = [progress](const std::string& s, std::size_t d, std::size_t t) {
+    (*progress)(s, d, t);
+  };
   const auto t0 = Clock::now();
   const auto map_words = fabmap::describe_image_files(model, map_image_paths(map), report);
   progress->stage.clear();
@@ -123,9 +126,10 @@ void run_eval(const EvalArgs& a) {
               acc.best_accuracy(), acc.best_m(), pr.auc, pr.recall_at_full_precision);
   std::printf("  at least one (top %zu): AUC %.3f  R@100%%P %.3f\n", a.k, alo.auc,
               alo.recall_at_full_precision);
-  std::printf("  inference ms per query: median %.3f  p95 %.3f  mean %.3f; words %.1f ms per image\n",
-              ts.median * 1e3, ts.p95 * 1e3, ts.mean * 1e3,
-              describe / static_cast<double>(map_words.size() + query_words.size()) * 1e3);
+  std::printf(
+      "  inference ms per query: median %.3f  p95 %.3f  mean %.3f; words %.1f ms per image\n",
+      ts.median * 1e3, ts.p95 * 1e3, ts.mean * 1e3,
+      describe / static_cast<double>(map_words.size() + query_words.size()) * 1e3);
   if (!a.answers.empty()) {
     std::string text = "query,sequence,frame,score,correct\n";
     for (std::size_t q = 0; q < run.best.size(); ++q) {
@@ -158,13 +162,16 @@ const RegisterCommand fabmap_command("fabmap", 65, [](CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   train->add_option("--out", t->out, "Model file to write")->required();
-  train->footer("Example:\n  seqloc fabmap train --images ../shared/data/corridor/ref "
-                "--config configs/fabmap.yaml --out corridor.fabmap");
+  train->footer(
+      "Example:\n  seqloc fabmap train --images ../shared/data/corridor/ref "
+      "--config configs/fabmap.yaml --out corridor.fabmap");
   train->callback([t] { run_train(*t); });
 
   auto e = std::make_shared<EvalArgs>();
   auto* ev = cmd->add_subcommand("eval", "Evaluate a model on a map's images and a query drive");
-  ev->add_option("--model", e->model, "Model file (fabmap train)")->required()->check(CLI::ExistingFile);
+  ev->add_option("--model", e->model, "Model file (fabmap train)")
+      ->required()
+      ->check(CLI::ExistingFile);
   ev->add_option("--map", e->map, "Map directory built from images")->required();
   ev->add_option("--query", e->query, "Query image folder or list file")->required();
   ev->add_option("--config", e->config, "YAML config with a fabmap section")
@@ -178,7 +185,8 @@ const RegisterCommand fabmap_command("fabmap", 65, [](CLI::App& app) {
   ev->add_flag("--motion", e->motion, "Turn on fabmap.motion (FAB-MAP's simple motion model)");
   ev->add_option("--k", e->k, "Ranked places per query")->capture_default_str();
   ev->add_option("--answers", e->answers, "Write the best answer per query to this CSV");
-  ev->add_option("--matrix", e->matrix, "Write the -log p cost matrix (.npy) for localize --matrix");
+  ev->add_option("--matrix", e->matrix,
+                 "Write the -log p cost matrix (.npy) for localize --matrix");
   ev->callback([e] { run_eval(*e); });
 });
 

@@ -52,8 +52,9 @@ FrameRef frame_at(const Place& p, std::size_t offset) {
 // One posterior per query block, with the blocks' bags.
 template <typename F>
 void for_blocks(const Map& map, const std::vector<fabmap::WordCounts>& map_words,
-                const std::vector<fabmap::WordCounts>& query_words, const fabmap::FabMapModel& model,
-                const fabmap::FabMapConfig& cfg, FabMapRunStats* stats, F&& f) {
+                const std::vector<fabmap::WordCounts>& query_words,
+                const fabmap::FabMapModel& model, const fabmap::FabMapConfig& cfg,
+                FabMapRunStats* stats, F&& f) {
   cfg.validate("fabmap");
   const Places places = make_places(map, map_words, cfg.grouping);
   fabmap::FabMap fm(model, cfg);
@@ -77,10 +78,12 @@ void for_blocks(const Map& map, const std::vector<fabmap::WordCounts>& map_words
   }
   if (stats) {
     stats->places = places.places.size();
-    stats->mean_query_words = blocks.empty() ? 0 : query_words_total / static_cast<double>(blocks.size());
+    stats->mean_query_words =
+        blocks.empty() ? 0 : query_words_total / static_cast<double>(blocks.size());
     double pw = 0;
     for (const auto& b : places.bags) pw += static_cast<double>(b.size());
-    stats->mean_place_words = places.bags.empty() ? 0 : pw / static_cast<double>(places.bags.size());
+    stats->mean_place_words =
+        places.bags.empty() ? 0 : pw / static_cast<double>(places.bags.size());
     stats->postings_per_query = blocks.empty() ? 0 : postings / static_cast<double>(blocks.size());
   }
 }
@@ -155,24 +158,25 @@ MethodRun run_fabmap(const Map& map, const std::vector<std::string>& query_image
   return run;
 }
 
-std::vector<float> fabmap_cost_matrix(const Map& map, const std::vector<fabmap::WordCounts>& map_words,
+std::vector<float> fabmap_cost_matrix(const Map& map,
+                                      const std::vector<fabmap::WordCounts>& map_words,
                                       const std::vector<fabmap::WordCounts>& query_words,
                                       const fabmap::FabMapModel& model,
                                       const fabmap::FabMapConfig& cfg) {
   const std::size_t cols = map.frame_count(), nq = query_words.size(), n = cfg.grouping.size;
   std::vector<float> out(nq * cols, 0.0f);
-  for_blocks(map, map_words, query_words, model, cfg, nullptr,
-             [&](std::size_t b, const std::vector<Place>& places, const fabmap::Posterior& post,
-                 double) {
-               std::vector<float> row(cols);
-               for (std::size_t p = 0; p < places.size(); ++p) {
-                 const std::size_t id = map.id(places[p].first);
-                 for (std::size_t i = 0; i < places[p].count; ++i)
-                   row[id + i] = static_cast<float>(-post.log_p_place[p]);
-               }
-               for (std::size_t q = b * n; q < std::min(nq, b * n + n); ++q)
-                 std::copy(row.begin(), row.end(), out.begin() + static_cast<long>(q * cols));
-             });
+  for_blocks(
+      map, map_words, query_words, model, cfg, nullptr,
+      [&](std::size_t b, const std::vector<Place>& places, const fabmap::Posterior& post, double) {
+        std::vector<float> row(cols);
+        for (std::size_t p = 0; p < places.size(); ++p) {
+          const std::size_t id = map.id(places[p].first);
+          for (std::size_t i = 0; i < places[p].count; ++i)
+            row[id + i] = static_cast<float>(-post.log_p_place[p]);
+        }
+        for (std::size_t q = b * n; q < std::min(nq, b * n + n); ++q)
+          std::copy(row.begin(), row.end(), out.begin() + static_cast<long>(q * cols));
+      });
   return out;
 }
 

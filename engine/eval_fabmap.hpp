@@ -36,8 +36,8 @@ namespace seqloc {
 struct FabMapRunStats {
   double describe_seconds_per_image = 0;  // local features + word lookup, map and queries
   std::size_t places = 0;
-  double mean_query_words = 0;  // words present per (grouped) query bag
-  double mean_place_words = 0;  // words present per (grouped) place bag
+  double mean_query_words = 0;    // words present per (grouped) query bag
+  double mean_place_words = 0;    // words present per (grouped) place bag
   double postings_per_query = 0;  // inverted-index entries visited per query (places + samples)
 };
 
@@ -62,7 +62,8 @@ MethodRun run_fabmap_words(const Map& map, const std::vector<fabmap::WordCounts>
 // sequences the columns are all of them one after the other; MatrixCosts and the
 // Localizer over MatrixCosts treat a matrix as one reference sequence, so use a
 // single-sequence map for the graph.
-std::vector<float> fabmap_cost_matrix(const Map& map, const std::vector<fabmap::WordCounts>& map_words,
+std::vector<float> fabmap_cost_matrix(const Map& map,
+                                      const std::vector<fabmap::WordCounts>& map_words,
                                       const std::vector<fabmap::WordCounts>& query_words,
                                       const fabmap::FabMapModel& model,
                                       const fabmap::FabMapConfig& cfg);

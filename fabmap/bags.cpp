@@ -11,8 +11,10 @@ WordCounts count_words(const std::vector<std::uint32_t>& words) {
   std::sort(w.begin(), w.end());
   WordCounts out;
   for (std::uint32_t x : w) {
-    if (!out.empty() && out.back().first == x) ++out.back().second;
-    else out.emplace_back(x, 1u);
+    if (!out.empty() && out.back().first == x)
+      ++out.back().second;
+    else
+      out.emplace_back(x, 1u);
   }
   return out;
 }
@@ -34,9 +36,12 @@ WordCounts sum_counts(const std::vector<WordCounts>& frames, std::size_t first, 
     std::size_t i = 0, j = 0;
     const WordCounts& b = frames[f];
     while (i < out.size() || j < b.size()) {
-      if (j == b.size() || (i < out.size() && out[i].first < b[j].first)) merged.push_back(out[i++]);
-      else if (i == out.size() || b[j].first < out[i].first) merged.push_back(b[j++]);
-      else merged.emplace_back(out[i].first, out[i].second + b[j].second), ++i, ++j;
+      if (j == b.size() || (i < out.size() && out[i].first < b[j].first))
+        merged.push_back(out[i++]);
+      else if (i == out.size() || b[j].first < out[i].first)
+        merged.push_back(b[j++]);
+      else
+        merged.emplace_back(out[i].first, out[i].second + b[j].second), ++i, ++j;
     }
     out = std::move(merged);
   }
@@ -49,7 +54,8 @@ std::vector<Bag> group_bags(const std::vector<WordCounts>& frames, const Groupin
   const std::size_t groups = grouping.groups(frames.size());
   bags.reserve(groups);
   for (std::size_t g = 0; g < groups; ++g)
-    bags.push_back(bag_of(sum_counts(frames, g * grouping.size, grouping.size), grouping.min_count));
+    bags.push_back(
+        bag_of(sum_counts(frames, g * grouping.size, grouping.size), grouping.min_count));
   return bags;
 }
 

@@ -33,13 +33,15 @@ void ChowLiuTree::validate(const std::string& where) const {
     throw make_error(where, "Chow-Liu tree arrays of different lengths");
   std::size_t roots = 0;
   for (std::size_t q = 0; q < v; ++q) {
-    if (parent[q] < 0) ++roots;
+    if (parent[q] < 0)
+      ++roots;
     else if (static_cast<std::size_t>(parent[q]) >= v || static_cast<std::size_t>(parent[q]) == q)
       throw make_error(where, "Chow-Liu tree: word " + std::to_string(q) + " has a bad parent");
     for (double p : {p_z[q], p_z_given_p[q], p_z_given_np[q]})
       if (!(p > 0 && p < 1)) throw make_error(where, "Chow-Liu tree: a probability outside (0, 1)");
   }
-  if (roots != 1 || parent[0] != -1) throw make_error(where, "Chow-Liu tree: word 0 must be the one root");
+  if (roots != 1 || parent[0] != -1)
+    throw make_error(where, "Chow-Liu tree: word 0 must be the one root");
   // Every word reaches the root without a cycle.
   std::vector<char> state(v, 0);  // 0 unknown, 1 on the current walk, 2 reaches the root
   state[0] = 2;
@@ -67,7 +69,8 @@ ChowLiuTree train_chow_liu(const std::vector<Bag>& bags, std::size_t words,
   std::vector<std::vector<std::uint32_t>> has(words);
   for (std::size_t b = 0; b < n; ++b)
     for (std::uint32_t w : bags[b]) {
-      if (w >= words) throw make_error("chow-liu", "word " + std::to_string(w) + " outside the vocabulary");
+      if (w >= words)
+        throw make_error("chow-liu", "word " + std::to_string(w) + " outside the vocabulary");
       has[w].push_back(static_cast<std::uint32_t>(b));
     }
 
@@ -89,7 +92,8 @@ ChowLiuTree train_chow_liu(const std::vector<Bag>& bags, std::size_t words,
                        const std::pair<double, std::uint32_t>& b) {
       return a.first != b.first ? a.first > b.first : a.second < b.second;
     };
-    if (keep < row.size()) std::nth_element(row.begin(), row.begin() + static_cast<long>(keep), row.end(), stronger);
+    if (keep < row.size())
+      std::nth_element(row.begin(), row.begin() + static_cast<long>(keep), row.end(), stronger);
     for (std::size_t k = 0; k < keep; ++k) {
       const std::uint32_t j = row[k].second;
       // Each pair once: from the smaller word's row, or from the larger one's when the
@@ -101,10 +105,12 @@ ChowLiuTree train_chow_liu(const std::vector<Bag>& bags, std::size_t words,
   // Deduplicate (same pair from both rows has the same weight).
   std::vector<std::size_t> order(edges.size());
   for (std::size_t e = 0; e < order.size(); ++e) order[e] = e;
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return edges[a] < edges[b]; });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return edges[a] < edges[b]; });
 
-  using Graph = boost::adjacency_list<boost::vecS, boost::vecS, boost::undirectedS, boost::no_property,
-                                      boost::property<boost::edge_weight_t, double>>;
+  using Graph =
+      boost::adjacency_list<boost::vecS, boost::vecS, boost::undirectedS, boost::no_property,
+                            boost::property<boost::edge_weight_t, double>>;
   Graph g(words);
   for (std::size_t k = 0; k < order.size(); ++k) {
     const std::size_t e = order[k];
@@ -156,9 +162,12 @@ ChowLiuTree train_chow_liu(const std::vector<Bag>& bags, std::size_t words,
     const auto& hq = has[q];
     std::size_t both = 0;
     for (std::size_t x = 0, y = 0; x < hp.size() && y < hq.size();) {
-      if (hp[x] < hq[y]) ++x;
-      else if (hq[y] < hp[x]) ++y;
-      else ++both, ++x, ++y;
+      if (hp[x] < hq[y])
+        ++x;
+      else if (hq[y] < hp[x])
+        ++y;
+      else
+        ++both, ++x, ++y;
     }
     const double np = static_cast<double>(hp.size());
     const double nb = static_cast<double>(both);

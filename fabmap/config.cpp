@@ -84,8 +84,8 @@ FabMapConfig parse_fabmap_config(const YAML::Node& node, const std::string& wher
   }
   {
     const std::string w = where + ".vocabulary";
-    const YAML::Node v = section(node, "vocabulary", where,
-                                 {"lookup", "iterations", "max_descriptors", "seed"});
+    const YAML::Node v =
+        section(node, "vocabulary", where, {"lookup", "iterations", "max_descriptors", "seed"});
     c.vocabulary.lookup =
         parse_word_lookup(scalar<std::string>(v, "lookup", w, "exact or kdtree"), w + ".lookup");
     c.vocabulary.iterations = scalar<int>(v, "iterations", w, "a whole number");

@@ -33,8 +33,8 @@ struct FabMapConfig {
   DetectorModel detector;
   std::size_t new_place_samples = 500;  // training bags sampled as new places (0 = all)
   std::uint64_t new_place_seed = 1;
-  double new_place_prior = 0.9;         // p(new place) before the observation
-  Grouping grouping;                    // size 1, min_count 1 = every frame on its own
+  double new_place_prior = 0.9;  // p(new place) before the observation
+  Grouping grouping;             // size 1, min_count 1 = every frame on its own
   // FAB-MAP's simple motion model (inference.hpp motion_prior): off = every query on its
   // own with a uniform prior over places (the single-image baseline).
   bool motion = false;

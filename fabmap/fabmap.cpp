@@ -3,7 +3,8 @@
 namespace seqloc::fabmap {
 
 FabMap::FabMap(const FabMapModel& model, const FabMapConfig& config)
-    : places_(model.tree, config.detector), samples_(model.tree, config.detector),
+    : places_(model.tree, config.detector),
+      samples_(model.tree, config.detector),
       new_place_prior_(config.new_place_prior) {
   for (const Bag& b : model.samples) samples_.add_place(b);
 }

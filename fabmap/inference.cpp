@@ -16,7 +16,9 @@ void DetectorModel::validate(const std::string& where) const {
 }
 
 PlaceIndex::PlaceIndex(const ChowLiuTree& tree, const DetectorModel& detector)
-    : parent_(tree.parent), children_(tree.words()), postings_(tree.words()),
+    : parent_(tree.parent),
+      children_(tree.words()),
+      postings_(tree.words()),
       in_query_(tree.words(), 0) {
   tree.validate("fabmap index");
   detector.validate("fabmap.detector");
@@ -24,7 +26,8 @@ PlaceIndex::PlaceIndex(const ChowLiuTree& tree, const DetectorModel& detector)
   const double pe_z = detector.p_z_given_e, pne_z = detector.p_z_given_not_e;
   terms_.resize(v);
   for (std::size_t q = 0; q < v; ++q) {
-    if (parent_[q] >= 0) children_[static_cast<std::size_t>(parent_[q])].push_back(static_cast<std::uint32_t>(q));
+    if (parent_[q] >= 0)
+      children_[static_cast<std::size_t>(parent_[q])].push_back(static_cast<std::uint32_t>(q));
     const double marg1 = tree.p_z[q];
     const double prior = std::clamp((marg1 - pne_z) / (pe_z - pne_z), 0.001, 0.999);
     // p(e_q = 1 | L) for s = 0 (q not in the place's bag) and s = 1 (in it).
@@ -58,7 +61,8 @@ std::size_t PlaceIndex::add_place(const Bag& bag) {
   std::sort(sorted.begin(), sorted.end());
   sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
   for (std::uint32_t q : sorted) {
-    if (q >= words()) throw make_error("fabmap index", "word " + std::to_string(q) + " outside the vocabulary");
+    if (q >= words())
+      throw make_error("fabmap index", "word " + std::to_string(q) + " outside the vocabulary");
     c += terms_[q].t[0][0][1] - terms_[q].t[0][0][0];
     postings_[q].push_back(static_cast<std::uint32_t>(id));
   }
@@ -70,7 +74,8 @@ std::size_t PlaceIndex::add_place(const Bag& bag) {
 template <typename F>
 void PlaceIndex::for_touched(const Bag& query, F&& f) const {
   for (std::uint32_t q : query) {
-    if (q >= words()) throw make_error("fabmap query", "word " + std::to_string(q) + " outside the vocabulary");
+    if (q >= words())
+      throw make_error("fabmap query", "word " + std::to_string(q) + " outside the vocabulary");
     in_query_[q] = 1;
   }
   for (std::uint32_t q : query) {
@@ -108,7 +113,8 @@ std::vector<double> PlaceIndex::log_likelihoods(const Bag& query) const {
 std::vector<double> PlaceIndex::log_likelihoods_brute(const Bag& query) const {
   std::vector<std::uint8_t> z(words(), 0), s(words(), 0);
   for (std::uint32_t q : query) {
-    if (q >= words()) throw make_error("fabmap query", "word " + std::to_string(q) + " outside the vocabulary");
+    if (q >= words())
+      throw make_error("fabmap query", "word " + std::to_string(q) + " outside the vocabulary");
     z[q] = 1;
   }
   std::vector<double> out(places(), 0.0);
@@ -184,14 +190,16 @@ Posterior posterior(const std::vector<double>& place_ll, const std::vector<doubl
   if (arg != n && std::isfinite(a_new)) rest += std::exp(a_new - m);
   const double lse = m + std::log1p(rest);
   out.log_p_place.resize(n);
-  for (std::size_t i = 0; i < n; ++i) out.log_p_place[i] = i == arg ? -std::log1p(rest) : a[i] - lse;
+  for (std::size_t i = 0; i < n; ++i)
+    out.log_p_place[i] = i == arg ? -std::log1p(rest) : a[i] - lse;
   out.log_p_new = arg == n ? -std::log1p(rest) : a_new - lse;
   return out;
 }
 
 std::vector<double> motion_prior(const std::vector<double>& previous, std::size_t window,
                                  double uniform) {
-  if (!(uniform > 0 && uniform <= 1)) throw make_error("fabmap.motion.uniform", "must be in (0, 1]");
+  if (!(uniform > 0 && uniform <= 1))
+    throw make_error("fabmap.motion.uniform", "must be in (0, 1]");
   const std::size_t n = previous.size();
   std::vector<double> out(n, 0.0);
   if (n == 0) return out;

@@ -97,7 +97,8 @@ FabMapModel train_from_descriptors(const std::vector<std::vector<cv::Mat>>& desc
     for (const auto& d : desc)
       if (!d[c].empty()) all.push_back(d[c]);
     if (all.empty())
-      throw make_error(name, "no keypoints in any training image: lower its threshold or raise upscale");
+      throw make_error(name,
+                       "no keypoints in any training image: lower its threshold or raise upscale");
     model.training_words_per_image.push_back(static_cast<double>(all.rows) /
                                              static_cast<double>(desc.size()));
     VocabularyTrainConfig vc = config.vocabulary;
@@ -165,46 +166,56 @@ void FabMapModel::check_config(const FabMapConfig& config, const std::string& wh
   if (features.type != config.features.type)
     throw make_error(where, "model of feature type '" + to_string(features.type) +
                                 "', the config asks for '" + to_string(config.features.type) + "'");
-  if (features.upscale != config.features.upscale || features.max_features != config.features.max_features)
-    throw make_error(where, "model trained with another features.upscale or features.max_features than the config's");
+  if (features.upscale != config.features.upscale ||
+      features.max_features != config.features.max_features)
+    throw make_error(
+        where,
+        "model trained with another features.upscale or features.max_features than the config's");
   if (channels.size() != config.channels.size())
-    throw make_error(where, "model has " + std::to_string(channels.size()) + " channels, the config " +
-                                std::to_string(config.channels.size()));
+    throw make_error(where, "model has " + std::to_string(channels.size()) +
+                                " channels, the config " + std::to_string(config.channels.size()));
   for (std::size_t c = 0; c < channels.size(); ++c) {
     if (!(channels[c].channel == config.channels[c].channel) ||
         channels[c].threshold != config.channels[c].threshold ||
         channels[c].vocabulary.size() != config.channels[c].words)
-      throw make_error(where, "channel " + std::to_string(c) + " of the model (" +
-                                  channels[c].channel.name() + ", threshold " +
-                                  std::to_string(channels[c].threshold) + ", " +
-                                  std::to_string(channels[c].vocabulary.size()) +
-                                  " words) is not the config's (" +
-                                  config.channels[c].channel.name() + ")");
+      throw make_error(
+          where, "channel " + std::to_string(c) + " of the model (" + channels[c].channel.name() +
+                     ", threshold " + std::to_string(channels[c].threshold) + ", " +
+                     std::to_string(channels[c].vocabulary.size()) +
+                     " words) is not the config's (" + config.channels[c].channel.name() + ")");
   }
 }
 
 void FabMapModel::save(const std::string& path) const {
   save_fs_document(path, kFormat, kVersion, [&](cv::FileStorage& fs) {
-    fs << "features" << "{" << "type" << to_string(features.type) << "upscale" << features.upscale
-       << "max_features" << features.max_features << "}";
-    fs << "channels" << "[";
+    fs << "features"
+       << "{"
+       << "type" << to_string(features.type) << "upscale" << features.upscale << "max_features"
+       << features.max_features << "}";
+    fs << "channels"
+       << "[";
     for (const ChannelModel& c : channels) {
-      fs << "{" << "channel" << c.channel.name() << "threshold" << c.threshold << "offset"
+      fs << "{"
+         << "channel" << c.channel.name() << "threshold" << c.threshold << "offset"
          << static_cast<int>(c.offset) << "vocabulary";
       c.vocabulary.write(fs);
       fs << "}";
     }
     fs << "]";
     std::vector<int> parent(tree.parent.begin(), tree.parent.end());
-    fs << "tree" << "{" << "parent" << parent << "p_z" << tree.p_z << "p_z_given_p" << tree.p_z_given_p
-       << "p_z_given_np" << tree.p_z_given_np << "training_bags" << static_cast<int>(tree.training_bags)
-       << "}";
+    fs << "tree"
+       << "{"
+       << "parent" << parent << "p_z" << tree.p_z << "p_z_given_p" << tree.p_z_given_p
+       << "p_z_given_np" << tree.p_z_given_np << "training_bags"
+       << static_cast<int>(tree.training_bags) << "}";
     std::vector<int> offsets{0}, words;
     for (const Bag& b : samples) {
       for (std::uint32_t w : b) words.push_back(static_cast<int>(w));
       offsets.push_back(static_cast<int>(words.size()));
     }
-    fs << "samples" << "{" << "offsets" << offsets << "words" << words << "}";
+    fs << "samples"
+       << "{"
+       << "offsets" << offsets << "words" << words << "}";
     fs << "training_images" << static_cast<int>(training_images);
     fs << "training_words_per_image" << training_words_per_image;
   });
@@ -216,10 +227,12 @@ FabMapModel FabMapModel::load(const std::string& path, const FabMapConfig* expec
   try {
     const cv::FileNode f = fs["features"];
     if (!f.isMap()) throw make_error(path, "missing features");
-    m.features.type = parse_local_feature_type(static_cast<std::string>(f["type"]), path + ": features.type");
+    m.features.type =
+        parse_local_feature_type(static_cast<std::string>(f["type"]), path + ": features.type");
     if (expected && m.features.type != expected->features.type)
       throw make_error(path, "model of feature type '" + to_string(m.features.type) +
-                                 "', the config asks for '" + to_string(expected->features.type) + "'");
+                                 "', the config asks for '" + to_string(expected->features.type) +
+                                 "'");
     m.features.upscale = static_cast<double>(f["upscale"]);
     m.features.max_features = static_cast<int>(f["max_features"]);
     const cv::FileNode chs = fs["channels"];
@@ -248,18 +261,20 @@ FabMapModel FabMapModel::load(const std::string& path, const FabMapConfig* expec
     m.tree.training_bags = static_cast<std::size_t>(static_cast<int>(t["training_bags"]));
     m.tree.validate(path);
     if (m.tree.words() != offset)
-      throw make_error(path, "tree over " + std::to_string(m.tree.words()) + " words, vocabularies " +
-                                 std::to_string(offset));
+      throw make_error(path, "tree over " + std::to_string(m.tree.words()) +
+                                 " words, vocabularies " + std::to_string(offset));
     std::vector<int> offsets, words;
     fs["samples"]["offsets"] >> offsets;
     fs["samples"]["words"] >> words;
-    if (offsets.empty() || offsets.front() != 0 || static_cast<std::size_t>(offsets.back()) != words.size())
+    if (offsets.empty() || offsets.front() != 0 ||
+        static_cast<std::size_t>(offsets.back()) != words.size())
       throw make_error(path, "corrupt new-place samples");
     for (std::size_t s = 0; s + 1 < offsets.size(); ++s) {
       if (offsets[s + 1] < offsets[s]) throw make_error(path, "corrupt new-place samples");
       Bag b;
       for (int k = offsets[s]; k < offsets[s + 1]; ++k) {
-        if (words[static_cast<std::size_t>(k)] < 0 || static_cast<std::uint32_t>(words[static_cast<std::size_t>(k)]) >= offset)
+        if (words[static_cast<std::size_t>(k)] < 0 ||
+            static_cast<std::uint32_t>(words[static_cast<std::size_t>(k)]) >= offset)
           throw make_error(path, "new-place sample word outside the vocabulary");
         b.push_back(static_cast<std::uint32_t>(words[static_cast<std::size_t>(k)]));
       }
@@ -279,8 +294,8 @@ std::vector<WordCounts> describe_image_files(const FabMapModel& model,
                                              const TrainProgress& progress, unsigned threads) {
   std::vector<WordCounts> out(images.size());
   parallel_indices(
-      images.size(), threads, [&](std::size_t i) { out[i] = model.describe(read_image(images[i])); },
-      "words", progress);
+      images.size(), threads,
+      [&](std::size_t i) { out[i] = model.describe(read_image(images[i])); }, "words", progress);
   return out;
 }
 

@@ -32,14 +32,15 @@ struct ChannelModel {
 };
 
 // Called with a stage name ("describe", "vocabulary", "words", "tree") and progress.
-using TrainProgress = std::function<void(const std::string& stage, std::size_t done, std::size_t total)>;
+using TrainProgress =
+    std::function<void(const std::string& stage, std::size_t done, std::size_t total)>;
 
 class FabMapModel {
  public:
   LocalFeatureConfig features;  // type, upscale, max_features (threshold: per channel)
   std::vector<ChannelModel> channels;
   ChowLiuTree tree;
-  std::vector<Bag> samples;     // new-place samples (training bags)
+  std::vector<Bag> samples;  // new-place samples (training bags)
   std::size_t training_images = 0;
   std::vector<double> training_words_per_image;  // per channel, mean keypoints per image
 

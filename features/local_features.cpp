@@ -13,9 +13,12 @@ namespace seqloc {
 
 std::string to_string(LocalFeatureType type) {
   switch (type) {
-    case LocalFeatureType::Kaze: return "kaze";
-    case LocalFeatureType::Akaze: return "akaze";
-    case LocalFeatureType::Orb: return "orb";
+    case LocalFeatureType::Kaze:
+      return "kaze";
+    case LocalFeatureType::Akaze:
+      return "akaze";
+    case LocalFeatureType::Orb:
+      return "orb";
   }
   return "?";
 }
@@ -54,8 +57,8 @@ cv::Mat compute_local_descriptors(const cv::Mat& channel8, const LocalFeatureCon
       detector = cv::KAZE::create(false, false, static_cast<float>(config.threshold));
       break;
     case LocalFeatureType::Akaze:
-      detector = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_KAZE, 0, 3,
-                                   static_cast<float>(config.threshold));
+      detector =
+          cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_KAZE, 0, 3, static_cast<float>(config.threshold));
       break;
     case LocalFeatureType::Orb: {
       // Small images: a small edge threshold and patch so keypoints near the border survive.

@@ -22,7 +22,7 @@ int descriptor_length(LocalFeatureType type);
 
 struct LocalFeatureConfig {
   LocalFeatureType type = LocalFeatureType::Kaze;
-  double upscale = 2.0;   // image scale factor before detection (> 0)
+  double upscale = 2.0;  // image scale factor before detection (> 0)
   // Detector threshold: KAZE / AKAZE response threshold, ORB's FAST threshold (whole
   // number). Lower = more keypoints.
   double threshold = 0.001;

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cstring>
-#include <limits>
 #include <fstream>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <sstream>
@@ -23,8 +23,8 @@ void save_fs_document(const std::string& path, const std::string& format, int ve
                       const std::function<void(cv::FileStorage&)>& write_body) {
   std::string text;
   try {
-    cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY |
-                                   cv::FileStorage::FORMAT_YAML);
+    cv::FileStorage fs(
+        ".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
     fs << "format" << format << "format_version" << version;
     write_body(fs);
     fs << "end" << 1;
@@ -35,8 +35,7 @@ void save_fs_document(const std::string& path, const std::string& format, int ve
   write_file_atomically(path, text);
 }
 
-cv::FileStorage open_fs_document(const std::string& path, const std::string& format,
-                                 int version) {
+cv::FileStorage open_fs_document(const std::string& path, const std::string& format, int version) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw make_error(path, "cannot open " + format + " file");
   std::stringstream ss;
@@ -47,8 +46,8 @@ cv::FileStorage open_fs_document(const std::string& path, const std::string& for
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
-    throw make_error(path, "not a readable " + format + " document (corrupt or truncated): " +
-                               e.err);
+    throw make_error(path,
+                     "not a readable " + format + " document (corrupt or truncated): " + e.err);
   }
   if (!fs.isOpened()) throw make_error(path, "not a readable " + format + " document");
   const cv::FileNode f = fs["format"];
@@ -182,7 +181,8 @@ cv::Mat k_majority(const cv::Mat& rows, std::size_t k, int iterations, std::uint
         if (labels[r] != c) continue;
         ++members;
         const std::uint8_t* row = rows.ptr<std::uint8_t>(static_cast<int>(r));
-        for (int b = 0; b < bytes * 8; ++b) ones[static_cast<std::size_t>(b)] += (row[b / 8] >> (b % 8)) & 1u;
+        for (int b = 0; b < bytes * 8; ++b)
+          ones[static_cast<std::size_t>(b)] += (row[b / 8] >> (b % 8)) & 1u;
       }
       if (members == 0) continue;
       std::uint8_t* cen = centres.ptr<std::uint8_t>(c);
@@ -190,8 +190,10 @@ cv::Mat k_majority(const cv::Mat& rows, std::size_t k, int iterations, std::uint
         const std::size_t twice = 2 * static_cast<std::size_t>(ones[static_cast<std::size_t>(b)]);
         if (twice == members) continue;  // tie: keep the centre's bit
         const std::uint8_t mask = static_cast<std::uint8_t>(1u << (b % 8));
-        if (twice > members) cen[b / 8] |= mask;
-        else cen[b / 8] &= static_cast<std::uint8_t>(~mask);
+        if (twice > members)
+          cen[b / 8] |= mask;
+        else
+          cen[b / 8] &= static_cast<std::uint8_t>(~mask);
       }
     }
   }
@@ -203,7 +205,11 @@ cv::Mat k_majority(const cv::Mat& rows, std::size_t k, int iterations, std::uint
 
 Vocabulary::Vocabulary(LocalFeatureType type, cv::Mat centres, WordLookup lookup, int trees,
                        int checks, std::uint64_t seed)
-    : type_(type), centres_(std::move(centres)), lookup_(lookup), trees_(trees), checks_(checks),
+    : type_(type),
+      centres_(std::move(centres)),
+      lookup_(lookup),
+      trees_(trees),
+      checks_(checks),
       seed_(seed) {
   const int want = is_binary(type) ? CV_8UC1 : CV_32FC1;
   if (centres_.empty() || centres_.type() != want || centres_.cols != descriptor_length(type))
@@ -236,9 +242,10 @@ Vocabulary Vocabulary::train(const cv::Mat& descriptors, LocalFeatureType type,
                                        std::to_string(config.words) +
                                        " words: train on more images or ask for fewer words");
   cv::Mat data = descriptors;
-  if (config.max_descriptors > 0 && static_cast<std::size_t>(descriptors.rows) > config.max_descriptors) {
-    std::vector<std::size_t> pick =
-        seeded_sample(static_cast<std::size_t>(descriptors.rows), config.max_descriptors, config.seed);
+  if (config.max_descriptors > 0 &&
+      static_cast<std::size_t>(descriptors.rows) > config.max_descriptors) {
+    std::vector<std::size_t> pick = seeded_sample(static_cast<std::size_t>(descriptors.rows),
+                                                  config.max_descriptors, config.seed);
     std::sort(pick.begin(), pick.end());
     data = cv::Mat(static_cast<int>(pick.size()), descriptors.cols, descriptors.type());
     for (std::size_t i = 0; i < pick.size(); ++i)
@@ -286,9 +293,10 @@ std::vector<std::uint32_t> Vocabulary::words_of(const cv::Mat& descriptors) cons
 }
 
 void Vocabulary::write(cv::FileStorage& fs) const {
-  fs << "{" << "feature_type" << to_string(type_) << "lookup" << to_string(lookup_)
-     << "kdtree_trees" << trees_ << "kdtree_checks" << checks_
-     << "seed" << std::to_string(seed_) << "centres" << centres_ << "}";
+  fs << "{"
+     << "feature_type" << to_string(type_) << "lookup" << to_string(lookup_) << "kdtree_trees"
+     << trees_ << "kdtree_checks" << checks_ << "seed" << std::to_string(seed_) << "centres"
+     << centres_ << "}";
 }
 
 Vocabulary Vocabulary::read(const cv::FileNode& node, const std::string& where,

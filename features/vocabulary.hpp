@@ -33,8 +33,7 @@ namespace seqloc {
 void save_fs_document(const std::string& path, const std::string& format, int version,
                       const std::function<void(cv::FileStorage&)>& write_body);
 // Opens and checks format, version and end marker; throws seqloc::Error naming `path`.
-cv::FileStorage open_fs_document(const std::string& path, const std::string& format,
-                                 int version);
+cv::FileStorage open_fs_document(const std::string& path, const std::string& format, int version);
 
 enum class WordLookup { Exact, KdTree };
 std::string to_string(WordLookup lookup);
@@ -42,8 +41,8 @@ WordLookup parse_word_lookup(const std::string& text, const std::string& where);
 
 struct VocabularyTrainConfig {
   std::size_t words = 1000;
-  int iterations = 10;          // k-means / k-majority iterations at most
-  std::uint64_t seed = 1;       // cv::theRNG for k-means, the initial centres of k-majority
+  int iterations = 10;     // k-means / k-majority iterations at most
+  std::uint64_t seed = 1;  // cv::theRNG for k-means, the initial centres of k-majority
   std::size_t max_descriptors = 100000;  // a seeded random subset when there are more (0 = all)
   WordLookup lookup = WordLookup::Exact;
   int kdtree_trees = 4, kdtree_checks = 64;
@@ -51,10 +50,10 @@ struct VocabularyTrainConfig {
 };
 
 // k-majority on binary rows (CV_8U, one row per descriptor): k distinct rows as initial
-// centres by seeded k-means++ seeding (squared Hamming distances); each row to its nearest centre by Hamming (ties: lower centre);
-// each centre bit = the majority bit of its rows (a tie keeps the centre's bit; a centre
-// without rows stays); until no row changes centre or `iterations`. Throws when there are
-// fewer distinct rows than k.
+// centres by seeded k-means++ seeding (squared Hamming distances); each row to its nearest centre
+// by Hamming (ties: lower centre); each centre bit = the majority bit of its rows (a tie keeps the
+// centre's bit; a centre without rows stays); until no row changes centre or `iterations`. Throws
+// when there are fewer distinct rows than k.
 cv::Mat k_majority(const cv::Mat& rows, std::size_t k, int iterations, std::uint64_t seed,
                    std::vector<int>* labels = nullptr);
 

@@ -19,8 +19,8 @@
 #include "features/describer.hpp"
 #include "features/error.hpp"
 #include "features/image_list.hpp"
-#include "maps/map_io.hpp"
 #include "features/vocabulary.hpp"
+#include "maps/map_io.hpp"
 #include "test_util.hpp"
 
 #include <opencv2/imgcodecs.hpp>
@@ -43,9 +43,12 @@ std::vector<Bag> tree_samples(const std::vector<int>& parent, std::size_t n, std
   for (std::size_t s = 0; s < n; ++s) {
     std::vector<int> z(parent.size());
     for (std::size_t q = 0; q < parent.size(); ++q) {  // parents come first
-      if (parent[q] < 0) z[q] = u(rng) < 0.5;
-      else z[q] = u(rng) < 0.04 + 0.03 * static_cast<double>(q) ? !z[static_cast<std::size_t>(parent[q])]
-                                                                 : z[static_cast<std::size_t>(parent[q])];
+      if (parent[q] < 0)
+        z[q] = u(rng) < 0.5;
+      else
+        z[q] = u(rng) < 0.04 + 0.03 * static_cast<double>(q)
+                   ? !z[static_cast<std::size_t>(parent[q])]
+                   : z[static_cast<std::size_t>(parent[q])];
     }
     Bag b;
     for (std::size_t q = 0; q < z.size(); ++q)
@@ -145,11 +148,13 @@ TEST(FabMapInference, PosteriorOfPlacesAndNewPlaceSumsToOne) {
   fabmap::PlaceIndex places(tree, fabmap::DetectorModel{}), samples(tree, fabmap::DetectorModel{});
   std::mt19937_64 rng(2);
   std::vector<Bag> bags;
-  for (int p = 0; p < 12; ++p) bags.push_back(random_bag(V, 0.2, rng)), places.add_place(bags.back());
+  for (int p = 0; p < 12; ++p)
+    bags.push_back(random_bag(V, 0.2, rng)), places.add_place(bags.back());
   for (int s = 0; s < 8; ++s) samples.add_place(random_bag(V, 0.2, rng));
   for (double prior : {0.0, 0.5, 0.9}) {
     for (const Bag& q : {bags[3], random_bag(V, 0.2, rng), Bag{}}) {
-      const auto post = fabmap::posterior(places.log_likelihoods(q), samples.log_likelihoods(q), prior);
+      const auto post =
+          fabmap::posterior(places.log_likelihoods(q), samples.log_likelihoods(q), prior);
       double sum = std::exp(post.log_p_new);
       for (double lp : post.log_p_place) sum += std::exp(lp);
       EXPECT_NEAR(sum, 1.0, 1e-12);
@@ -158,8 +163,11 @@ TEST(FabMapInference, PosteriorOfPlacesAndNewPlaceSumsToOne) {
       }
     }
     // A place's own bag as the query: that place is the most probable one.
-    const auto post = fabmap::posterior(places.log_likelihoods(bags[3]), samples.log_likelihoods(bags[3]), prior);
-    EXPECT_EQ(std::max_element(post.log_p_place.begin(), post.log_p_place.end()) - post.log_p_place.begin(), 3);
+    const auto post =
+        fabmap::posterior(places.log_likelihoods(bags[3]), samples.log_likelihoods(bags[3]), prior);
+    EXPECT_EQ(std::max_element(post.log_p_place.begin(), post.log_p_place.end()) -
+                  post.log_p_place.begin(),
+              3);
   }
 }
 
@@ -221,7 +229,8 @@ TEST(FabMapVocabulary, TrainsReproduciblyAndRoundTrips) {
   EXPECT_EQ(cv::norm(a.centres(), c.centres(), cv::NORM_INF), 0.0);
   EXPECT_EQ(a.words_of(data), c.words_of(data));
   // Another feature type than asked for: refused, naming the file and both types.
-  const std::string msg = error_message([&] { Vocabulary::load(dir.file("v.yml"), LocalFeatureType::Orb); });
+  const std::string msg =
+      error_message([&] { Vocabulary::load(dir.file("v.yml"), LocalFeatureType::Orb); });
   EXPECT_NE(msg.find(dir.file("v.yml")), std::string::npos) << msg;
   EXPECT_NE(msg.find("'kaze'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("'orb'"), std::string::npos) << msg;
@@ -233,7 +242,8 @@ TEST(FabMapVocabulary, TrainsReproduciblyAndRoundTrips) {
   }
   for (std::size_t cut : {text.size() / 2, text.size() - 12, std::size_t{10}}) {
     std::ofstream(dir.file("t.yml")) << text.substr(0, cut);
-    const std::string m = error_message([&] { Vocabulary::load(dir.file("t.yml"), LocalFeatureType::Kaze); });
+    const std::string m =
+        error_message([&] { Vocabulary::load(dir.file("t.yml"), LocalFeatureType::Kaze); });
     EXPECT_NE(m.find(dir.file("t.yml")), std::string::npos) << m;
     EXPECT_NE(m, "(no error)");
   }
@@ -241,7 +251,9 @@ TEST(FabMapVocabulary, TrainsReproduciblyAndRoundTrips) {
   std::string v2 = text;
   v2.replace(v2.find("format_version: 1"), 17, "format_version: 2");
   std::ofstream(dir.file("v2.yml")) << v2;
-  EXPECT_NE(error_message([&] { Vocabulary::load(dir.file("v2.yml"), LocalFeatureType::Kaze); }).find("format_version 2"),
+  EXPECT_NE(error_message([&] {
+              Vocabulary::load(dir.file("v2.yml"), LocalFeatureType::Kaze);
+            }).find("format_version 2"),
             std::string::npos);
 }
 
@@ -254,7 +266,8 @@ TEST(FabMapVocabulary, BinaryVocabularyAndKdTreeLookup) {
   cfg.words = 10;
   const Vocabulary orb = Vocabulary::train(codes, LocalFeatureType::Orb, cfg);
   orb.save(dir.file("o.yml"));
-  EXPECT_EQ(Vocabulary::load(dir.file("o.yml"), LocalFeatureType::Orb).words_of(codes), orb.words_of(codes));
+  EXPECT_EQ(Vocabulary::load(dir.file("o.yml"), LocalFeatureType::Orb).words_of(codes),
+            orb.words_of(codes));
   cfg.lookup = WordLookup::KdTree;
   EXPECT_THROW(Vocabulary::train(codes, LocalFeatureType::Orb, cfg), Error);
   // Float kd-tree: reproducible, and mostly the exact word.
@@ -289,14 +302,20 @@ TEST(FabMapBags, GroupingThresholdByHand) {
 std::string config_text(const std::string& type = "kaze", const std::string& extra = "",
                         int words = 40) {
   return "fabmap:\n"
-         "  features: {type: " + type + ", upscale: 1.0, max_features: 200}\n"
+         "  features: {type: " +
+         type +
+         ", upscale: 1.0, max_features: 200}\n"
          "  channels:\n"
-         "    - {channel: grey, threshold: " + std::string(type == "orb" ? "10" : "0.0005") + ", words: " + std::to_string(words) + "}\n"
+         "    - {channel: grey, threshold: " +
+         std::string(type == "orb" ? "10" : "0.0005") + ", words: " + std::to_string(words) +
+         "}\n"
          "  vocabulary: {lookup: exact, iterations: 5, max_descriptors: 20000, seed: 1}\n"
          "  tree: {candidates: 64, smoothing: 1.0}\n"
          "  detector: {p_z_given_e: 0.39, p_z_given_not_e: 0.0}\n"
          "  new_place: {samples: 0, seed: 1, prior: 0.5}\n"
-         "  grouping: {size: 1, min_count: 1" + extra + "}\n"
+         "  grouping: {size: 1, min_count: 1" +
+         extra +
+         "}\n"
          "  motion: {enabled: false, window: 2, uniform: 0.1}\n";
 }
 
@@ -308,16 +327,22 @@ fabmap::FabMapConfig config_from(const std::string& text, const test::TempDir& d
 TEST(FabMapConfig, StrictKeys) {
   test::TempDir dir;
   EXPECT_NO_THROW(config_from(config_text(), dir));
-  EXPECT_NE(error_message([&] { config_from(config_text("kaze", ", extra: 1"), dir); }).find("unknown key 'extra'"),
+  EXPECT_NE(error_message([&] {
+              config_from(config_text("kaze", ", extra: 1"), dir);
+            }).find("unknown key 'extra'"),
             std::string::npos);
   std::string missing = config_text();
-  missing.replace(missing.find("  tree:"), missing.find("  detector:") - missing.find("  tree:"), "");
-  EXPECT_NE(error_message([&] { config_from(missing, dir); }).find("missing key 'tree'"), std::string::npos);
+  missing.replace(missing.find("  tree:"), missing.find("  detector:") - missing.find("  tree:"),
+                  "");
+  EXPECT_NE(error_message([&] { config_from(missing, dir); }).find("missing key 'tree'"),
+            std::string::npos);
   std::string typed = config_text();
   typed.replace(typed.find("words: 40"), 9, "words: many");
   EXPECT_NE(error_message([&] { config_from(typed, dir); }).find("words"), std::string::npos);
-  EXPECT_NE(error_message([&] { config_from(config_text("surf"), dir); }).find("surf"), std::string::npos);
-  EXPECT_NO_THROW(fabmap::load_fabmap_config(std::string(SEQLOC_SOURCE_DIR) + "/configs/fabmap.yaml"));
+  EXPECT_NE(error_message([&] { config_from(config_text("surf"), dir); }).find("surf"),
+            std::string::npos);
+  EXPECT_NO_THROW(
+      fabmap::load_fabmap_config(std::string(SEQLOC_SOURCE_DIR) + "/configs/fabmap.yaml"));
 }
 
 // A synthetic route: a long strip of coloured blobs (seeded); frame i is the 128 x 96 window
@@ -328,7 +353,8 @@ cv::Mat route_frame(std::uint64_t route, int i, int shift, std::uint64_t noise_s
   cv::Mat strip(96, width, CV_8UC3, cv::Scalar(40, 40, 40));
   std::mt19937_64 rng(route);
   for (int b = 0; b < width / 5; ++b) {
-    const int x = static_cast<int>(rng() % static_cast<std::uint64_t>(width)), y = static_cast<int>(rng() % 96);
+    const int x = static_cast<int>(rng() % static_cast<std::uint64_t>(width)),
+              y = static_cast<int>(rng() % 96);
     const int r = 2 + static_cast<int>(rng() % 6);
     cv::circle(strip, {x, y}, r,
                cv::Scalar(static_cast<double>(rng() % 256), static_cast<double>(rng() % 256),
@@ -344,7 +370,8 @@ TEST(FabMapModel, TrainsSavesLoadsAndRefusesOtherFiles) {
   test::TempDir dir;
   const fabmap::FabMapConfig cfg = config_from(config_text(), dir);
   std::vector<cv::Mat> train;
-  for (int i = 0; i < 30; ++i) train.push_back(route_frame(3, i, 0, 100 + static_cast<std::uint64_t>(i)));
+  for (int i = 0; i < 30; ++i)
+    train.push_back(route_frame(3, i, 0, 100 + static_cast<std::uint64_t>(i)));
   const fabmap::FabMapModel m = fabmap::train_fabmap_model(train, cfg);
   EXPECT_EQ(m.words(), 40u);
   EXPECT_EQ(m.samples.size(), 30u);
@@ -353,14 +380,19 @@ TEST(FabMapModel, TrainsSavesLoadsAndRefusesOtherFiles) {
   EXPECT_EQ(l.tree.parent, m.tree.parent);
   EXPECT_EQ(l.tree.p_z_given_p, m.tree.p_z_given_p);
   EXPECT_EQ(l.samples, m.samples);
-  for (int i = 0; i < 5; ++i) EXPECT_EQ(l.describe(train[static_cast<std::size_t>(i)]), m.describe(train[static_cast<std::size_t>(i)]));
+  for (int i = 0; i < 5; ++i)
+    EXPECT_EQ(l.describe(train[static_cast<std::size_t>(i)]),
+              m.describe(train[static_cast<std::size_t>(i)]));
   // Trained twice: the same model.
   const fabmap::FabMapModel again = fabmap::train_fabmap_model(train, cfg);
   EXPECT_EQ(again.tree.parent, m.tree.parent);
-  EXPECT_EQ(cv::norm(again.channels[0].vocabulary.centres(), m.channels[0].vocabulary.centres(), cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(again.channels[0].vocabulary.centres(), m.channels[0].vocabulary.centres(),
+                     cv::NORM_INF),
+            0.0);
   // A config asking for ORB: the model (of KAZE words) is refused, naming the file.
   const fabmap::FabMapConfig orb = config_from(config_text("orb"), dir);
-  const std::string msg = error_message([&] { fabmap::FabMapModel::load(dir.file("m.fabmap"), &orb); });
+  const std::string msg =
+      error_message([&] { fabmap::FabMapModel::load(dir.file("m.fabmap"), &orb); });
   EXPECT_NE(msg.find(dir.file("m.fabmap")), std::string::npos) << msg;
   EXPECT_NE(msg.find("'orb'"), std::string::npos) << msg;
   // Truncated or corrupt: refused, naming the file.
@@ -370,13 +402,17 @@ TEST(FabMapModel, TrainsSavesLoadsAndRefusesOtherFiles) {
     text.assign(std::istreambuf_iterator<char>(in), {});
   }
   std::ofstream(dir.file("cut.fabmap")) << text.substr(0, text.size() * 2 / 3);
-  const std::string cut = error_message([&] { fabmap::FabMapModel::load(dir.file("cut.fabmap"), &cfg); });
+  const std::string cut =
+      error_message([&] { fabmap::FabMapModel::load(dir.file("cut.fabmap"), &cfg); });
   EXPECT_NE(cut.find(dir.file("cut.fabmap")), std::string::npos) << cut;
   std::string bad = text;
   bad.replace(bad.find("parent:"), 7, "parnet:");
   std::ofstream(dir.file("bad.fabmap")) << bad;
-  EXPECT_NE(error_message([&] { fabmap::FabMapModel::load(dir.file("bad.fabmap"), &cfg); }), "(no error)");
-  EXPECT_NE(error_message([&] { fabmap::FabMapModel::load(dir.file("none.fabmap")); }).find("none.fabmap"),
+  EXPECT_NE(error_message([&] { fabmap::FabMapModel::load(dir.file("bad.fabmap"), &cfg); }),
+            "(no error)");
+  EXPECT_NE(error_message([&] {
+              fabmap::FabMapModel::load(dir.file("none.fabmap"));
+            }).find("none.fabmap"),
             std::string::npos);
 }
 
@@ -393,7 +429,8 @@ TEST(FabMapHarness, FindsThePlacesOfSyntheticImagesWithAndWithoutGrouping) {
   test::TempDir dir;
   fabmap::FabMapConfig cfg = config_from(config_text("kaze", "", 300), dir);
   std::vector<cv::Mat> train;
-  for (int i = 0; i < 40; ++i) train.push_back(route_frame(77, i, 0, static_cast<std::uint64_t>(i)));
+  for (int i = 0; i < 40; ++i)
+    train.push_back(route_frame(77, i, 0, static_cast<std::uint64_t>(i)));
   const fabmap::FabMapModel model = fabmap::train_fabmap_model(train, cfg);
   const std::size_t n = 20;
   std::vector<WordCounts> map_words, query_words;
@@ -416,7 +453,8 @@ TEST(FabMapHarness, FindsThePlacesOfSyntheticImagesWithAndWithoutGrouping) {
   const std::vector<float> costs = fabmap_cost_matrix(map, map_words, query_words, model, cfg);
   ASSERT_EQ(costs.size(), n * n);
   for (std::size_t q = 0; q < n; ++q)
-    EXPECT_NEAR(costs[q * n + run.best[q].match.frame], run.best[q].score, 1e-4 * (1 + run.best[q].score));
+    EXPECT_NEAR(costs[q * n + run.best[q].match.frame], run.best[q].score,
+                1e-4 * (1 + run.best[q].score));
   // The graph search runs on those costs (Localizer over MatrixCosts).
   {
     Localizer loc(fabmap_matrix_costs(map, map_words, query_words, model, cfg), LocalizerConfig{});
@@ -448,7 +486,8 @@ TEST(FabMapHarness, FindsThePlacesOfSyntheticImagesWithAndWithoutGrouping) {
   EXPECT_GE(mright, gright);
   cfg.motion = false;
   const std::vector<float> gcosts = fabmap_cost_matrix(map, map_words, query_words, model, cfg);
-  for (std::size_t j = 0; j < 5; ++j) EXPECT_EQ(gcosts[7 * n + j], gcosts[5 * n + 4 - j]);  // one block, one place
+  for (std::size_t j = 0; j < 5; ++j)
+    EXPECT_EQ(gcosts[7 * n + j], gcosts[5 * n + 4 - j]);  // one block, one place
 }
 
 }  // namespace
@@ -465,16 +504,19 @@ TEST(FabMapCli, TrainAndEvalAsAUserRunsThem) {
   char name[64];
   for (int i = 0; i < 12; ++i) {
     std::snprintf(name, sizeof name, "%04d.png", i);
-    cv::imwrite((dir.path() / "train" / name).string(), route_frame(9, i, 0, static_cast<std::uint64_t>(i)));
+    cv::imwrite((dir.path() / "train" / name).string(),
+                route_frame(9, i, 0, static_cast<std::uint64_t>(i)));
     cv::imwrite((dir.path() / "ref" / name).string(), route_frame(4, i, 0, 1));
     cv::imwrite((dir.path() / "query" / name).string(), route_frame(4, i, 2, 2));
   }
   std::ofstream(dir.file("c.yaml")) << config_text("kaze", "", 100);
-  const auto train = test::run_seqloc("fabmap train --images train --config c.yaml --out m.fabmap", dir);
+  const auto train =
+      test::run_seqloc("fabmap train --images train --config c.yaml --out m.fabmap", dir);
   ASSERT_EQ(train.code, 0) << train.out;
   EXPECT_NE(train.out.find("100 words"), std::string::npos) << train.out;
   const std::string cfg = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
-  const auto map = test::run_seqloc("build-map --config " + cfg + " --drive ref=ref --out cmap", dir);
+  const auto map =
+      test::run_seqloc("build-map --config " + cfg + " --drive ref=ref --out cmap", dir);
   ASSERT_EQ(map.code, 0) << map.out;
   const auto eval = test::run_seqloc(
       "fabmap eval --model m.fabmap --map cmap --query query --config c.yaml --gt align:0 "
@@ -506,7 +548,8 @@ TEST(FabMapCli, TrainAndEvalAsAUserRunsThem) {
   }
   // Too many words for the training images: a clear error, exit 1, no model written.
   std::ofstream(dir.file("big.yaml")) << config_text("kaze", "", 100000);
-  const auto big = test::run_seqloc("fabmap train --images train --config big.yaml --out big.fabmap", dir);
+  const auto big =
+      test::run_seqloc("fabmap train --images train --config big.yaml --out big.fabmap", dir);
   EXPECT_EQ(big.code, 1);
   EXPECT_NE(big.out.find("100000 words"), std::string::npos) << big.out;
   EXPECT_FALSE(std::filesystem::exists(dir.file("big.fabmap")));

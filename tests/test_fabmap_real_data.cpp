@@ -53,7 +53,8 @@ TEST(FabMapRealData, CorridorBeatsChance) {
   const double r1 = recall_at_n(gt, ranked, {1}, NoTruthRule::Drop)[0];
   // Chance: a random place is correct with probability |truth| / 111, about 0.045.
   double chance = 0;
-  for (const auto& m : gt.matches) chance += static_cast<double>(m.size()) / static_cast<double>(ref.size());
+  for (const auto& m : gt.matches)
+    chance += static_cast<double>(m.size()) / static_cast<double>(ref.size());
   chance /= static_cast<double>(gt.matches.size());
   std::printf("fabmap on Corridor: R@1 %.3f, chance %.3f\n", r1, chance);
   EXPECT_GT(r1, 4 * chance);
