@@ -40,7 +40,8 @@ struct DetectorModel {
   void validate(const std::string& where) const;
 };
 
-// Places indexed by word. Add places, then query.
+// Places indexed by word. Add places, then query. Queries use a scratch buffer: one
+// PlaceIndex answers one query at a time (use one per thread).
 class PlaceIndex {
  public:
   PlaceIndex(const ChowLiuTree& tree, const DetectorModel& detector);
