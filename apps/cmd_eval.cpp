@@ -4,10 +4,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <thread>
 
@@ -18,6 +20,7 @@
 #include "apps/drive_inputs.hpp"
 #include "engine/calibrate.hpp"
 #include "engine/eval_baselines.hpp"
+#include "engine/eval_fabmap.hpp"
 #include "engine/eval_report.hpp"
 #include "engine/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
@@ -38,6 +41,8 @@ struct EvalArgs {
   bool no_verify = false, seqslam_online = false;
   std::size_t ablem_length = 300, sweep_points = 15, matrix_side = 900;
   bool matrix_jpeg = false;
+  std::string fabmap_model, fabmap_config, fabmap_colour_model, fabmap_colour_config;
+  std::string fabmap_group = "5:2";
   int seqslam_ds = 10;
 };
 
@@ -64,7 +69,8 @@ std::string machine() {
 // ---- pictures --------------------------------------------------------------------------
 const std::map<std::string, cv::Scalar> kColours = {
     {"graph", {40, 40, 220}}, {"exact", {200, 60, 200}}, {"fi", {200, 120, 30}},
-    {"ablem", {30, 150, 240}}, {"seqslam", {150, 150, 20}}};
+    {"ablem", {30, 150, 240}}, {"seqslam", {150, 150, 20}}, {"fabmap", {60, 160, 60}},
+    {"fabmap-group", {20, 110, 20}}, {"fabmap-colour", {140, 90, 40}}};
 cv::Scalar colour(const std::string& m) {
   const auto it = kColours.find(m);
   return it == kColours.end() ? cv::Scalar(90, 90, 90) : it->second;
@@ -212,11 +218,59 @@ void plot_matrix(const std::string& path, const Map& map, const DescriptorMatrix
 
 void write_text(const std::string& path, const std::string& text) { write_file_atomically(path, text); }
 
+// FAB-MAP's inputs for one model: the model, its config, and the word counts of the map's
+// and the queries' images (computed once, shared by fabmap and fabmap-group).
+struct FabMapInputs {
+  fabmap::FabMapConfig config;
+  fabmap::FabMapModel model;
+  std::vector<fabmap::WordCounts> map_words, query_words;
+};
+FabMapInputs& fabmap_inputs(const std::string& model_path, const std::string& config_path,
+                            const Map& map, const std::vector<std::string>& query_images,
+                            std::unique_ptr<FabMapInputs>& slot) {
+  if (slot) return *slot;
+  if (query_images.empty())
+    throw make_error("--query", "FAB-MAP needs the query drive as images, not descriptors");
+  auto f = std::make_unique<FabMapInputs>();
+  f->config = fabmap::load_fabmap_config(config_path);
+  f->model = fabmap::FabMapModel::load(model_path, &f->config);
+  std::printf("fabmap: words of %zu map and %zu query images (%s) ...\n", map.frame_count(),
+              query_images.size(), model_path.c_str());
+  f->map_words = fabmap::describe_image_files(f->model, map_image_paths(map));
+  f->query_words = fabmap::describe_image_files(f->model, query_images);
+  slot = std::move(f);
+  return *slot;
+}
+
+// "N:T": N frames per place, a word present when seen at least T times.
+fabmap::Grouping parse_group(const std::string& s) {
+  fabmap::Grouping g;
+  char* end = nullptr;
+  const long n = std::strtol(s.c_str(), &end, 10);
+  long t = -1;
+  if (*end == ':') t = std::strtol(end + 1, &end, 10);
+  if (*end != '\0' || n < 1 || t < 1 || t > n)
+    throw make_error("--fabmap-group", "'" + s + "' is not N:T with 1 <= T <= N (e.g. 5:2)");
+  g.size = static_cast<std::size_t>(n);
+  g.min_count = static_cast<std::uint32_t>(t);
+  return g;
+}
+
 void run_eval(const EvalArgs& a) {
   const auto methods = split(a.methods, ',');
   for (const auto& m : methods)
     if (!kColours.count(m))
-      throw make_error("--methods", "unknown method '" + m + "' (graph, exact, fi, ablem, seqslam)");
+      throw make_error("--methods", "unknown method '" + m +
+                                        "' (graph, exact, fi, ablem, seqslam, fabmap, "
+                                        "fabmap-group, fabmap-colour)");
+  for (const auto& m : methods) {
+    if ((m == "fabmap" || m == "fabmap-group") && (a.fabmap_model.empty() || a.fabmap_config.empty()))
+      throw make_error("--methods", m + " needs --fabmap-model and --fabmap-config (seqloc fabmap train)");
+    if (m == "fabmap-colour" && (a.fabmap_colour_model.empty() || a.fabmap_colour_config.empty()))
+      throw make_error("--methods",
+                       "fabmap-colour needs --fabmap-colour-model and --fabmap-colour-config");
+  }
+  const fabmap::Grouping group = parse_group(a.fabmap_group);
   const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify);
   const LocalizerConfig& cfg = in.config;
   const Map& map = in.map;
@@ -226,6 +280,7 @@ void run_eval(const EvalArgs& a) {
   std::printf("%zu queries (%zu with a match) against %zu frames; ground truth: %s\n",
               queries.rows(), gt.queries_with_match(), map.frame_count(), gt.rule.c_str());
 
+  std::unique_ptr<FabMapInputs> fab_plain, fab_colour;  // loaded when a fabmap method runs
   std::vector<MethodRun> runs;
   std::vector<MethodReport> reports;
   const MethodRun* lazy = nullptr;
@@ -241,6 +296,15 @@ void run_eval(const EvalArgs& a) {
                                    m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
                                    m == "graph" ? SweptSearch::Graph : SweptSearch::Exact)
                 .points;
+    } else if (m.rfind("fabmap", 0) == 0) {
+      const bool colour = m == "fabmap-colour";
+      FabMapInputs& f = fabmap_inputs(colour ? a.fabmap_colour_model : a.fabmap_model,
+                                      colour ? a.fabmap_colour_config : a.fabmap_config,
+                                      map, in.query_images, colour ? fab_colour : fab_plain);
+      fabmap::FabMapConfig c = f.config;
+      if (m == "fabmap-group") c.grouping = group;
+      runs.push_back(run_fabmap_words(map, f.map_words, f.query_words, f.model, c));
+      runs.back().name = m;
     } else if (m == "fi") {
       runs.push_back(run_fi(map, queries, cfg.float_metric));
     } else if (m == "ablem") {
@@ -311,7 +375,7 @@ void run_eval(const EvalArgs& a) {
 
 const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   auto a = std::make_shared<EvalArgs>();
-  auto* cmd = app.add_subcommand("eval", "Evaluate graph, exact, fi, ablem, seqslam on one drive");
+  auto* cmd = app.add_subcommand("eval", "Evaluate graph, exact, fi, ablem, seqslam (and fabmap) on one drive");
   cmd->add_option("--map", a->map, "Map directory")->required();
   cmd->add_option("--query", a->query, "Query images (folder or list) or descriptors (.npy)")->required();
   cmd->add_option("--gt", a->truth.source,
@@ -334,6 +398,14 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(16, 4000));
   cmd->add_flag("--matrix-jpeg", a->matrix_jpeg, "Cost-matrix picture as matrix.jpg (smaller) instead of PNG");
+  cmd->add_option("--fabmap-model", a->fabmap_model, "FAB-MAP model (seqloc fabmap train) for fabmap, fabmap-group");
+  cmd->add_option("--fabmap-config", a->fabmap_config, "Config with its fabmap section");
+  cmd->add_option("--fabmap-colour-model", a->fabmap_colour_model,
+                  "FAB-MAP model of the colour-constant stack, for fabmap-colour");
+  cmd->add_option("--fabmap-colour-config", a->fabmap_colour_config, "Its config");
+  cmd->add_option("--fabmap-group", a->fabmap_group,
+                  "fabmap-group: N frames a place, a word present when seen T times (N:T)")
+      ->capture_default_str();
   cmd->add_flag("--no-verify", a->no_verify, "Skip the map's checksums");
   cmd->callback([a] { run_eval(*a); });
 });

@@ -73,3 +73,50 @@ TEST(EvalCli, EveryMethodOnSyntheticDrives) {
 
 }  // namespace
 }  // namespace seqloc
+
+namespace seqloc {
+namespace {
+
+// FAB-MAP in the harness: a small model trained on the map drive's images, then fabmap and
+// fabmap-group beside fi in one eval run; every number lands in the report.
+TEST(EvalCli, FabMapMethodsRunInTheHarness) {
+  test::TempDir dir;
+  ASSERT_EQ(run("synth --out d --seed 5 --traversals day,rain --frames 60", dir).code, 0);
+  std::string cfg = test::slurp(std::string(SEQLOC_SOURCE_DIR) + "/configs/fabmap.yaml");
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+           {"upscale: 2.0", "upscale: 1.0"}, {"max_features: 300", "max_features: 100"},
+           {"words: 1000", "words: 64"}}) {
+    const std::size_t at = cfg.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    cfg.replace(at, from.size(), to);
+  }
+  std::ofstream(dir.file("fab.yaml")) << cfg;
+  ASSERT_EQ(run("fabmap train --images d/day --config fab.yaml --out m.fabmap", dir).code, 0);
+  ASSERT_EQ(run("build-map --config '" + kConfig + "' --drive day=d/day --poses d/day/poses.csv --out map", dir).code, 0);
+  const std::string common = "eval --map map --query d/rain --config '" + kConfig +
+                             "' --gt d/rain/poses.csv --gt-radius 10 ";
+  const CommandRun e = run(common + "--methods fi,fabmap,fabmap-group --fabmap-model m.fabmap "
+                                    "--fabmap-config fab.yaml --fabmap-group 3:2 --out r",
+                           dir);
+  ASSERT_EQ(e.code, 0) << e.out;
+  const std::string csv = test::slurp(dir.file("r/metrics.csv"));
+  for (const std::string m : {"fabmap", "fabmap-group"}) {
+    const std::size_t at = csv.find(m + ",best_accuracy,");
+    ASSERT_NE(at, std::string::npos) << m;
+    // Far above chance (one frame of 60, +-10 m is a few frames).
+    EXPECT_GT(std::stod(csv.substr(at + m.size() + 15)), 0.2) << m;
+  }
+  EXPECT_NE(test::slurp(dir.file("r/summary.md")).find("| fabmap-group |"), std::string::npos);
+  // Without a model, or with a bad grouping, a clear message.
+  const CommandRun nomodel = run(common + "--methods fabmap --out r2", dir);
+  EXPECT_NE(nomodel.code, 0);
+  EXPECT_NE(nomodel.out.find("--fabmap-model"), std::string::npos) << nomodel.out;
+  const CommandRun badgroup = run(common + "--methods fabmap --fabmap-model m.fabmap --fabmap-config fab.yaml "
+                                           "--fabmap-group 2:5 --out r3",
+                                  dir);
+  EXPECT_NE(badgroup.code, 0);
+  EXPECT_NE(badgroup.out.find("--fabmap-group"), std::string::npos) << badgroup.out;
+}
+
+}  // namespace
+}  // namespace seqloc
