@@ -70,7 +70,8 @@ std::string machine() {
 const std::map<std::string, cv::Scalar> kColours = {
     {"graph", {40, 40, 220}}, {"exact", {200, 60, 200}}, {"fi", {200, 120, 30}},
     {"ablem", {30, 150, 240}}, {"seqslam", {150, 150, 20}}, {"fabmap", {60, 160, 60}},
-    {"fabmap-group", {20, 110, 20}}, {"fabmap-colour", {140, 90, 40}}};
+    {"fabmap-group", {20, 110, 20}}, {"fabmap-colour", {140, 90, 40}},
+    {"fabmap-colour-group", {100, 60, 20}}, {"graph-fabmap", {90, 20, 140}}};
 cv::Scalar colour(const std::string& m) {
   const auto it = kColours.find(m);
   return it == kColours.end() ? cv::Scalar(90, 90, 90) : it->second;
@@ -262,13 +263,15 @@ void run_eval(const EvalArgs& a) {
     if (!kColours.count(m))
       throw make_error("--methods", "unknown method '" + m +
                                         "' (graph, exact, fi, ablem, seqslam, fabmap, "
-                                        "fabmap-group, fabmap-colour)");
+                                        "fabmap-group, fabmap-colour, fabmap-colour-group, "
+                                        "graph-fabmap)");
   for (const auto& m : methods) {
-    if ((m == "fabmap" || m == "fabmap-group") && (a.fabmap_model.empty() || a.fabmap_config.empty()))
+    const bool colour = m.rfind("fabmap-colour", 0) == 0;
+    if (!colour && m.find("fabmap") != std::string::npos &&
+        (a.fabmap_model.empty() || a.fabmap_config.empty()))
       throw make_error("--methods", m + " needs --fabmap-model and --fabmap-config (seqloc fabmap train)");
-    if (m == "fabmap-colour" && (a.fabmap_colour_model.empty() || a.fabmap_colour_config.empty()))
-      throw make_error("--methods",
-                       "fabmap-colour needs --fabmap-colour-model and --fabmap-colour-config");
+    if (colour && (a.fabmap_colour_model.empty() || a.fabmap_colour_config.empty()))
+      throw make_error("--methods", m + " needs --fabmap-colour-model and --fabmap-colour-config");
   }
   const fabmap::Grouping group = parse_group(a.fabmap_group);
   const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify);
@@ -289,7 +292,21 @@ void run_eval(const EvalArgs& a) {
   for (const auto& m : methods) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<AccuracyPoint> acc;
-    if (m == "graph" || m == "exact") {
+    if (m == "graph-fabmap") {
+      // The graph search with FAB-MAP's -log p (single frames, plain model) as its costs,
+      // re-run per m like the graph.
+      FabMapInputs& f = fabmap_inputs(a.fabmap_model, a.fabmap_config, map, in.query_images, fab_plain);
+      fabmap::FabMapConfig c = f.config;
+      c.grouping = fabmap::Grouping{};
+      const MatrixCosts costs = fabmap_matrix_costs(map, f.map_words, f.query_words, f.model, c);
+      runs.push_back(run_graph_matrix(map, costs, cfg));
+      runs.back().name = m;
+      for (double mv : m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost)) {
+        LocalizerConfig cm = cfg;
+        cm.search.non_match_cost = static_cast<float>(mv);
+        acc.push_back({mv, accuracy_counts(gt, run_graph_matrix(map, costs, cm).decided)});
+      }
+    } else if (m == "graph" || m == "exact") {
       runs.push_back(m == "graph" ? run_graph(map, queries, cfg) : run_exact(map, queries, cfg));
       // Accuracy over m: one run per m (calibrate.hpp's grid over the default run's head costs).
       acc = search_accuracy_over_m(map, queries, cfg, gt,
@@ -297,12 +314,12 @@ void run_eval(const EvalArgs& a) {
                                    m == "graph" ? SweptSearch::Graph : SweptSearch::Exact)
                 .points;
     } else if (m.rfind("fabmap", 0) == 0) {
-      const bool colour = m == "fabmap-colour";
+      const bool colour = m.rfind("fabmap-colour", 0) == 0;
       FabMapInputs& f = fabmap_inputs(colour ? a.fabmap_colour_model : a.fabmap_model,
                                       colour ? a.fabmap_colour_config : a.fabmap_config,
                                       map, in.query_images, colour ? fab_colour : fab_plain);
       fabmap::FabMapConfig c = f.config;
-      if (m == "fabmap-group") c.grouping = group;
+      if (m == "fabmap-group" || m == "fabmap-colour-group") c.grouping = group;
       runs.push_back(run_fabmap_words(map, f.map_words, f.query_words, f.model, c));
       runs.back().name = m;
     } else if (m == "fi") {

@@ -278,6 +278,31 @@ MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const Local
   return run;
 }
 
+MethodRun run_graph_matrix(const Map& map, const MatrixCosts& costs, const LocalizerConfig& cfg,
+                           std::size_t k) {
+  if (map.sequence_count() != 1 || map.sequence(0).size() != costs.cols())
+    throw Error("graph on a cost matrix: needs a single-sequence map of " +
+                std::to_string(costs.cols()) + " frames (the matrix's columns)");
+  std::vector<Hypothesis> hyp;
+  Localizer loc(costs, cfg);
+  MethodRun run = start("graph", costs.rows());
+  run.decides = true;
+  run.decided.resize(costs.rows());
+  for (std::size_t q = 0; q < costs.rows(); ++q) {
+    const auto t0 = Clock::now();
+    const LocalizeResult r = loc.localize_next_row();
+    run.seconds[q] = since(t0);
+    run.evaluations += r.evaluations;
+    run.candidate_evaluations += r.candidate_evaluations;
+    run.best[q] = {true, r.match, r.cost};
+    loc.ranked(k, hyp);
+    run.ranked[q] = ranked_matches(hyp);
+    run.decided[q] = r.matched ? Answer{true, r.match, r.cost} : Answer{};
+  }
+  run.final_path = loc.finish();
+  return run;
+}
+
 MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
                     std::size_t k) {
   check_queries(map, queries, "exact");

@@ -22,6 +22,7 @@
 #include "engine/localizer_config.hpp"
 #include "features/descriptor_matrix.hpp"
 #include "features/distance.hpp"
+#include "graph/cost_sources.hpp"
 #include "graph/search_types.hpp"
 #include "maps/map.hpp"
 
@@ -75,6 +76,11 @@ MethodRun run_seqslam(const Map& map, const DescriptorMatrix& queries, const Seq
 // by their node costs.
 MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
                     std::size_t k = 20);
+// The Localizer on a precomputed cost matrix (rows = queries, columns = the frames of a
+// single-sequence map, e.g. FAB-MAP's -log p): the graph search on another method's costs.
+// Throws unless the map has one sequence whose length is the matrix's column count.
+MethodRun run_graph_matrix(const Map& map, const MatrixCosts& costs, const LocalizerConfig& cfg,
+                           std::size_t k = 20);
 // ExactSearch with the same costs and search config; ranked: the k frames of lowest
 // accumulated cost.
 MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,

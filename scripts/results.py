@@ -17,14 +17,19 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def run(cmd, log):
-    """Runs a seqloc command, its output into `log`; stops with the log's tail on failure."""
+def run(cmd, log, may_fail=False):
+    """Runs a seqloc command, its output into `log`; stops with the log's tail on failure,
+    or with may_fail returns seqloc's error line (None when it succeeded)."""
     with open(log, "w") as out:
         p = subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT)
     if p.returncode != 0:
         with open(log) as f:
-            tail = f.read()[-3000:]
-        sys.exit("results: failed (%d): %s\n%s" % (p.returncode, " ".join(cmd), tail))
+            text = f.read()
+        if may_fail:
+            errors = [l for l in text.splitlines() if "error" in l]
+            return errors[-1] if errors else text[-300:]
+        sys.exit("results: failed (%d): %s\n%s" % (p.returncode, " ".join(cmd), text[-3000:]))
+    return None
 
 
 def fmt(v, d=3):
@@ -48,7 +53,8 @@ def method_row(label, m):
     t = m["time_per_query_s"]
     cm = m.get("at_configured_m")
     reloc = m.get("candidate_evaluations_per_query", 0)
-    evals = "%.0f" % m["evaluations_per_query"] + (" (%.0f)" % reloc if reloc else "")
+    evals = ("%.0f" % m["evaluations_per_query"] + (" (%.0f)" % reloc if reloc else "")
+             if m["evaluations_per_query"] > 0 else "-")
     return "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
         label, fmt(m["best_accuracy"]), fmt(m["best_m"], 2), fmt(cm["accuracy"]) if cm else "-",
         fmt(m["pr"]["auc"]), fmt(m["pr"]["recall_at_100_precision"]),
@@ -135,6 +141,34 @@ def words(ds):
     return out
 
 
+def fabmap_words(ds):
+    by = {m["name"]: m for _, m, _ in ds.methods}
+    if "fabmap" not in by:
+        return []
+    f, fi, g = by["fabmap"], by["fi"], by["graph"]
+
+    def cmp(a, b):
+        d = a["best_accuracy"] - b["best_accuracy"]
+        return "%s vs %s (%+.3f)" % (fmt(a["best_accuracy"]), fmt(b["best_accuracy"]), d)
+    out = ["- **FAB-MAP 2.0** (local KAZE words, Chow-Liu tree, one image a place): against the "
+           "exhaustive LDB search fi, best accuracy %s; against the graph search %s." % (cmp(f, fi), cmp(f, g))]
+    if "fabmap-group" in by:
+        out.append("  - Grouping 5 frames into a place (words seen at least twice) against single "
+                   "frames: %s (PR AUC %s vs %s)." % (
+                       cmp(by["fabmap-group"], f), fmt(by["fabmap-group"]["pr"]["auc"]), fmt(f["pr"]["auc"])))
+    if "fabmap-colour" in by:
+        out.append("  - The colour-constant stack (grey + two log-chromaticity channels, a "
+                   "vocabulary each) against grey alone: %s." % cmp(by["fabmap-colour"], f))
+    if "fabmap-colour-group" in by:
+        out.append("  - Both (stack and grouping) against grey single frames: %s." % cmp(by["fabmap-colour-group"], f))
+    if "graph-fabmap" in by:
+        gf = by["graph-fabmap"]
+        out.append("  - The graph search run on FAB-MAP's -log p instead of LDB distances: %s "
+                   "against FAB-MAP alone, %s against the graph on LDB (PR AUC %s vs %s)." % (
+                       cmp(gf, f), cmp(gf, g), fmt(gf["pr"]["auc"]), fmt(g["pr"]["auc"])))
+    return out
+
+
 def calibration_words(c):
     if c is None:
         return []
@@ -156,7 +190,10 @@ def main():
     ap.add_argument("--work", default=os.path.join(ROOT, "build", "results"))
     ap.add_argument("--docs", default=os.path.join(ROOT, "docs"))
     ap.add_argument("--config", default=os.path.join(ROOT, "configs", "default.yaml"))
+    ap.add_argument("--fabmap-sets", default="nordland,corridor",
+                    help="data sets on which FAB-MAP runs (comma-separated; empty = none)")
     a = ap.parse_args()
+    fab_sets = [x for x in a.fabmap_sets.split(",") if x]
     data = os.path.join(a.shared, "data")
     if not os.path.isdir(data):
         sys.exit("results: no %s (the shared data folder must sit beside the project)" % data)
@@ -202,6 +239,41 @@ def main():
                 label = "ablem (L = %d)" % L if name == "ablem" else (
                     "seqslam (centred)" if name == "seqslam" else name)
                 ds.methods.append((label, m, rep))
+        if ds.key in fab_sets:
+            # FAB-MAP trains on the map drive (the test drive is the query): the plain grey
+            # model and the colour-constant stack's, then all three variants in one eval.
+            models = []
+            for name, cfg in (("grey", "fabmap.yaml"), ("stack", "fabmap-stack.yaml")):
+                model = os.path.join(w, name + ".fabmap")
+                print("[%d] %s: fabmap train (%s)" % (step, ds.key, name), flush=True)
+                err = run(S + ["fabmap", "train", "--images", ds.map_drive.split("=", 1)[1], "--config",
+                               os.path.join(ROOT, "configs", cfg), "--out", model],
+                          os.path.join(w, "fabmap-train-%s.log" % name), may_fail=name == "stack")
+                if err:
+                    ds.fabmap.append("- **FAB-MAP on the colour-constant stack could not run here**: "
+                                     "training said `%s`." % err.strip())
+                else:
+                    models.append((model, os.path.join(ROOT, "configs", cfg)))
+            out = os.path.join(w, "eval_fabmap")
+            methods = "fabmap,fabmap-group,graph-fabmap" + (
+                ",fabmap-colour,fabmap-colour-group" if len(models) > 1 else "")
+            print("[%d] %s: eval %s" % (step, ds.key, methods), flush=True)
+            colour = (["--fabmap-colour-model", models[1][0], "--fabmap-colour-config", models[1][1]]
+                      if len(models) > 1 else [])
+            run(S + ["eval", "--map", mp, "--query", ds.query, "--config", a.config] + ds.gt +
+                ["--methods", methods, "--fabmap-model", models[0][0], "--fabmap-config",
+                 models[0][1]] + colour + ["--matrix-side", "500", "--matrix-jpeg", "--out", out],
+                out + ".log")
+            with open(os.path.join(out, "report.json")) as f:
+                rep = json.load(f)
+            ds.reports.append(rep)
+            labels = {"fabmap": "fabmap (grey)", "fabmap-group": "fabmap grouped (5 frames, 2 sightings)",
+                      "fabmap-colour": "fabmap colour-constant stack",
+                      "fabmap-colour-group": "fabmap colour stack, grouped",
+                      "graph-fabmap": "graph on FAB-MAP costs (-log p)"}
+            for name, m in rep["methods"].items():
+                m["name"] = name
+                ds.methods.append((labels.get(name, name), m, rep))
         print("[%d] %s: calibrate" % (step, ds.key), flush=True)
         cj = os.path.join(w, "calibrate.json")
         run(S + ["calibrate", "--map", mp, "--query", ds.query, "--config", a.config] + ds.gt +
@@ -233,7 +305,7 @@ def main():
         lines += ["## " + ds.title, "", ds.note, "", HEADER]
         for label, m, _ in ds.methods:
             lines.append(method_row(label, m))
-        lines += [""] + words(ds) + calibration_words(ds.calibration) + [""]
+        lines += [""] + words(ds) + fabmap_words(ds) + ds.fabmap + calibration_words(ds.calibration) + [""]
         lines += ["![precision-recall](results/%s/pr.png)" % ds.key, "",
                   "![accuracy against m](results/%s/accuracy.png)" % ds.key, "",
                   "![cost matrix with each method's answers; truth in green](results/%s/matrix.jpg)" % ds.key, ""]
@@ -255,6 +327,14 @@ HONEST = [
     "- ABLE-M answers only from its L-th query on (it needs a full sequence), so its best "
     "accuracy is capped at (queries - L + 1) / queries; where it answers it is almost always "
     "right (its R@100%P equals its recall). A shorter L answers earlier but errs more.",
+    "- FAB-MAP answers from one image (or one group of 5) with no motion model, so it sits "
+    "with fi among the single-image methods; paper 002's gains from grouping and from the "
+    "colour-constant stack are what it is here to reproduce. Nordland's images are grey "
+    "stored as RGB (R = G = B), so their log-chromaticity channels are flat: the colour stack "
+    "cannot help there and its Nordland row measures only the extra vocabularies' noise. "
+    "Grouped FAB-MAP answers a query only when its group of 5 is complete, so it is not "
+    "online either. It has no evals/query: it scores words through an inverted index, not "
+    "frame costs.",
     "- SeqSLAM runs centred, as the original: a query's answer uses d_s/2 later queries, so it "
     "is not an online method; the graph search, the exact search and ABLE-M are online.",
     "- The graph search's accuracy at the configured m is below its best: m = 1.5 was chosen "

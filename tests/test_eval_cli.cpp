@@ -95,12 +95,12 @@ TEST(EvalCli, FabMapMethodsRunInTheHarness) {
   ASSERT_EQ(run("build-map --config '" + kConfig + "' --drive day=d/day --poses d/day/poses.csv --out map", dir).code, 0);
   const std::string common = "eval --map map --query d/rain --config '" + kConfig +
                              "' --gt d/rain/poses.csv --gt-radius 10 ";
-  const CommandRun e = run(common + "--methods fi,fabmap,fabmap-group --fabmap-model m.fabmap "
+  const CommandRun e = run(common + "--methods fi,fabmap,fabmap-group,graph-fabmap --fabmap-model m.fabmap "
                                     "--fabmap-config fab.yaml --fabmap-group 3:2 --out r",
                            dir);
   ASSERT_EQ(e.code, 0) << e.out;
   const std::string csv = test::slurp(dir.file("r/metrics.csv"));
-  for (const std::string m : {"fabmap", "fabmap-group"}) {
+  for (const std::string m : {"fabmap", "fabmap-group", "graph-fabmap"}) {
     const std::size_t at = csv.find(m + ",best_accuracy,");
     ASSERT_NE(at, std::string::npos) << m;
     // Far above chance (one frame of 60, +-10 m is a few frames).

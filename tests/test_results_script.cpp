@@ -1,7 +1,8 @@
 // scripts/results.py, the generator of docs/results.md, end to end on ../shared/data into a
 // temporary folder: it runs, writes the page and its pictures, and the page says the graph
 // search beats exhaustive single-image search on both data sets (issue 6's requirement,
-// computed from the numbers, not written by hand). Skips when ../shared is absent.
+// computed from the numbers, not written by hand). FAB-MAP runs on Corridor only here (its
+// Nordland training and words take minutes). Skips when ../shared is absent.
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -24,13 +25,16 @@ TEST(ResultsScript, RegeneratesThePageFromSharedData) {
   const std::string cmd = "/usr/bin/python3 '" + std::string(SEQLOC_SOURCE_DIR) +
                           "/scripts/results.py' --seqloc '" + SEQLOC_BINARY + "' --shared '" +
                           test::shared_dir() + "' --work '" + dir.file("work") + "' --docs '" +
-                          dir.path().string() + "' > '" + dir.file("log.txt") + "' 2>&1";
+                          dir.path().string() + "' --fabmap-sets corridor > '" +
+                          dir.file("log.txt") + "' 2>&1";
   const int status = std::system(cmd.c_str());
   ASSERT_EQ(WEXITSTATUS(status), 0) << test::slurp(dir.file("log.txt"));
   const std::string md = test::slurp(dir.file("results.md"));
   ASSERT_FALSE(md.empty());
   for (const char* s : {"## Nordland", "## Corridor", "| graph |", "| exact |", "| fi |",
-                        "| seqslam (centred) |", "| ablem (L = 80) |", "**Calibration**"})
+                        "| seqslam (centred) |", "| ablem (L = 80) |", "**Calibration**",
+                        "| fabmap (grey) |", "| fabmap colour stack, grouped |",
+                        "| graph on FAB-MAP costs (-log p) |", "**FAB-MAP 2.0**"})
     EXPECT_NE(md.find(s), std::string::npos) << s;
   // Both data sets: "the graph beats it" (exhaustive search), never "does NOT beat".
   std::size_t beats = 0;
