@@ -67,7 +67,8 @@ HEADER = ("| method | best acc | at m | acc at config m | PR AUC | R@100%P | R@1
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
-def best_other(ds, key, exclude=("graph",)):
+def best_other(ds, key, exclude=("graph", "graph-fabmap")):
+    # graph-fabmap is seqloc's own search on other costs: fabmap_words() compares it.
     """The method (label, value) with the highest `key` among those not excluded."""
     best = None
     for label, m, _ in ds.methods:
