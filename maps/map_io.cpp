@@ -311,6 +311,24 @@ std::vector<MapFile> map_files(const std::string& dir) {
   return out;
 }
 
+namespace {
+// Files kept in a map's folder beside the map's own (FAB-MAP models, `*.fabmap`, trained for
+// this map) move to the new folder when the map is saved over itself: hard-linked (no copy,
+// the old folder goes away), else copied.
+void carry_attachments(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(from, ec)) {
+    if (!e.is_regular_file(ec) || e.path().extension() != kAttachmentExtension) continue;
+    const fs::path dest = to / e.path().filename();
+    if (::link(e.path().c_str(), dest.c_str()) == 0) continue;
+    std::error_code cec;
+    if (!fs::copy_file(e.path(), dest, cec))
+      throw make_error(e.path().string(), "cannot keep this file with the new map: " + cec.message());
+  }
+  if (ec) throw make_error(from.string(), "cannot list the map's folder: " + ec.message());
+}
+}  // namespace
+
 void save_map(const Map& map, const std::string& dir, const SaveMapOptions& options) {
   fs::path target = fs::path(dir).lexically_normal();
   if (target.filename().empty()) target = target.parent_path();  // "maps/m/" -> "maps/m"
@@ -351,6 +369,7 @@ void save_map(const Map& map, const std::string& dir, const SaveMapOptions& opti
       frame_files.push_back(write_frames(s, tmp.path(), fname));
   }
   const ManifestFile corr = write_correspondences(map, tmp.path());
+  if (exists) carry_attachments(target, tmp.path());
 
   Manifest m;
   m.metadata = map.metadata();

@@ -55,6 +55,9 @@ struct SaveMapOptions {
   bool replace = false;
 };
 
+// Saving over an existing map keeps the files with kAttachmentExtension in its folder (a
+// FAB-MAP model trained for the map, `seqloc fabmap train --out MAP/NAME.fabmap`).
+inline constexpr const char* kAttachmentExtension = ".fabmap";
 void save_map(const Map& map, const std::string& dir, const SaveMapOptions& options = {});
 
 // The inverse of DescriptorSpec::fields(); throws naming `where` and the field.

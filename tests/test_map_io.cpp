@@ -349,6 +349,24 @@ TEST(MapIo, ReplacingAMapLeavesOnlyTheNewOne) {
   EXPECT_EQ(back.sequence(0).name(), "solo");
 }
 
+TEST(MapIo, SavingOverAMapKeepsItsFabMapModels) {
+  TempDir tmp;
+  const std::string dir = tmp.file("m");
+  save_map(sample_map(), dir);
+  std::ofstream(dir + "/grey.fabmap") << "a model";
+  std::ofstream(dir + "/notes.txt") << "not the map's";
+  Map again = load_map(dir);
+  SequenceParts p;
+  p.name = "more";
+  p.descriptors = random_codes(3, 256, 6);
+  again.add_sequence(Sequence(std::move(p)));
+  save_map(again, dir, {true});
+  EXPECT_EQ(test::slurp(dir + "/grey.fabmap"), "a model");
+  EXPECT_FALSE(fs::exists(dir + "/notes.txt")) << "only *.fabmap files are carried over";
+  EXPECT_EQ(load_map(dir).sequence_count(), again.sequence_count());
+  EXPECT_TRUE(leftovers(tmp.path()).empty());
+}
+
 class BrokenMap : public ::testing::Test {
  protected:
   void SetUp() override {
