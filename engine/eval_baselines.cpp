@@ -255,17 +255,17 @@ std::vector<ScoredMatch> ranked_matches(const std::vector<Hypothesis>& h) {
 }
 }  // namespace
 
-MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
-                    std::size_t k) {
-  check_queries(map, queries, "graph");
+namespace {
+// The Localizer over `n` queries, `next(loc, q)` giving query q's result.
+template <typename Next>
+MethodRun run_localizer(Localizer& loc, std::size_t n, std::size_t k, Next next) {
   std::vector<Hypothesis> hyp;
-  Localizer loc(map, cfg);
-  MethodRun run = start("graph", queries.rows());
+  MethodRun run = start("graph", n);
   run.decides = true;
-  run.decided.resize(queries.rows());
-  for (std::size_t q = 0; q < queries.rows(); ++q) {
+  run.decided.resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
     const auto t0 = Clock::now();
-    const LocalizeResult r = loc.localize(queries, q);
+    const LocalizeResult r = next(loc, q);
     run.seconds[q] = since(t0);
     run.evaluations += r.evaluations;
     run.candidate_evaluations += r.candidate_evaluations;
@@ -277,30 +277,24 @@ MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const Local
   run.final_path = loc.finish();
   return run;
 }
+}  // namespace
+
+MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
+                    std::size_t k) {
+  check_queries(map, queries, "graph");
+  Localizer loc(map, cfg);
+  return run_localizer(loc, queries.rows(), k,
+                       [&](Localizer& l, std::size_t q) { return l.localize(queries, q); });
+}
 
 MethodRun run_graph_matrix(const Map& map, const MatrixCosts& costs, const LocalizerConfig& cfg,
                            std::size_t k) {
   if (map.sequence_count() != 1 || map.sequence(0).size() != costs.cols())
     throw Error("graph on a cost matrix: needs a single-sequence map of " +
                 std::to_string(costs.cols()) + " frames (the matrix's columns)");
-  std::vector<Hypothesis> hyp;
   Localizer loc(costs, cfg);
-  MethodRun run = start("graph", costs.rows());
-  run.decides = true;
-  run.decided.resize(costs.rows());
-  for (std::size_t q = 0; q < costs.rows(); ++q) {
-    const auto t0 = Clock::now();
-    const LocalizeResult r = loc.localize_next_row();
-    run.seconds[q] = since(t0);
-    run.evaluations += r.evaluations;
-    run.candidate_evaluations += r.candidate_evaluations;
-    run.best[q] = {true, r.match, r.cost};
-    loc.ranked(k, hyp);
-    run.ranked[q] = ranked_matches(hyp);
-    run.decided[q] = r.matched ? Answer{true, r.match, r.cost} : Answer{};
-  }
-  run.final_path = loc.finish();
-  return run;
+  return run_localizer(loc, costs.rows(), k,
+                       [](Localizer& l, std::size_t) { return l.localize_next_row(); });
 }
 
 MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,

@@ -213,6 +213,31 @@ TEST(EvalBaselines, GraphAndExactFindTheRevisit) {
   EXPECT_FALSE(graph.final_path.empty());
 }
 
+TEST(EvalBaselines, GraphOnACostMatrixEqualsTheGraphOnTheSameCosts) {
+  std::vector<DescriptorMatrix> seqs;
+  seqs.push_back(random_codes(500, 18));
+  const DescriptorMatrix q = revisit(seqs[0], 100, 50, 60, 19);
+  const Map map = make_map(std::move(seqs));
+  // The Hamming distances the descriptor run costs, as a matrix.
+  std::vector<float> values;
+  for (std::size_t i = 0; i < q.rows(); ++i)
+    for (std::size_t j = 0; j < 500; ++j)
+      values.push_back(static_cast<float>(plain_hamming(q, i, map.sequence(0).descriptors(), j)));
+  const MatrixCosts costs(q.rows(), 500, std::move(values), MatrixCosts::Values::Cost);
+  const LocalizerConfig cfg;
+  const MethodRun a = run_graph(map, q, cfg);
+  const MethodRun b = run_graph_matrix(map, costs, cfg);
+  for (std::size_t i = 0; i < q.rows(); ++i) {
+    EXPECT_EQ(a.decided[i].present, b.decided[i].present) << i;
+    EXPECT_EQ(a.best[i].match, b.best[i].match) << i;
+    EXPECT_FLOAT_EQ(a.best[i].score, b.best[i].score) << i;
+  }
+  EXPECT_EQ(a.evaluations, b.evaluations);
+  // A matrix whose columns are not the map's frames is refused.
+  const MatrixCosts narrow(2, 7, std::vector<float>(14, 1.0f), MatrixCosts::Values::Cost);
+  EXPECT_THROW(run_graph_matrix(map, narrow, cfg), Error);
+}
+
 TEST(EvalBaselines, QueryDescriptorsMustFitTheMap) {
   std::vector<DescriptorMatrix> seqs;
   seqs.push_back(random_codes(10, 1));
