@@ -326,13 +326,14 @@ HONEST = [
     "0.07-0.12 for one LDB image): one 64x32 winter frame does not identify a summer frame. "
     "Every sequence method is far above it; this is the gap the graph search exists for.",
     "- ABLE-M answers only from its L-th query on (it needs a full sequence), so its best "
-    "accuracy is capped at (queries - L + 1) / queries; where it answers it is almost always "
-    "right (its R@100%P equals its recall). A shorter L answers earlier but errs more.",
+    "accuracy is capped at (queries - L + 1) / queries. With a long L (300 on Nordland) every "
+    "answer it gives is right (R@100%P equals its recall); a shorter L answers earlier but "
+    "errs more.",
     "- FAB-MAP answers from one image (or one group of 5) with no motion model, so it sits "
     "with fi among the single-image methods; paper 002's gains from grouping and from the "
     "colour-constant stack are what it is here to reproduce. Nordland's images are grey "
     "stored as RGB (R = G = B), so their log-chromaticity channels are flat: the colour stack "
-    "cannot help there and its Nordland row measures only the extra vocabularies' noise. "
+    "finds no keypoints in them and cannot be trained, so Nordland has no colour-stack row. "
     "Grouped FAB-MAP answers a query only when its group of 5 is complete, so it is not "
     "online either. It has no evals/query: it scores words through an inverted index, not "
     "frame costs.",
