@@ -91,13 +91,23 @@ void vocabulary_benchmark(benchmark::State& state, bool binary) {
   state.counters["words"] = 1000;
 }
 
-void tree_benchmark(benchmark::State& state) {
+void tree_benchmark(benchmark::State& state, std::size_t words) {
   std::mt19937_64 rng(2);
   std::vector<fabmap::Bag> bags;
-  for (int i = 0; i < 2000; ++i) bags.push_back(synthetic_bag(rng, kBagWords));
+  for (int i = 0; i < 2000; ++i) {
+    if (words == kWords) {
+      bags.push_back(synthetic_bag(rng, kBagWords));
+      continue;
+    }
+    fabmap::Bag b;  // other sizes: kBagWords uniform random words
+    for (std::size_t k = 0; k < kBagWords; ++k) b.push_back(static_cast<std::uint32_t>(rng() % words));
+    std::sort(b.begin(), b.end());
+    b.erase(std::unique(b.begin(), b.end()), b.end());
+    bags.push_back(std::move(b));
+  }
   for (auto _ : state) {
     const auto t0 = Clock::now();
-    const fabmap::ChowLiuTree t = fabmap::train_chow_liu(bags, kWords);
+    const fabmap::ChowLiuTree t = fabmap::train_chow_liu(bags, words);
     benchmark::DoNotOptimize(t.parent.data());
     state.SetIterationTime(std::chrono::duration<double>(Clock::now() - t0).count());
   }
@@ -171,7 +181,11 @@ void register_fabmap_benchmarks() {
                                     [](benchmark::State& s) { vocabulary_benchmark(s, false); }));
   once(benchmark::RegisterBenchmark("fabmap_vocabulary_kmajority_50k_to_1000",
                                     [](benchmark::State& s) { vocabulary_benchmark(s, true); }));
-  once(benchmark::RegisterBenchmark("fabmap_chow_liu_2000_words_2000_bags", tree_benchmark));
+  once(benchmark::RegisterBenchmark("fabmap_chow_liu_2000_words_2000_bags",
+                                    [](benchmark::State& s) { tree_benchmark(s, kWords); }));
+  // The sparse candidate search (fabmap/chow_liu.hpp) makes a 100k-word tree practical.
+  once(benchmark::RegisterBenchmark("fabmap_chow_liu_100k_words_2000_bags",
+                                    [](benchmark::State& s) { tree_benchmark(s, 100'000); }));
   for (std::size_t n : {1'000, 10'000, 100'000}) {
     const std::string name = "fabmap_query_" + std::to_string(n / 1000) + "k";
     benchmark::RegisterBenchmark(name.c_str(), [n](benchmark::State& s) { query_benchmark(s, n); })
@@ -186,7 +200,7 @@ void fabmap_summary(const Results& r, std::ostream& os) {
   os << "\nFAB-MAP training (one run each)\n";
   for (const char* name :
        {"fabmap_vocabulary_kmeans_50k_to_1000", "fabmap_vocabulary_kmajority_50k_to_1000",
-        "fabmap_chow_liu_2000_words_2000_bags"}) {
+        "fabmap_chow_liu_2000_words_2000_bags", "fabmap_chow_liu_100k_words_2000_bags"}) {
     if (const Measurement* m = r.find(name)) {
       std::snprintf(line, sizeof line, "  %-42s %9.2f s\n", name, m->real_ns * 1e-9);
       os << line;

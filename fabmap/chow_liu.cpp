@@ -79,15 +79,48 @@ ChowLiuTree train_chow_liu(const std::vector<Bag>& bags, std::size_t words,
   std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;
   std::vector<double> weights;
   std::vector<std::uint32_t> co(words, 0);
+  std::vector<std::uint32_t> touched;
   std::vector<std::pair<double, std::uint32_t>> row;
   row.reserve(words);
+  // Words by count, most frequent first (ties: lower word): the order in which words that
+  // never co-occur with i rank by mutual information (below).
+  std::vector<std::uint32_t> by_count(words);
+  for (std::uint32_t j = 0; j < words; ++j) by_count[j] = j;
+  std::stable_sort(by_count.begin(), by_count.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return has[a].size() > has[b].size();
+  });
   for (std::uint32_t i = 0; i < words && keep > 0; ++i) {
-    std::fill(co.begin(), co.end(), 0u);
+    touched.clear();
     for (std::uint32_t b : has[i])
-      for (std::uint32_t j : bags[b]) ++co[j];
+      for (std::uint32_t j : bags[b])
+        if (co[j]++ == 0) touched.push_back(j);
     row.clear();
-    for (std::uint32_t j = 0; j < words; ++j)
-      if (j != i) row.emplace_back(mutual_information(n, has[i].size(), has[j].size(), co[j]), j);
+    if (options.exhaustive_pairs) {
+      // The plain version (the test oracle): every pair, O(V) per word.
+      for (std::uint32_t j = 0; j < words; ++j)
+        if (j != i) row.emplace_back(mutual_information(n, has[i].size(), has[j].size(), co[j]), j);
+    } else {
+      // Sparse (Meila's observation for sparse data): the words co-occurring with i, costed
+      // one by one, plus the `keep` most frequent words that never co-occur with it - with
+      // no co-occurrence the mutual information grows with the other word's count alone, so
+      // no other non-co-occurring word can be among i's `keep` strongest partners. O(words
+      // seen with i + keep) per word instead of O(V): 100k-word vocabularies train in
+      // seconds (the plain version needs 10^10 pairs).
+      for (std::uint32_t j : touched)
+        if (j != i) row.emplace_back(mutual_information(n, has[i].size(), has[j].size(), co[j]), j);
+      // A word never seen has 0 with everyone: its partners are the lowest words, as in the
+      // plain version's ties.
+      for (std::uint32_t j = 0; has[i].empty() && j < words && row.size() < keep; ++j)
+        if (j != i) row.emplace_back(0.0, j);
+      std::size_t extra = has[i].empty() ? keep : 0;
+      for (std::size_t k = 0; k < by_count.size() && extra < keep; ++k) {
+        const std::uint32_t j = by_count[k];
+        if (j == i || co[j] > 0) continue;
+        row.emplace_back(mutual_information(n, has[i].size(), has[j].size(), 0), j);
+        ++extra;
+      }
+    }
+    for (std::uint32_t j : touched) co[j] = 0;
     auto stronger = [](const std::pair<double, std::uint32_t>& a,
                        const std::pair<double, std::uint32_t>& b) {
       return a.first != b.first ? a.first > b.first : a.second < b.second;

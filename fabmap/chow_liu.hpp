@@ -4,10 +4,11 @@
 // graph weighted by the mutual information of every pair of words (Chow and Liu 1968;
 // Cummins and Newman 2008). The spanning tree is Boost.Graph's Kruskal (on -MI).
 //
-// Candidate edges: the mutual information of every pair is computed (O(V^2) time, O(V)
-// memory: one pass per word over the training bags that contain it), but only each word's
-// `candidates` strongest partners enter the spanning tree, so memory stays O(V * candidates)
-// for vocabularies of 100k words. With candidates >= V - 1 the tree is the exact maximum
+// Candidate edges: each word's `candidates` strongest partners enter the spanning tree, so
+// memory stays O(V * candidates) for vocabularies of 100k words. They are found from the
+// words that co-occur with it and the most frequent words that do not (without
+// co-occurrence the mutual information depends on the other word's count alone and grows
+// with it), so time is O(co-occurrences + V * candidates), not O(V^2). With candidates >= V - 1 the tree is the exact maximum
 // spanning tree. A word left in another component (possible only with few candidates) has
 // its component hung under the root, so the result is always one tree.
 #include <cstddef>
@@ -23,6 +24,9 @@ namespace seqloc::fabmap {
 struct ChowLiuOptions {
   std::size_t candidates = 64;  // strongest partners per word offered to the spanning tree
   double smoothing = 1.0;       // Laplace pseudo-count of the marginals and conditionals
+  // Cost every pair (O(V^2)): the plain version the sparse candidate search is tested
+  // against; not a config key.
+  bool exhaustive_pairs = false;
 };
 
 struct ChowLiuTree {

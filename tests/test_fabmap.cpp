@@ -83,6 +83,63 @@ TEST(FabMapChowLiu, RecoversAKnownTree) {
   EXPECT_LT(exact.p_z_given_np[3], 0.2);
 }
 
+// The sparse candidate search rests on this: with no co-occurrence, the mutual information
+// of a word with count a and one with count b grows with b (while a + b <= n).
+TEST(FabMapChowLiu, MutualInformationWithoutCoOccurrenceGrowsWithTheCount) {
+  for (std::size_t a : {1u, 5u, 40u, 90u})
+    for (std::size_t b = 1; a + b <= 100; ++b)
+      EXPECT_LT(fabmap::mutual_information(100, a, b - 1, 0), fabmap::mutual_information(100, a, b, 0))
+          << "a " << a << " b " << b;
+}
+
+// Sum of the mutual information of a tree's edges over the bags.
+double tree_information(const std::vector<Bag>& bags, std::size_t words, const fabmap::ChowLiuTree& t) {
+  std::vector<std::set<std::uint32_t>> in(words);
+  for (std::uint32_t b = 0; b < bags.size(); ++b)
+    for (std::uint32_t w : bags[b]) in[w].insert(b);
+  double sum = 0;
+  for (std::size_t q = 0; q < words; ++q) {
+    if (t.parent[q] < 0) continue;
+    const auto& x = in[q];
+    const auto& y = in[static_cast<std::size_t>(t.parent[q])];
+    std::size_t both = 0;
+    for (std::uint32_t b : x) both += y.count(b);
+    sum += fabmap::mutual_information(bags.size(), x.size(), y.size(), both);
+  }
+  return sum;
+}
+
+// The sparse search gives a tree as good as the plain search's (every pair costed) on
+// sparse bags of words with very different frequencies, for few and for all candidates.
+TEST(FabMapChowLiu, SparseCandidatesEqualEveryPair) {
+  std::mt19937_64 rng(17);
+  const std::size_t words = 300;
+  std::vector<Bag> bags(400);
+  for (auto& b : bags) {
+    for (std::uint32_t q = 0; q < words; ++q) {
+      const double p = 0.3 / (1.0 + q / 10.0);  // word q is seen less often as q grows
+      const bool seen = static_cast<double>(rng() % 100000) < 100000 * p ||
+                        (q > 0 && !b.empty() && b.back() == q - 1 && rng() % 3 == 0);
+      if (seen) b.push_back(q);
+    }
+  }
+  for (std::size_t candidates : {3u, 16u, 299u}) {
+    fabmap::ChowLiuOptions sparse, plain;
+    sparse.candidates = plain.candidates = candidates;
+    plain.exhaustive_pairs = true;
+    const fabmap::ChowLiuTree a = fabmap::train_chow_liu(bags, words, sparse);
+    const fabmap::ChowLiuTree b = fabmap::train_chow_liu(bags, words, plain);
+    // Both are maximum spanning trees of the same candidate graph: the same total mutual
+    // information (the edges themselves may differ only between equal weights, e.g. where
+    // a never-seen word hangs, 0 with everyone).
+    EXPECT_NEAR(tree_information(bags, words, a), tree_information(bags, words, b), 1e-9)
+        << candidates << " candidates";
+    std::size_t same = 0;
+    for (std::size_t q = 0; q < words; ++q) same += a.parent[q] == b.parent[q];
+    EXPECT_GE(same, words - 3) << candidates << " candidates";
+  }
+}
+
 fabmap::ChowLiuTree random_tree(std::size_t words, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::vector<Bag> bags(200);
