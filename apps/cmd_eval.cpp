@@ -301,17 +301,17 @@ void run_eval(const EvalArgs& a) {
       const MatrixCosts costs = fabmap_matrix_costs(map, f.map_words, f.query_words, f.model, c);
       runs.push_back(run_graph_matrix(map, costs, cfg));
       runs.back().name = m;
-      for (double mv : m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost)) {
-        LocalizerConfig cm = cfg;
-        cm.search.non_match_cost = static_cast<float>(mv);
-        acc.push_back({mv, accuracy_counts(gt, run_graph_matrix(map, costs, cm).decided)});
-      }
+      acc = accuracy_over_m(
+                gt, cfg, m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
+                [&](const LocalizerConfig& c) { return run_graph_matrix(map, costs, c); }, &runs.back())
+                .points;
     } else if (m == "graph" || m == "exact") {
       runs.push_back(m == "graph" ? run_graph(map, queries, cfg) : run_exact(map, queries, cfg));
       // Accuracy over m: one run per m (calibrate.hpp's grid over the default run's head costs).
       acc = search_accuracy_over_m(map, queries, cfg, gt,
                                    m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
-                                   m == "graph" ? SweptSearch::Graph : SweptSearch::Exact)
+                                   m == "graph" ? SweptSearch::Graph : SweptSearch::Exact, {},
+                                   &runs.back())
                 .points;
     } else if (m.rfind("fabmap", 0) == 0) {
       const bool colour = m.rfind("fabmap-colour", 0) == 0;

@@ -42,17 +42,30 @@ void check_sample(const std::vector<double>& v, const char* what) {
 
 }  // namespace
 
-AccuracyCurve search_accuracy_over_m(const Map& map, const DescriptorMatrix& queries,
-                                     const LocalizerConfig& config, const GroundTruth& truth,
-                                     const std::vector<double>& ms, SweptSearch search,
-                                     const std::function<void(std::size_t)>& on_run) {
+AccuracyCurve accuracy_over_m(const GroundTruth& truth, const LocalizerConfig& config,
+                              const std::vector<double>& ms,
+                              const std::function<MethodRun(const LocalizerConfig&)>& run,
+                              const MethodRun* done, const std::function<void(std::size_t)>& on_run) {
   std::vector<AccuracyPoint> points;
   points.reserve(ms.size());
+  const LocalizerConfig at_configured = with_m(config, config.search.non_match_cost);
   for (std::size_t i = 0; i < ms.size(); ++i) {
-    points.push_back({ms[i], accuracy_counts(truth, run_search(map, queries, with_m(config, ms[i]), search).decided)});
+    const LocalizerConfig c = with_m(config, ms[i]);
+    const bool reuse = done && c.search.non_match_cost == at_configured.search.non_match_cost;
+    points.push_back({ms[i], accuracy_counts(truth, reuse ? done->decided : run(c).decided)});
     if (on_run) on_run(i);
   }
   return make_accuracy_curve(std::move(points));
+}
+
+AccuracyCurve search_accuracy_over_m(const Map& map, const DescriptorMatrix& queries,
+                                     const LocalizerConfig& config, const GroundTruth& truth,
+                                     const std::vector<double>& ms, SweptSearch search,
+                                     const std::function<void(std::size_t)>& on_run,
+                                     const MethodRun* done) {
+  return accuracy_over_m(
+      truth, config, ms,
+      [&](const LocalizerConfig& c) { return run_search(map, queries, c, search); }, done, on_run);
 }
 
 std::vector<double> m_grid(const std::vector<Answer>& scores, std::size_t points, double configured_m) {
@@ -85,7 +98,8 @@ TruthCalibration calibrate_with_truth(const Map& map, const DescriptorMatrix& qu
     if (progress) progress(done, total);
   };
   if (progress) progress(done, total);
-  AccuracyCurve c = search_accuracy_over_m(map, queries, config, truth, coarse, options.search, tick);
+  AccuracyCurve c =
+      search_accuracy_over_m(map, queries, config, truth, coarse, options.search, tick, &first);
 
   // Refinement: evenly between the best point's neighbours on the coarse grid.
   std::vector<AccuracyPoint> all = c.points;
@@ -105,7 +119,7 @@ TruthCalibration calibrate_with_truth(const Map& map, const DescriptorMatrix& qu
   }
   std::stable_sort(all.begin(), all.end(), [](const AccuracyPoint& a, const AccuracyPoint& b) { return a.m < b.m; });
   TruthCalibration t;
-  t.runs = all.size() + 1;
+  t.runs = all.size();  // the configured m's point is the first run, not run again
   t.curve = make_accuracy_curve(std::move(all));
   t.range = good_m_range(t.curve, options.tolerance);
   t.tolerance = options.tolerance;

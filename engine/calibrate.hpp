@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/eval_baselines.hpp"
 #include "engine/eval_metrics.hpp"
 #include "engine/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
@@ -32,12 +33,21 @@ namespace seqloc {
 // Which search is swept: the lazy graph search (Localizer) or the exact DP oracle.
 enum class SweptSearch { Graph, Exact };
 
-// Accuracy of the search (its own real / hidden decisions) for each m, in the order given.
-// `on_run` (may be empty) is called after each run with its index, for progress.
+// Accuracy of a search's own real / hidden decisions for each m, in the order given: `run`
+// runs it with a config (config's m replaced). `done` (may be null) is a run already made
+// with `config` itself; its decisions are reused for m = the configured m instead of a second
+// identical run. `on_run` (may be empty) is called after each m with its index, for progress.
+AccuracyCurve accuracy_over_m(const GroundTruth& truth, const LocalizerConfig& config,
+                              const std::vector<double>& ms,
+                              const std::function<MethodRun(const LocalizerConfig&)>& run,
+                              const MethodRun* done = nullptr,
+                              const std::function<void(std::size_t)>& on_run = {});
+// accuracy_over_m of the graph or the exact search on the map's descriptors.
 AccuracyCurve search_accuracy_over_m(const Map& map, const DescriptorMatrix& queries,
                                      const LocalizerConfig& config, const GroundTruth& truth,
                                      const std::vector<double>& ms, SweptSearch search,
-                                     const std::function<void(std::size_t)>& on_run = {});
+                                     const std::function<void(std::size_t)>& on_run = {},
+                                     const MethodRun* done = nullptr);
 
 // The coarse grid: `points` values spread over the head costs `scores` (sweep_thresholds),
 // then a quarter and a half of their span beyond the largest (a larger m keeps more nodes
@@ -51,7 +61,7 @@ struct TruthCalibration {
   double configured_m = 0;
   double configured_accuracy = 0;
   double tolerance = 0;
-  std::size_t runs = 0;
+  std::size_t runs = 0;  // searches run (one per point: the configured m's is the first)
 };
 struct TruthCalibrationOptions {
   std::size_t points = 15;         // coarse grid

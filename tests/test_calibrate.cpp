@@ -125,7 +125,7 @@ TEST(CalibrateTruth, BestPointIsTheBestOfIndependentRuns) {
       });
   ASSERT_GE(t.curve.points.size(), 6u);
   EXPECT_GT(calls, 1u);
-  EXPECT_EQ(t.runs, t.curve.points.size() + 1);
+  EXPECT_EQ(t.runs, t.curve.points.size());  // the configured m is not run twice
   EXPECT_LE(t.runs, last_total);
   // Ascending m, and every point is what a separate run of the search gives at that m.
   for (std::size_t i = 0; i + 1 < t.curve.points.size(); ++i)
