@@ -102,6 +102,7 @@ LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* q
   r.matched = a.has_node && a.real;
   r.match = a.match;
   r.cost = a.cost;
+  r.confidence = a.confidence;
   r.lost = a.lost;
   r.relocalized = a.relocalized;
   r.candidates_searched = asked;

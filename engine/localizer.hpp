@@ -41,6 +41,7 @@ struct LocalizeResult {
   bool matched = false;  // a real node: (sequence, frame) is the place
   FrameRef match;        // head of the best path (also set when hidden)
   float cost = 0;        // node cost of the head
+  float confidence = 0;  // in [0, 1]: how sure the answer (match or "no match") is right
   bool lost = false;
   bool relocalized = false;
   bool candidates_searched = false;  // the candidate index was asked for this query

@@ -9,7 +9,7 @@
 
 namespace seqloc {
 
-const char* const kResultsHeader = "query,sequence,frame,state,cost,lost,relocalized,evaluations";
+const char* const kResultsHeader = "query,sequence,frame,state,cost,lost,relocalized,evaluations,confidence";
 
 ResultsWriter::ResultsWriter(const std::string& path, std::vector<std::string> sequence_names)
     : path_(path), names_(std::move(sequence_names)) {
@@ -40,21 +40,21 @@ void ResultsWriter::close() {
 
 void ResultsWriter::write(const LocalizeResult& r) {
   if (r.matched)
-    std::fprintf(file_, "%zu,%s,%u,real,%.6g,%d,%d,%zu\n", r.query,
+    std::fprintf(file_, "%zu,%s,%u,real,%.6g,%d,%d,%zu,%.4f\n", r.query,
                  names_.at(r.match.sequence).c_str(), r.match.frame, r.cost, r.lost ? 1 : 0,
-                 r.relocalized ? 1 : 0, r.evaluations);
+                 r.relocalized ? 1 : 0, r.evaluations, r.confidence);
   else
-    std::fprintf(file_, "%zu,,,hidden,%.6g,%d,%d,%zu\n", r.query, r.cost, r.lost ? 1 : 0,
-                 r.relocalized ? 1 : 0, r.evaluations);
+    std::fprintf(file_, "%zu,,,hidden,%.6g,%d,%d,%zu,%.4f\n", r.query, r.cost, r.lost ? 1 : 0,
+                 r.relocalized ? 1 : 0, r.evaluations, r.confidence);
   if (std::fflush(file_) != 0) throw make_error(path_, "write failed (disk full?)");
 }
 
 void ResultsWriter::write(const PathEntry& e) {
   if (e.real)
-    std::fprintf(file_, "%zu,%s,%u,real,%.6g,,,\n", e.query, names_.at(e.match.sequence).c_str(),
-                 e.match.frame, e.cost);
+    std::fprintf(file_, "%zu,%s,%u,real,%.6g,,,,%.4f\n", e.query,
+                 names_.at(e.match.sequence).c_str(), e.match.frame, e.cost, e.confidence);
   else
-    std::fprintf(file_, "%zu,,,hidden,%.6g,,,\n", e.query, e.cost);
+    std::fprintf(file_, "%zu,,,hidden,%.6g,,,,%.4f\n", e.query, e.cost, e.confidence);
   if (std::fflush(file_) != 0) throw make_error(path_, "write failed (disk full?)");
 }
 
@@ -72,7 +72,7 @@ std::vector<ResultRow> read_results(const std::string& path) {
     std::stringstream ss(line);
     std::string item;
     while (std::getline(ss, item, ',')) f.push_back(item);
-    while (f.size() < 8) f.emplace_back();
+    while (f.size() < 9) f.emplace_back();
     try {
       ResultRow r;
       r.query = std::stoul(f[0]);
@@ -81,6 +81,7 @@ std::vector<ResultRow> read_results(const std::string& path) {
       if (f[3] != "real" && f[3] != "hidden") throw std::invalid_argument("state");
       r.real = f[3] == "real";
       r.cost = std::stod(f[4]);
+      r.confidence = f[8].empty() ? -1.0 : std::stod(f[8]);
       rows.push_back(r);
     } catch (const std::exception&) {
       throw make_error(path, "line " + std::to_string(n) + ": not a results row: " + line);

@@ -1,11 +1,12 @@
 #pragma once
 // The results CSV, a contract other tools parse. Header:
-//   query,sequence,frame,state,cost,lost,relocalized,evaluations
+//   query,sequence,frame,state,cost,lost,relocalized,evaluations,confidence
 // query: 0-based query index; sequence: the map sequence's name (the matrix column space
 // is one sequence named "matrix"); frame: 0-based frame within that sequence; both empty
 // when the state is hidden ("no match"); state: real | hidden; cost: the node cost
 // (after the configured normalisation); lost, relocalized: 0 | 1; evaluations: cost
-// evaluations for this query. The final-path file has the same columns; there lost,
+// evaluations for this query; confidence: in [0, 1], how sure the answer (the match, or
+// "no match" when hidden) is right, calibrated over a drive. The final-path file has the same columns; there lost,
 // relocalized and evaluations are empty (they belong to the online answer).
 #include <cstdio>
 #include <string>
@@ -44,6 +45,7 @@ struct ResultRow {
   long long frame = -1;  // -1 when empty
   bool real = false;
   double cost = 0;
+  double confidence = -1;  // -1 when empty
 };
 std::vector<ResultRow> read_results(const std::string& path);
 

@@ -145,6 +145,10 @@ struct QueryAnswer {
   float cost = 0;                // node cost of the head (after normalisation)
   float raw_cost = 0;            // the cost source's cost of the head
   float accumulated = 0;         // accumulated path cost of the head
+  // How sure the search is that this answer is right, in [0, 1] (calibrated: of the answers
+  // given confidence c, about a share c are right). For a hidden answer: that "no match" is
+  // right, i.e. that the query is off the map.
+  float confidence = 0;
   bool lost = false;             // the best path is lost after this query
   bool relocalized = false;      // was lost before this query, is not now
   bool used_candidates = false;  // relocalization candidates were added for this query
@@ -168,6 +172,7 @@ struct PathEntry {
   bool real = false;
   float cost = 0;
   float raw_cost = 0;
+  float confidence = 0;  // as QueryAnswer::confidence, for the final answer
 };
 
 }  // namespace seqloc
