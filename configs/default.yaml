@@ -34,12 +34,34 @@ localizer:
   # `normalisation_window` frames (helps on Nordland, hurts on the Corridor: measure).
   normalisation: local_contrast
   normalisation_window: 10
+  # Local contrast divides by max(window spread, contrast_floor * background spread), so a
+  # frame among far worse neighbours (a tunnel's edge) does not look like a strong match.
+  contrast_floor: 0.0
+  # Map frames, spread evenly, costed every query as its background: the query's costs
+  # elsewhere in the map (for the contrast floor and the on-map evidence). 0 = none.
+  background_frames: 0
+  # "No match" off the map: the path's evidence is an exponential average over about
+  # evidence_window path nodes of z = (raw cost - background mean) / background spread.
+  # Above off_map_z the answer is hidden and the path counts as lost (relocalization
+  # candidates then enter at no extra cost). A new path starts at evidence 0.
+  evidence_window: 8
+  off_map_z: 0.0
+  # confidence = 1 / (1 + exp(confidence_slope * (evidence - off_map_z))) that the path is
+  # on the map: for a real answer that it is right, for a hidden one 1 minus that.
+  confidence_slope: 4.0
   # Non-match cost m, in node-cost units: a node costlier than m is hidden ("no match")
-  # and enters the path with the constant cost m.
+  # and enters the path with the constant m.
   non_match_cost: 1.5
-  # Fan-out within a sequence: steps of step_min..step_max frames per query (negative =
-  # backwards), each charged transition_penalty * sigma * |step - 1|. Assumes query and map
-  # frames are taken at similar spacing (true when frames are taken per distance).
+  # Speeds the path may hold, in map frames per query, ascending, 1 among them: a path's
+  # state is (frame, speed a/b, phase), and at speed a/b it advances a frames in b
+  # queries at no transition cost (1/2 steps 0, 1, 0, 1; 3/2 steps 1, 2, 1, 2). The query
+  # may run at any speed in this range and change it within a drive. [1] alone is the
+  # constant-speed model (query and map frames taken at the same spacing).
+  speeds: [1]
+  # Moving to the next slower or faster speed of the list, in sigma units.
+  speed_change_cost: 10.0
+  # Steps around the expected step e of the path's speed: e + step_min - 1 ..
+  # e + step_max - 1 frames, each charged transition_penalty * sigma * |step - e|.
   step_min: 0
   step_max: 2
   transition_penalty: 6.0
@@ -76,10 +98,3 @@ localizer:
   # Cost of float descriptors: l2, cosine or l1.
   float_metric: l2
 
-map:
-  # Correspondences M(j, t) between a map's sequences from positions (build-map and map add
-  # with --correspondences positions, the default): each frame is paired with the nearest
-  # frame of every other sequence if that one lies within this many metres, and vice versa.
-  # Metres in the map's local frame: x/y as the pose files give them, or lat/lon projected
-  # about the map's first position (maps/positions.hpp).
-  correspondence_radius_m: 25

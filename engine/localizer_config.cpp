@@ -19,12 +19,19 @@ T get(const YAML::Node& node, const std::string& key, const std::string& where,
 }
 
 const std::vector<std::string> kLocalizerKeys = {"non_match_cost",
+                                                 "speeds",
+                                                 "speed_change_cost",
                                                  "step_min",
                                                  "step_max",
                                                  "transition_penalty",
                                                  "sigma",
                                                  "normalisation",
                                                  "normalisation_window",
+                                                 "contrast_floor",
+                                                 "background_frames",
+                                                 "evidence_window",
+                                                 "off_map_z",
+                                                 "confidence_slope",
                                                  "decay",
                                                  "expansion_rate",
                                                  "max_nodes",
@@ -46,6 +53,22 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
   yaml::check_keys(node, where, kLocalizerKeys);
   SearchConfig& s = config.search;
   s.non_match_cost = get<float>(node, "non_match_cost", where, "a number");
+  {
+    const YAML::Node list = yaml::require(node, "speeds", where);
+    if (!list.IsSequence() || list.size() == 0)
+      throw make_error(where + ".speeds", "expected a list of speeds such as [1/2, 1, 2]");
+    s.speeds.clear();
+    for (const auto& item : list) {
+      if (!item.IsScalar())
+        throw make_error(where + ".speeds", "expected a list of speeds such as [1/2, 1, 2]");
+      try {
+        s.speeds.push_back(parse_speed(item.as<std::string>()));
+      } catch (const Error& e) {
+        throw make_error(where + ".speeds", e.what());
+      }
+    }
+  }
+  s.speed_change_cost = get<float>(node, "speed_change_cost", where, "a number");
   s.step_min = get<int>(node, "step_min", where, "a whole number");
   s.step_max = get<int>(node, "step_max", where, "a whole number");
   s.transition_penalty = get<float>(node, "transition_penalty", where, "a number");
@@ -57,6 +80,11 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
     throw make_error(where + ".normalisation", e.what());
   }
   s.normalisation_window = get<int>(node, "normalisation_window", where, "a whole number");
+  s.contrast_floor = get<float>(node, "contrast_floor", where, "a number");
+  s.background_frames = get<std::size_t>(node, "background_frames", where, "a whole number");
+  s.evidence_window = get<int>(node, "evidence_window", where, "a whole number");
+  s.off_map_z = get<float>(node, "off_map_z", where, "a number");
+  s.confidence_slope = get<float>(node, "confidence_slope", where, "a number");
   s.decay = get<float>(node, "decay", where, "a number");
   s.expansion_rate = get<float>(node, "expansion_rate", where, "a number");
   s.max_nodes = get<std::size_t>(node, "max_nodes", where, "a whole number");

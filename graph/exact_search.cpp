@@ -9,8 +9,12 @@
 namespace seqloc {
 
 ExactSearch::ExactSearch(const ReferenceLayout& layout, SearchConfig config, bool keep_path)
-    : layout_(layout), config_(config), keep_path_(keep_path) {
-  config_.validate();
+    : layout_(layout),
+      config_((config.validate(), config)),
+      states_(config_.speeds),
+      background_(layout, config_.background_frames),
+      ns_(states_.size()),
+      keep_path_(keep_path) {
   for (std::uint32_t t = 0; t < layout_.sequence_count(); ++t) {
     first_.push_back(total_);
     for (std::uint32_t j = 0; j < layout_.sequence_length(t); ++j) refs_.push_back({t, j});
@@ -23,12 +27,15 @@ ExactSearch::ExactSearch(const ReferenceLayout& layout, SearchConfig config, boo
   } else if (config_.normalisation == CostNormalisation::LocalContrast) {
     sigma_known_ = true;
   }
-  for (auto* v : {&acc_, &next_acc_, &raw_, &cost_, &incoming_}) v->assign(total_, 0.0f);
-  hist_.assign(total_, 0);
-  next_hist_.assign(total_, 0);
-  parent_.assign(total_, kNone);
-  len_.assign(total_, 0);
-  next_len_.assign(total_, 0);
+  for (auto* v : {&raw_, &cost_, &z_}) v->assign(total_, 0.0f);
+  const std::size_t n = total_ * ns_;
+  for (auto* v : {&acc_, &next_acc_, &incoming_, &ev_, &next_ev_}) v->assign(n, 0.0f);
+  hist_.assign(n, 0);
+  next_hist_.assign(n, 0);
+  parent_.assign(n, kNone);
+  len_.assign(n, 0);
+  next_len_.assign(n, 0);
+  cand_.assign(n, 0);
 }
 
 QueryAnswer ExactSearch::step(const QueryCosts& costs) {
@@ -41,6 +48,8 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
     if (!std::isfinite(raw_[g]))
       throw Error("exact search: the cost source gave a non-finite cost for sequence " +
                   std::to_string(refs_[g].sequence) + ", frame " + std::to_string(refs_[g].frame));
+  const Background bg = background_.measure(costs);
+  const double floor = config_.contrast_floor * bg.spread;
   const std::int64_t half = config_.normalisation_window / 2;
   for (std::uint32_t t = 0; t < layout_.sequence_count(); ++t) {
     const std::int64_t len = layout_.sequence_length(t);
@@ -54,47 +63,68 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
       const std::int64_t lo = std::max<std::int64_t>(0, j - half);
       const std::int64_t hi = std::min<std::int64_t>(len - 1, j + half);
       window_.assign(row + lo, row + hi + 1);
-      c = local_contrast(window_.data(), window_.size(), static_cast<std::size_t>(j - lo));
+      c = local_contrast(window_.data(), window_.size(), static_cast<std::size_t>(j - lo), floor);
     }
   }
+  for (std::size_t g = 0; g < total_; ++g) z_[g] = bg.z(raw_[g]);
 
   const float sigma = sigma_;
   const float pen = config_.transition_penalty * sigma;
+  const float speed_change = config_.speed_change_cost * sigma;
   const bool first = queries_ == 0;
+  const std::size_t n = total_ * ns_;
   std::fill(incoming_.begin(), incoming_.end(), INFINITY);
   std::fill(parent_.begin(), parent_.end(), kNone);
+  std::fill(cand_.begin(), cand_.end(), std::uint8_t{0});
   if (first) {
-    std::fill(incoming_.begin(), incoming_.end(), 0.0f);
+    // Every frame is a candidate of the first query, at every speed (as in the lazy search).
+    for (std::size_t g = 0; g < total_; ++g)
+      for (const std::uint16_t st : states_.entries()) {
+        incoming_[g * ns_ + st] = 0.0f;
+        cand_[g * ns_ + st] = 1;
+      }
   } else {
     // Ties as the lazy search breaks them: the parent with the lower node cost, then the
-    // lower frame (sources come in frame order, so "not better" keeps the earlier one).
-    auto relax = [&](std::size_t target, float value, std::size_t source) {
+    // lower (frame, state) (sources come in that order, so "not better" keeps the earlier).
+    auto relax = [&](std::size_t target, float value, std::size_t source, bool candidate) {
       if (value < incoming_[target] ||
           (value == incoming_[target] && parent_[target] != kNone &&
-           prev_cost_[source] < prev_cost_[parent_[target]])) {
+           prev_cost_[source / ns_] < prev_cost_[parent_[target] / ns_])) {
         incoming_[target] = value;
         parent_[target] = static_cast<std::uint32_t>(source);
+        cand_[target] = candidate ? 1 : 0;
       }
     };
-    for (std::size_t g = 0; g < total_; ++g) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(acc_[i])) continue;
+      const std::size_t g = i / ns_;
+      const auto st = static_cast<std::uint16_t>(i % ns_);
       const FrameRef p = refs_[g];
-      const float base = config_.decay * acc_[g];
+      const float base = config_.decay * acc_[i];
       const std::int64_t len = layout_.sequence_length(p.sequence);
-      for (int d = config_.step_min; d <= config_.step_max; ++d) {
-        const std::int64_t k = static_cast<std::int64_t>(p.frame) + d;
-        if (k < 0 || k >= len) continue;
-        relax(first_[p.sequence] + static_cast<std::size_t>(k),
-              base + pen * static_cast<float>(std::abs(d - 1)), g);
-      }
+      std::size_t nmoves = 0;
+      const SpeedStates::Move* moves = states_.moves(st, &nmoves);
       std::size_t ncorr = 0;
       const FrameRef* corr = layout_.correspondences(p.sequence, p.frame, &ncorr);
-      for (std::size_t c = 0; c < ncorr; ++c) {
-        const std::int64_t clen = layout_.sequence_length(corr[c].sequence);
-        for (int d = config_.step_min; d <= config_.step_max; ++d) {
-          const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + d;
-          if (k < 0 || k >= clen) continue;
-          relax(first_[corr[c].sequence] + static_cast<std::size_t>(k),
-                base + pen * static_cast<float>(std::abs(d - 1)) + config_.switch_cost * sigma, g);
+      for (std::size_t mv = 0; mv < nmoves; ++mv) {
+        const SpeedStates::Move& move = moves[mv];
+        const float change = move.changed ? speed_change : 0.0f;
+        for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
+          const std::int64_t k = static_cast<std::int64_t>(p.frame) + move.step + d;
+          if (k < 0 || k >= len) continue;
+          relax((first_[p.sequence] + static_cast<std::size_t>(k)) * ns_ + move.state,
+                base + change + pen * static_cast<float>(std::abs(d)), i, false);
+        }
+        for (std::size_t c = 0; c < ncorr; ++c) {
+          const std::int64_t clen = layout_.sequence_length(corr[c].sequence);
+          for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
+            const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + move.step + d;
+            if (k < 0 || k >= clen) continue;
+            relax((first_[corr[c].sequence] + static_cast<std::size_t>(k)) * ns_ + move.state,
+                  base + change + pen * static_cast<float>(std::abs(d)) +
+                      config_.switch_cost * sigma,
+                  i, false);
+          }
         }
       }
     }
@@ -103,35 +133,44 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
       // edges to every frame - at no extra cost while lost, at relocalization_cost after.
       const float reloc =
           config_.decay * acc_[best_] + (was_lost_ ? 0.0f : config_.relocalization_cost * sigma);
-      for (std::size_t g = 0; g < total_; ++g) relax(g, reloc, best_);
+      for (std::size_t g = 0; g < total_; ++g)
+        for (const std::uint16_t st : states_.entries()) relax(g * ns_ + st, reloc, best_, true);
     }
   }
 
   const float m = config_.non_match_cost;
+  const bool judge = background_.size() > 0;
   const std::uint32_t window = static_cast<std::uint32_t>(config_.lost_window);
   const std::uint32_t wmask = window >= 32 ? ~0u : ((1u << window) - 1u);
-  std::size_t best = total_;
-  for (std::size_t g = 0; g < total_; ++g) {
-    if (!std::isfinite(incoming_[g])) {
-      next_acc_[g] = INFINITY;
-      next_hist_[g] = 0;
-      next_len_[g] = 0;
+  std::size_t best = n;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(incoming_[i])) {
+      next_acc_[i] = INFINITY;
+      next_hist_[i] = 0;
+      next_len_[i] = 0;
+      next_ev_[i] = 0;
       continue;
     }
+    const std::size_t g = i / ns_;
     const bool hidden = cost_[g] > m;
-    next_acc_[g] = incoming_[g] + (hidden ? m : cost_[g]);
-    if (parent_[g] != kNone) {
-      next_hist_[g] = ((hist_[parent_[g]] << 1) | (hidden ? 1u : 0u)) & wmask;
-      next_len_[g] =
-          static_cast<std::uint8_t>(std::min<std::uint32_t>(len_[parent_[g]] + 1u, window));
+    next_acc_[i] = incoming_[i] + (hidden ? m : cost_[g]);
+    const bool continued = parent_[i] != kNone && !cand_[i];
+    next_ev_[i] =
+        next_evidence(continued ? ev_[parent_[i]] : 0.0f, z_[g], config_.evidence_window);
+    const bool real = !hidden && !(judge && next_ev_[i] > config_.off_map_z);
+    if (parent_[i] != kNone) {
+      next_hist_[i] = ((hist_[parent_[i]] << 1) | (real ? 0u : 1u)) & wmask;
+      next_len_[i] =
+          static_cast<std::uint8_t>(std::min<std::uint32_t>(len_[parent_[i]] + 1u, window));
     } else {
-      next_hist_[g] = hidden ? 1u : 0u;
-      next_len_[g] = 1;
+      next_hist_[i] = real ? 0u : 1u;
+      next_len_[i] = 1;
     }
-    // Ties as the lazy search breaks them: the lower unclamped node cost, then the frame.
-    if (best == total_ || next_acc_[g] < next_acc_[best] ||
-        (next_acc_[g] == next_acc_[best] && cost_[g] < cost_[best]))
-      best = g;
+    // Ties as the lazy search breaks them: the lower unclamped node cost, then the frame
+    // and state.
+    if (best == n || next_acc_[i] < next_acc_[best] ||
+        (next_acc_[i] == next_acc_[best] && cost_[g] < cost_[best / ns_]))
+      best = i;
   }
   if (!sigma_known_) {
     double sum = 0, ss = 0;
@@ -146,27 +185,37 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
   acc_.swap(next_acc_);
   hist_.swap(next_hist_);
   len_.swap(next_len_);
+  ev_.swap(next_ev_);
   if (keep_path_) {
     back_.push_back(parent_);
     path_cost_.push_back(cost_);
     path_raw_.push_back(raw_);
+    path_ev_.push_back(ev_);
   }
   best_ = best;
 
+  const std::size_t bg_frame = best / ns_;
   QueryAnswer a;
   a.query = queries_;
   a.has_node = true;
-  a.match = refs_[best];
-  a.cost = cost_[best];
-  a.raw_cost = raw_[best];
-  a.real = !(cost_[best] > m);
+  a.match = refs_[bg_frame];
+  a.cost = cost_[bg_frame];
+  a.raw_cost = raw_[bg_frame];
+  a.evidence = ev_[best];
+  a.speed = states_.speed(static_cast<std::uint16_t>(best % ns_));
+  const bool off = judge && ev_[best] > config_.off_map_z;
+  a.real = !(cost_[bg_frame] > m) && !off;
+  {
+    const float on = judge ? on_map_confidence(ev_[best], config_) : 1.0f;
+    a.confidence = a.real ? on : (judge ? 1.0f - on : 0.0f);
+  }
   a.accumulated = acc_[best];
   const int hidden = __builtin_popcount(hist_[best] & ((1u << len_[best]) - 1u));
   a.lost = static_cast<float>(hidden) > config_.lost_fraction * static_cast<float>(len_[best]);
   a.relocalized = was_lost_ && !a.lost;
   a.used_candidates = first || since_lost_ < static_cast<std::size_t>(config_.lost_window);
-  a.evaluations = total_;
-  a.nodes = total_;
+  a.evaluations = total_ + background_.size();
+  a.nodes = n;
   was_lost_ = a.lost;
   since_lost_ = a.lost ? 0 : since_lost_ + 1;
   ++queries_;
@@ -176,21 +225,25 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
 std::vector<PathEntry> ExactSearch::final_path() const {
   if (!keep_path_) throw Error("exact search: the final path was not kept");
   std::vector<PathEntry> path(queries_);
-  std::size_t g = best_;
+  const bool judge = background_.size() > 0;
+  std::size_t i = best_;
   for (std::size_t q = queries_; q-- > 0;) {
     PathEntry& e = path[q];
+    const std::size_t g = i / ns_;
     e.query = q;
     e.match = refs_[g];
     e.cost = path_cost_[q][g];
     e.raw_cost = path_raw_[q][g];
-    e.real = !(e.cost > config_.non_match_cost);
-    const std::uint32_t p = back_[q][g];
-    if (p == kNone) {
-      // Only the first query has no parent.
-      g = 0;
-    } else {
-      g = p;
+    const float ev = path_ev_[q][i];
+    const bool off = judge && ev > config_.off_map_z;
+    e.real = !(e.cost > config_.non_match_cost) && !off;
+    if (judge) {
+      const float on = on_map_confidence(ev, config_);
+      e.confidence = e.real ? on : 1.0f - on;
     }
+    const std::uint32_t p = back_[q][i];
+    // Only the first query has no parent.
+    i = p == kNone ? 0 : p;
   }
   return path;
 }
@@ -198,8 +251,13 @@ std::vector<PathEntry> ExactSearch::final_path() const {
 void ExactSearch::ranked(std::size_t k, std::vector<Hypothesis>& out) const {
   out.clear();
   if (queries_ == 0) return;
-  for (std::size_t g = 0; g < total_; ++g)
-    if (std::isfinite(acc_[g])) out.push_back({refs_[g], acc_[g], cost_[g]});
+  for (std::size_t g = 0; g < total_; ++g) {
+    // A frame's best speed state (the lowest accumulated cost, then the lower state).
+    std::size_t b = g * ns_;
+    for (std::size_t i = g * ns_ + 1; i < (g + 1) * ns_; ++i)
+      if (acc_[i] < acc_[b]) b = i;
+    if (std::isfinite(acc_[b])) out.push_back({refs_[g], acc_[b], cost_[g]});
+  }
   rank_hypotheses(k, out);
 }
 

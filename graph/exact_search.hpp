@@ -3,12 +3,13 @@
 // dynamic programming over every reference frame at every query (the ceiling the lazy
 // search approaches, and its test oracle: with an expansion rate near 0, no node cap and
 // every frame as candidate, the lazy search must give the same answers).
-// Cost per query: every frame of the map (O(N * fan-out)); memory: one back-pointer per
-// frame per query when the final path is kept.
+// Cost per query: every frame and speed state of the map (O(N * states * fan-out));
+// memory: one back-pointer per frame and state per query when the final path is kept.
 #include <cstdint>
 #include <vector>
 
 #include "graph/search_types.hpp"
+#include "graph/speed_model.hpp"
 
 namespace seqloc {
 
@@ -29,6 +30,9 @@ class ExactSearch {
 
   const ReferenceLayout& layout_;
   SearchConfig config_;
+  SpeedStates states_;
+  BackgroundSample background_;
+  std::size_t ns_ = 1;  // speed states per frame; state index = frame * ns_ + state
   bool keep_path_;
   std::vector<std::size_t> first_;
   std::vector<FrameRef> refs_;
@@ -40,11 +44,14 @@ class ExactSearch {
   std::size_t since_lost_ = 1000;
   std::size_t best_ = 0;
 
-  std::vector<float> acc_, next_acc_, raw_, cost_, prev_cost_, incoming_;
+  // Per frame: raw and node cost, z against the background, the previous query's costs.
+  std::vector<float> raw_, cost_, z_, prev_cost_;
+  // Per (frame, state).
+  std::vector<float> acc_, next_acc_, incoming_, ev_, next_ev_;
   std::vector<std::uint32_t> hist_, next_hist_, parent_;
-  std::vector<std::uint8_t> len_, next_len_;
-  std::vector<std::vector<std::uint32_t>> back_;          // per query: parent of each frame
-  std::vector<std::vector<float>> path_cost_, path_raw_;  // per query, when keep_path
+  std::vector<std::uint8_t> len_, next_len_, cand_;
+  std::vector<std::vector<std::uint32_t>> back_;  // per query: parent of each (frame, state)
+  std::vector<std::vector<float>> path_cost_, path_raw_, path_ev_;  // per query, keep_path
   std::vector<float> window_;
 };
 

@@ -27,9 +27,10 @@ class FrameTable {
 
   std::size_t size() const { return size_; }
 
-  // The value stored for `key`, or kMissing.
-  std::uint32_t find(FrameRef key) const {
-    const std::uint64_t k = pack(key);
+  // The value stored for `key` (with a 16-bit tag, e.g. a speed state), or kMissing.
+  // Keys pack (tag, sequence, frame) into 64 bits: sequences must be below 65536.
+  std::uint32_t find(FrameRef key, std::uint16_t tag = 0) const {
+    const std::uint64_t k = pack(key, tag);
     for (std::size_t i = hash(k) & mask_;; i = (i + 1) & mask_) {
       const Slot& s = slots_[i];
       if (s.generation != generation_) return kMissing;
@@ -39,9 +40,20 @@ class FrameTable {
 
   // Inserts key -> value unless present; returns the stored value either way, and
   // whether it inserted.
-  std::uint32_t insert(FrameRef key, std::uint32_t value, bool* inserted) {
+  std::uint32_t insert(FrameRef key, std::uint32_t value, bool* inserted,
+                       std::uint16_t tag = 0) {
+    return insert_packed(pack(key, tag), value, inserted);
+  }
+
+ private:
+  struct Slot {
+    std::uint64_t key = 0;
+    std::uint32_t value = 0;
+    std::uint32_t generation = 0;
+  };
+
+  std::uint32_t insert_packed(std::uint64_t k, std::uint32_t value, bool* inserted) {
     if ((size_ + 1) * 2 > slots_.size()) grow();
-    const std::uint64_t k = pack(key);
     for (std::size_t i = hash(k) & mask_;; i = (i + 1) & mask_) {
       Slot& s = slots_[i];
       if (s.generation != generation_) {
@@ -57,15 +69,9 @@ class FrameTable {
     }
   }
 
- private:
-  struct Slot {
-    std::uint64_t key = 0;
-    std::uint32_t value = 0;
-    std::uint32_t generation = 0;
-  };
-
-  static std::uint64_t pack(FrameRef r) {
-    return (static_cast<std::uint64_t>(r.sequence) << 32) | r.frame;
+  static std::uint64_t pack(FrameRef r, std::uint16_t tag) {
+    return (static_cast<std::uint64_t>(tag) << 48) |
+           (static_cast<std::uint64_t>(r.sequence & 0xffffu) << 32) | r.frame;
   }
   static std::size_t hash(std::uint64_t k) {
     k ^= k >> 33;
@@ -89,9 +95,7 @@ class FrameTable {
     for (const Slot& s : old) {
       if (s.generation != gen) continue;
       bool inserted = false;
-      insert(FrameRef{static_cast<std::uint32_t>(s.key >> 32),
-                      static_cast<std::uint32_t>(s.key & 0xffffffffu)},
-             s.value, &inserted);
+      insert_packed(s.key, s.value, &inserted);
     }
   }
 

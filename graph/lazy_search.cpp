@@ -7,7 +7,7 @@
 
 namespace seqloc {
 
-float local_contrast(const float* window, std::size_t n, std::size_t center) {
+float local_contrast(const float* window, std::size_t n, std::size_t center, double floor) {
   if (n < 2) return 0.0f;
   double sum = 0;
   for (std::size_t k = 0; k < n; ++k) sum += window[k];
@@ -21,13 +21,17 @@ float local_contrast(const float* window, std::size_t n, std::size_t center) {
   // A flat window (identical frames, a tunnel) carries no contrast: neither a match nor
   // a mismatch, the cost is the window's mean level 0.
   if (!(sd > 1e-9 * (std::abs(mean) + 1.0))) return 0.0f;
-  return static_cast<float>((window[center] - mean) / sd);
+  return static_cast<float>((window[center] - mean) / std::max(sd, floor));
 }
 
 LazySearch::LazySearch(const ReferenceLayout& layout, SearchConfig config)
-    : layout_(layout), config_(config) {
-  config_.validate();
+    : layout_(layout),
+      config_((config.validate(), config)),
+      states_(config_.speeds),
+      background_(layout, config_.background_frames) {
   if (layout_.sequence_count() == 0) throw Error("search: the map has no sequences");
+  if (layout_.sequence_count() > 65535)
+    throw Error("search: a map of more than 65535 sequences is not supported");
   if (config_.sigma > 0) {
     sigma_ = config_.sigma;
     sigma_known_ = true;
@@ -56,7 +60,7 @@ bool LazySearch::needs_candidates() const {
   return is_lost(last.nodes[last.best]);
 }
 
-void LazySearch::cost_children(const QueryCosts& costs) {
+void LazySearch::cost_children(const QueryCosts& costs, double contrast_floor) {
   // Children sorted by frame form runs whose cost windows touch; each run's raw costs are
   // asked of the source in one call, and each child's window is a slice of that buffer:
   // every raw cost is evaluated once per query, and the node cost is computed by the same
@@ -104,7 +108,7 @@ void LazySearch::cost_children(const QueryCosts& costs) {
       const std::int64_t wlo = std::max<std::int64_t>(0, j - half);
       const std::int64_t whi = std::min<std::int64_t>(len - 1, j + half);
       n.cost = local_contrast(run + (wlo - lo), static_cast<std::size_t>(whi - wlo + 1),
-                              static_cast<std::size_t>(j - wlo));
+                              static_cast<std::size_t>(j - wlo), contrast_floor);
     }
     i = e;
   }
@@ -112,10 +116,11 @@ void LazySearch::cost_children(const QueryCosts& costs) {
 }
 
 // Equal incoming values (common when hidden parents all carry m): the parent whose own node
-// cost was lower, then the lower (sequence, frame) - the exact search's rule too.
+// cost was lower, then the lower (sequence, frame, state) - the exact search's rule too.
 bool LazySearch::better_parent(const Node& a, const Node& b) {
   if (a.cost != b.cost) return a.cost < b.cost;
-  return a.ref < b.ref;
+  if (a.ref != b.ref) return a.ref < b.ref;
+  return a.state < b.state;
 }
 
 QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef>& candidates) {
@@ -127,12 +132,14 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   const float sigma = sigma_;
   const float margin = sigma * (1.0f / config_.expansion_rate - 1.0f);
   const float pen = config_.transition_penalty * sigma;
+  const float speed_change = config_.speed_change_cost * sigma;
   Row* prev = rows_.empty() ? nullptr : &rows_.back();
 
-  auto relax = [&](FrameRef ref, float incoming, std::uint32_t parent, bool candidate) {
+  auto relax = [&](FrameRef ref, std::uint16_t state, float incoming, std::uint32_t parent,
+                   bool candidate) {
     bool inserted = false;
     const std::uint32_t idx =
-        child_index_.insert(ref, static_cast<std::uint32_t>(children_.size()), &inserted);
+        child_index_.insert(ref, static_cast<std::uint32_t>(children_.size()), &inserted, state);
     // A candidate starts its grace period; a child inherits what is left of its parent's.
     const std::uint8_t grace =
         candidate ? kCandidateGrace
@@ -142,6 +149,7 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     if (inserted) {
       Node n;
       n.ref = ref;
+      n.state = state;
       n.incoming = incoming;
       n.parent = parent;
       n.from_candidate = candidate;
@@ -165,22 +173,29 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       if (p.acc > best_acc + margin) continue;  // not worth expanding
       const float base = config_.decay * p.acc;
       const std::int64_t len = layout_.sequence_length(p.ref.sequence);
-      for (int d = config_.step_min; d <= config_.step_max; ++d) {
-        const std::int64_t k = static_cast<std::int64_t>(p.ref.frame) + d;
-        if (k < 0 || k >= len) continue;
-        relax(FrameRef{p.ref.sequence, static_cast<std::uint32_t>(k)},
-              base + pen * static_cast<float>(std::abs(d - 1)), pi, false);
-      }
+      std::size_t nmoves = 0;
+      const SpeedStates::Move* moves = states_.moves(p.state, &nmoves);
       std::size_t ncorr = 0;
       const FrameRef* corr = layout_.correspondences(p.ref.sequence, p.ref.frame, &ncorr);
-      for (std::size_t c = 0; c < ncorr; ++c) {
-        const std::int64_t clen = layout_.sequence_length(corr[c].sequence);
-        for (int d = config_.step_min; d <= config_.step_max; ++d) {
-          const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + d;
-          if (k < 0 || k >= clen) continue;
-          relax(FrameRef{corr[c].sequence, static_cast<std::uint32_t>(k)},
-                base + pen * static_cast<float>(std::abs(d - 1)) + config_.switch_cost * sigma, pi,
-                false);
+      for (std::size_t mv = 0; mv < nmoves; ++mv) {
+        const SpeedStates::Move& move = moves[mv];
+        const float change = move.changed ? speed_change : 0.0f;
+        for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
+          const std::int64_t k = static_cast<std::int64_t>(p.ref.frame) + move.step + d;
+          if (k < 0 || k >= len) continue;
+          relax(FrameRef{p.ref.sequence, static_cast<std::uint32_t>(k)}, move.state,
+                base + change + pen * static_cast<float>(std::abs(d)), pi, false);
+        }
+        for (std::size_t c = 0; c < ncorr; ++c) {
+          const std::int64_t clen = layout_.sequence_length(corr[c].sequence);
+          for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
+            const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + move.step + d;
+            if (k < 0 || k >= clen) continue;
+            relax(FrameRef{corr[c].sequence, static_cast<std::uint32_t>(k)}, move.state,
+                  base + change + pen * static_cast<float>(std::abs(d)) +
+                      config_.switch_cost * sigma,
+                  pi, false);
+          }
         }
       }
     }
@@ -191,14 +206,34 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     // false match from hijacking a good path.
     const bool lost = prev != nullptr && is_lost(prev->nodes[prev->best]);
     const float reloc = lost ? 0.0f : config_.relocalization_cost * sigma;
+    // Lost, recently lost or starting: the query may run at any speed, and a candidate's path
+    // starts at each. Periodic candidates beside a path that is not lost start at its speed
+    // and at speed 1:
+    // a candidate at every speed every few queries gives false paths nine chances each
+    // (measured on Nordland: 0.98 -> 0.89 at speed 1).
+    const bool any_speed =
+        prev == nullptr || lost || since_lost_ < static_cast<std::size_t>(config_.lost_window);
+    std::vector<std::uint16_t>& entry_states = entry_scratch_;
+    if (any_speed) {
+      entry_states = states_.entries();
+    } else {
+      // The head's speed and its neighbours in the list, and speed 1.
+      const std::size_t v = states_.speed_index(prev->nodes[prev->best].state);
+      entry_states.assign(1, states_.start());
+      const auto& all = states_.entries();
+      for (std::size_t k = v == 0 ? 0 : v - 1; k <= std::min(v + 1, all.size() - 1); ++k)
+        if (all[k] != states_.start()) entry_states.push_back(all[k]);
+    }
     for (const FrameRef& c : candidates) {
       if (c.sequence >= layout_.sequence_count() || c.frame >= layout_.sequence_length(c.sequence))
         throw Error("search: relocalization candidate (sequence " + std::to_string(c.sequence) +
                     ", frame " + std::to_string(c.frame) + ") is not in the map");
-      if (prev != nullptr)
-        relax(c, config_.decay * prev->nodes[prev->best].acc + reloc, prev->best, true);
-      else
-        relax(c, 0.0f, kNone, true);
+      for (const std::uint16_t st : entry_states) {
+        if (prev != nullptr)
+          relax(c, st, config_.decay * prev->nodes[prev->best].acc + reloc, prev->best, true);
+        else
+          relax(c, st, 0.0f, kNone, true);
+      }
     }
   }
 
@@ -212,20 +247,28 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     return answer;
   }
 
-  cost_children(costs);
+  const Background bg = background_.measure(costs);
+  cost_children(costs, config_.contrast_floor * bg.spread);
   const float m = config_.non_match_cost;
   const std::uint32_t window = static_cast<std::uint32_t>(config_.lost_window);
   const std::uint32_t wmask = window >= 32 ? ~0u : ((1u << window) - 1u);
+  const bool judge = background_.size() > 0;
   for (Node& c : children_) {
     const bool hidden = c.cost > m;
-    c.real = !hidden;
     c.acc = c.incoming + (hidden ? m : c.cost);
+    c.z = bg.z(c.raw);
+    // A candidate's path starts anew: no evidence yet that it is on the map.
+    const bool continued = c.parent != kNone && !c.from_candidate;
+    c.evidence = next_evidence(continued ? prev->nodes[c.parent].evidence : 0.0f, c.z,
+                               config_.evidence_window);
+    const bool off = judge && c.evidence > config_.off_map_z;
+    c.real = !hidden && !off;
     if (c.parent != kNone) {
       const Node& p = prev->nodes[c.parent];
-      c.hist = ((p.hist << 1) | (hidden ? 1u : 0u)) & wmask;
+      c.hist = ((p.hist << 1) | (c.real ? 0u : 1u)) & wmask;
       c.hist_len = static_cast<std::uint8_t>(std::min<std::uint32_t>(p.hist_len + 1u, window));
     } else {
-      c.hist = hidden ? 1u : 0u;
+      c.hist = c.real ? 0u : 1u;
       c.hist_len = 1;
     }
   }
@@ -252,7 +295,8 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     // unclamped node cost still says which is more alike, so it decides before the frame.
     if (x.cost != y.cost) return x.cost < y.cost;
     if (x.ref.sequence != y.ref.sequence) return x.ref.sequence < y.ref.sequence;
-    return x.ref.frame < y.ref.frame;
+    if (x.ref.frame != y.ref.frame) return x.ref.frame < y.ref.frame;
+    return x.state < y.state;
   };
   std::uint32_t best = 0;
   for (std::uint32_t k = 1; k < children_.size(); ++k)
@@ -331,9 +375,15 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   answer.cost = head.cost;
   answer.raw_cost = head.raw;
   answer.accumulated = head.acc;
+  answer.evidence = head.evidence;
+  answer.speed = states_.speed(head.state);
+  {
+    const float on = judge ? on_map_confidence(head.evidence, config_) : 1.0f;
+    answer.confidence = head.real ? on : (judge ? 1.0f - on : 0.0f);
+  }
   answer.lost = is_lost(head);
   answer.relocalized = was_lost_ && !answer.lost;
-  answer.evaluations = evaluations_;
+  answer.evaluations = evaluations_ + background_.size();
   answer.nodes = last.nodes.size();
   was_lost_ = answer.lost;
   since_lost_ = answer.lost ? 0 : since_lost_ + 1;
@@ -356,13 +406,17 @@ void LazySearch::release(std::size_t row_index, std::uint32_t node) {
   }
 }
 
-PathEntry LazySearch::entry(const Row& row, const Node& n) {
+PathEntry LazySearch::entry(const Row& row, const Node& n) const {
   PathEntry e;
   e.query = row.query;
   e.match = n.ref;
   e.real = n.real;
   e.cost = n.cost;
   e.raw_cost = n.raw;
+  if (background_.size() > 0) {
+    const float on = on_map_confidence(n.evidence, config_);
+    e.confidence = n.real ? on : 1.0f - on;
+  }
   return e;
 }
 
@@ -458,9 +512,15 @@ void rank_hypotheses(std::size_t k, std::vector<Hypothesis>& h) {
     if (a.cost != b.cost) return a.cost < b.cost;
     return a.ref < b.ref;
   };
-  const std::size_t n = std::min(k, h.size());
-  std::partial_sort(h.begin(), h.begin() + static_cast<std::ptrdiff_t>(n), h.end(), before);
-  h.resize(n);
+  // A frame may hold several speed states: it is ranked once, by its best.
+  std::sort(h.begin(), h.end(), before);
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < h.size() && out < k; ++i) {
+    bool seen = false;
+    for (std::size_t j = 0; j < out && !seen; ++j) seen = h[j].ref == h[i].ref;
+    if (!seen) h[out++] = h[i];
+  }
+  h.resize(out);
 }
 
 }  // namespace seqloc

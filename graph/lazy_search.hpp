@@ -9,9 +9,11 @@
 // current paths, never replacing them). Costs are asked of the cost source only for the
 // nodes touched (and, with local-contrast normalisation, their window).
 //
-// Path cost (documented rule): acc(child) = e(child) + min over parents of
-//   [decay * acc(parent) + penalty * sigma * |step - 1| (+ switch or relocalization cost)]
-// with e = min(node cost, m): a hidden node (cost > m) enters with the constant m.
+// Path cost (documented rule): a node is (sequence, frame, speed state); acc(child) =
+// e(child) + min over parents of [decay * acc(parent) + penalty * sigma * |step - expected|
+// (+ speed change, switch or relocalization cost)] with e = min(node cost, m): a hidden node
+// (cost > m) enters with the constant m. The answer is real when the head's node is not
+// hidden and its path's evidence says it is on the map (docs/graph-search.md).
 //
 // Per query the work depends on the nodes kept (bounded by max_nodes), never on how long
 // the stream has run: running sums replace walks over the path, and rows of nodes that no
@@ -25,6 +27,7 @@
 
 #include "graph/frame_table.hpp"
 #include "graph/search_types.hpp"
+#include "graph/speed_model.hpp"
 
 namespace seqloc {
 
@@ -74,11 +77,14 @@ class LazySearch {
     float cost = 0;                // e: node cost after normalisation, before the hidden clamp
     float raw = 0;                 // cost source's value
     float incoming = 0;            // best incoming edge value (decay * acc(parent) + transition)
+    float z = 0;                   // raw cost against the query's background
+    float evidence = 0;            // on-map evidence of the path ending here
     std::uint32_t parent = kNone;  // index in the previous row
     std::uint32_t refs = 0;        // live children + 1 while in the newest row
     std::uint32_t hist = 0;        // hidden flags of the last path nodes, bit 0 = this
     std::uint8_t hist_len = 0;
-    bool real = false;
+    std::uint16_t state = 0;  // speed state (SpeedStates)
+    bool real = false;        // real node and the path on the map
     bool from_candidate = false;
     std::uint8_t grace = 0;  // queries left in which a candidate-born path may pass the cap
   };
@@ -89,16 +95,18 @@ class LazySearch {
     std::uint32_t best = kNone;
   };
 
-  void cost_children(const QueryCosts& costs);
+  void cost_children(const QueryCosts& costs, double contrast_floor);
   bool is_lost(const Node& n) const;
   void release(std::size_t row_index, std::uint32_t node);
   void commit_rows();
-  static PathEntry entry(const Row& row, const Node& n);
+  PathEntry entry(const Row& row, const Node& n) const;
   static bool better_parent(const Node& a, const Node& b);
   void emit(const Row& row, const Node& n);
 
   const ReferenceLayout& layout_;
   SearchConfig config_;
+  SpeedStates states_;
+  BackgroundSample background_;
   std::deque<Row> rows_;
   std::vector<std::vector<Node>> spare_;  // recycled node vectors of committed rows
   std::vector<PathEntry> committed_;
@@ -114,12 +122,15 @@ class LazySearch {
   detail::FrameTable kept_index_;
   std::vector<Node> children_;
   std::vector<std::uint32_t> order_;
+  std::vector<std::uint16_t> entry_scratch_;
   std::size_t evaluations_ = 0;
 };
 
 // Shared by the lazy and the exact search so both compute bit-identical node costs:
 // local contrast of window[center] against window[0 .. n).
-float local_contrast(const float* window, std::size_t n, std::size_t center);
+// The spread divided by is at least `floor` (SearchConfig::contrast_floor times the
+// background spread; 0 = the window's own spread).
+float local_contrast(const float* window, std::size_t n, std::size_t center, double floor = 0);
 
 // Keeps the k best of `h` in ranked order (Hypothesis's order); shared by both searches.
 void rank_hypotheses(std::size_t k, std::vector<Hypothesis>& h);

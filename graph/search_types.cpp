@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
+#include <stdexcept>
 
 #include "features/error.hpp"
 
@@ -81,6 +83,51 @@ CostNormalisation parse_cost_normalisation(const std::string& text) {
   throw Error("unknown cost normalisation '" + text + "' (expected none or local_contrast)");
 }
 
+std::string to_string(Speed s) {
+  return s.den == 1 ? std::to_string(s.num) : std::to_string(s.num) + "/" + std::to_string(s.den);
+}
+
+Speed parse_speed(const std::string& text) {
+  auto bad = [&] {
+    return Error("speed '" + text +
+                 "': expected a/b (e.g. 1/4, 3/2), a whole number, or a decimal such as 0.5");
+  };
+  Speed s;
+  try {
+    std::size_t used = 0;
+    const auto slash = text.find('/');
+    if (slash != std::string::npos) {
+      s.num = std::stoi(text.substr(0, slash), &used);
+      if (used != slash) throw bad();
+      const std::string d = text.substr(slash + 1);
+      s.den = std::stoi(d, &used);
+      if (used != d.size()) throw bad();
+    } else {
+      const double x = std::stod(text, &used);
+      if (used != text.size() || !std::isfinite(x)) throw bad();
+      s.den = 0;
+      for (int b = 1; b <= 12 && s.den == 0; ++b)
+        if (std::abs(x * b - std::round(x * b)) < 1e-6) {
+          s.den = b;
+          s.num = static_cast<int>(std::lround(x * b));
+        }
+      if (s.den == 0) throw bad();
+    }
+  } catch (const std::logic_error&) {
+    throw bad();
+  }
+  if (s.num < 1 || s.den < 1 || s.den > 12 || s.num > 64)
+    throw Error("speed '" + text + "': must be a/b with 1 <= a <= 64 and 1 <= b <= 12");
+  const int g = std::gcd(s.num, s.den);
+  s.num /= g;
+  s.den /= g;
+  return s;
+}
+
+std::vector<Speed> default_speeds() {
+  return {{1, 4}, {1, 3}, {1, 2}, {2, 3}, {1, 1}, {3, 2}, {2, 1}, {3, 1}, {4, 1}};
+}
+
 void SearchConfig::validate() const {
   auto bad = [](const std::string& field, const std::string& why) {
     throw Error("search config: " + field + " " + why);
@@ -88,6 +135,28 @@ void SearchConfig::validate() const {
   if (!std::isfinite(non_match_cost)) bad("non_match_cost", "must be a finite number");
   if (step_min > step_max) bad("step_min", "must not exceed step_max");
   if (step_max - step_min > 64) bad("step_max", "fan-out wider than 64 frames is not supported");
+  if (speeds.empty()) bad("speeds", "must list at least one speed");
+  bool one = false;
+  std::size_t states = 0;
+  for (std::size_t k = 0; k < speeds.size(); ++k) {
+    if (speeds[k].num < 1 || speeds[k].den < 1 || speeds[k].den > 12 || speeds[k].num > 64)
+      bad("speeds", "entry " + to_string(speeds[k]) + " must be a/b with 1 <= a <= 64, 1 <= b <= 12");
+    if (k > 0 && !(speeds[k - 1].value() < speeds[k].value()))
+      bad("speeds", "must be strictly ascending");
+    one = one || (speeds[k].num == 1 && speeds[k].den == 1);
+    states += static_cast<std::size_t>(speeds[k].den);
+  }
+  if (!one) bad("speeds", "must contain 1 (relocalized paths start at speed 1)");
+  if (states > 128) bad("speeds", "too many speed states (the denominators sum to more than 128)");
+  if (!(speed_change_cost >= 0) || !std::isfinite(speed_change_cost))
+    bad("speed_change_cost", "must be >= 0");
+  if (!(contrast_floor >= 0) || !std::isfinite(contrast_floor))
+    bad("contrast_floor", "must be >= 0");
+  if (background_frames > 100000) bad("background_frames", "must be at most 100000");
+  if (evidence_window < 1 || evidence_window > 1000) bad("evidence_window", "must be in 1..1000");
+  if (!std::isfinite(off_map_z)) bad("off_map_z", "must be a finite number");
+  if (!(confidence_slope > 0) || !std::isfinite(confidence_slope))
+    bad("confidence_slope", "must be > 0");
   if (!(transition_penalty >= 0) || !std::isfinite(transition_penalty))
     bad("transition_penalty", "must be >= 0");
   if (!(sigma >= 0) || !std::isfinite(sigma)) bad("sigma", "must be >= 0 (0 = estimate)");

@@ -87,6 +87,17 @@ enum class CostNormalisation : std::uint8_t {
 std::string to_string(CostNormalisation n);
 CostNormalisation parse_cost_normalisation(const std::string& text);
 
+// A speed of the query relative to the map, in map frames per query: a / b (b <= 12).
+struct Speed {
+  int num = 1, den = 1;
+  double value() const { return static_cast<double>(num) / den; }
+};
+std::string to_string(Speed s);
+// "1/4", "3/2", "2" or a decimal with an exact small denominator ("0.5", "1.5").
+Speed parse_speed(const std::string& text);
+// The speeds 1/4 .. 4 of the default model.
+std::vector<Speed> default_speeds();
+
 // Every parameter of the search; each is a config key of the Localizer. The defaults are
 // the values measured best on Nordland winter against summer with LDB 256 (see
 // docs/graph-search.md): online accuracy 0.975 within one frame, about 94 cost
@@ -95,16 +106,41 @@ struct SearchConfig {
   // Non-match cost m, in node-cost units (after normalisation): a node costlier than m is
   // hidden ("no match") and enters path costs with the constant cost m.
   float non_match_cost = 1.5f;
-  // Steps within a sequence, in frames, from one query to the next: min..max (fan-out).
+  // Speeds the path may hold (map frames per query), ascending, 1 among them. A path's
+  // state is (frame, speed a/b, phase r in 0..b-1): at phase r its expected step is
+  // floor((r + 1) a / b) - floor(r a / b), so 1/2 steps 0, 1, 0, 1 and 3/2 steps 1, 2, 1, 2
+  // at no transition cost. [1] alone is the constant-speed model (expected step 1).
+  std::vector<Speed> speeds = {Speed{1, 1}};
+  // Moving to the next slower or faster speed of the list, in sigma units.
+  float speed_change_cost = 10.0f;
+  // Steps around the expected step e: e + step_min - 1 .. e + step_max - 1 frames (with
+  // speeds [1]: steps step_min..step_max), each charged penalty * sigma * |step - e|.
   int step_min = 0;
   int step_max = 2;
-  // Transition cost per frame of speed change: penalty * sigma * |step - 1|.
   float transition_penalty = 6.0f;
   // sigma: the spread of node costs. 1 with LocalContrast; for raw costs either a fixed
   // value (> 0) or 0 = estimated online from the costs the search evaluates.
   float sigma = 0.0f;
   CostNormalisation normalisation = CostNormalisation::LocalContrast;
   int normalisation_window = 10;  // frames (window covers j - w/2 .. j + w/2)
+  // Local contrast divides by max(window spread, contrast_floor * background spread): a
+  // frame among far worse neighbours (a tunnel's edge) does not look like a strong match
+  // when it is only a little better than they are. 0 = the window's spread alone.
+  float contrast_floor = 0.0f;
+  // Map frames (evenly spread over the map) costed every query as the background: the
+  // costs of the query elsewhere in the map, for the contrast floor and for the evidence
+  // that the path is on the map. 0 = none (no floor, no off-map decision).
+  std::size_t background_frames = 0;
+  // Off the map: the path's evidence is the mean, over about evidence_window recent path
+  // nodes (an exponential average), of z = (raw cost - background mean) / background
+  // spread. Off the map the path's nodes are the best of the search's choices among
+  // background frames; on it, matches stand out. Evidence above off_map_z: the answer is
+  // "no match" (hidden) and the path counts as lost. A new path starts at evidence 0.
+  int evidence_window = 8;
+  float off_map_z = 0.0f;
+  // Confidence = 1 / (1 + exp(confidence_slope * (evidence - off_map_z))) that the path is
+  // on the map (for a real answer; 1 minus that for a hidden one).
+  float confidence_slope = 4.0f;
   // Accumulated cost decay: acc = node + transition + decay * acc(parent); 1 = plain sum.
   float decay = 0.98f;
   // Expansion rate in (0, 1]: nodes whose accumulated cost is within
@@ -145,6 +181,8 @@ struct QueryAnswer {
   float cost = 0;                // node cost of the head (after normalisation)
   float raw_cost = 0;            // the cost source's cost of the head
   float accumulated = 0;         // accumulated path cost of the head
+  float evidence = 0;            // the head path's on-map evidence (see SearchConfig)
+  Speed speed;                   // the head's speed state
   // How sure the search is that this answer is right, in [0, 1] (calibrated: of the answers
   // given confidence c, about a share c are right). For a hidden answer: that "no match" is
   // right, i.e. that the query is off the map.

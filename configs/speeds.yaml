@@ -1,0 +1,105 @@
+# seqloc's speed model (issue 11, work in progress): speeds 1/4 .. 4 in the path's state,
+# the contrast floor, the background sample and the on-map evidence. On Nordland (winter vs
+# summer, LDB 256, docs/graph-search.md) it follows every speed 0.5 .. 3 where the default
+# config scores 0.00, at speed 1's accuracy, but it is not yet the default: its off-map
+# decision catches few off-map queries (docs/graph-search.md has the numbers). Keys as in
+# configs/default.yaml. Every key is required: a config says what it means.
+# Unknown keys are an error.
+
+descriptor:
+  # ldb: binary LDB codes (paper 000, ../shared/docs/descriptors.md), compared by Hamming.
+  # thumbnail: the SeqSLAM thumbnail as a float vector (compared by L2 / cosine).
+  method: ldb
+  # Channels, each described by `method` and concatenated (paper 002's stacking):
+  #   grey | green | ii:<alpha> (illumination invariant, paper 000 eq. 1, e.g. ii:0.48)
+  #   | ii:wl=<lambda_R>,<lambda_G>,<lambda_B> (alpha from peak wavelengths, eq. 3)
+  #   | log:<w_R>,<w_G>,<w_B> (any log-chromaticity channel); log forms take "@<gain>"
+  #   (8-bit levels per log unit, default 64).
+  channels: [grey]
+  # Which of LDB's 1386 bits: even256 (256 evenly spaced bits, the default), full (all
+  # 1386), or a selection file written by `seqloc learn-bits` (path relative to this file).
+  ldb_bits: even256
+  # Frames per place descriptor (paper 002's grouping): 1 = every frame on its own.
+  group: 1
+
+map:
+  # Correspondences M(j, t) between a map's sequences from positions (build-map and map add
+  # with --correspondences positions, the default): each frame is paired with the nearest
+  # frame of every other sequence if that one lies within this many metres, and vice versa.
+  # Metres in the map's local frame: x/y as the pose files give them, or lat/lon projected
+  # about the map's first position (maps/positions.hpp).
+  correspondence_radius_m: 25
+
+localizer:
+  # The graph search (paper 001) and what the measurements on weak descriptors showed it
+  # needs (docs/graph-search.md). Defaults measured on Nordland winter vs summer, LDB 256.
+  #
+  # Node costs: `none` uses the raw cost (Hamming bits, L2...), `local_contrast` the
+  # SeqSLAM local contrast of the cost along the reference axis, (c - mean) / std over
+  # `normalisation_window` frames (helps on Nordland, hurts on the Corridor: measure).
+  normalisation: local_contrast
+  normalisation_window: 10
+  # Local contrast divides by max(window spread, contrast_floor * background spread), so a
+  # frame among far worse neighbours (a tunnel's edge) does not look like a strong match.
+  contrast_floor: 1.0
+  # Map frames, spread evenly, costed every query as its background: the query's costs
+  # elsewhere in the map (for the contrast floor and the on-map evidence). 0 = none.
+  background_frames: 64
+  # "No match" off the map: the path's evidence is an exponential average over about
+  # evidence_window path nodes of z = (raw cost - background mean) / background spread.
+  # Above off_map_z the answer is hidden and the path counts as lost (relocalization
+  # candidates then enter at no extra cost). A new path starts at evidence 0.
+  evidence_window: 8
+  off_map_z: 0.0
+  # confidence = 1 / (1 + exp(confidence_slope * (evidence - off_map_z))) that the path is
+  # on the map: for a real answer that it is right, for a hidden one 1 minus that.
+  confidence_slope: 4.0
+  # Non-match cost m, in node-cost units: a node costlier than m is hidden ("no match")
+  # and enters the path with the constant m.
+  non_match_cost: 1.5
+  # Speeds the path may hold, in map frames per query, ascending, 1 among them: a path's
+  # state is (frame, speed a/b, phase), and at speed a/b it advances a frames in b
+  # queries at no transition cost (1/2 steps 0, 1, 0, 1; 3/2 steps 1, 2, 1, 2). The query
+  # may run at any speed in this range and change it within a drive. [1] alone is the
+  # constant-speed model (query and map frames taken at the same spacing).
+  speeds: [1/4, 1/3, 1/2, 2/3, 1, 3/2, 2, 3, 4]
+  # Moving to the next slower or faster speed of the list, in sigma units.
+  speed_change_cost: 10.0
+  # Steps around the expected step e of the path's speed: e + step_min - 1 ..
+  # e + step_max - 1 frames, each charged transition_penalty * sigma * |step - e|.
+  step_min: 0
+  step_max: 2
+  transition_penalty: 12.0
+  # sigma, the spread of node costs: 0 = 1 with local_contrast, estimated online for raw
+  # costs; or a fixed positive number.
+  sigma: 0
+  # Accumulated cost: acc = node + transition + decay * acc(parent); 1 = plain sum.
+  decay: 0.99
+  # Nodes within sigma * (1 / expansion_rate - 1) of the best are expanded (1 = greedy).
+  expansion_rate: 0.05
+  # At most this many nodes per query row; nodes within hypothesis_radius frames of a
+  # better one of the same sequence count as the same hypothesis and are dropped.
+  max_nodes: 256
+  hypothesis_radius: 0
+  # Extra cost (sigma units) of moving to another sequence through a correspondence.
+  switch_cost: 0.0
+  # Lost when more than lost_fraction of the last lost_window path nodes are hidden.
+  lost_window: 5
+  lost_fraction: 0.8
+  # Relocalization: this many candidates from the candidate index, linked to the current
+  # best node beside the current paths, when lost and also every relocalization_interval
+  # queries (0 = only when lost); at relocalization_cost (sigma units) while the best path
+  # is not lost, at no extra cost while it is.
+  relocalization_candidates: 10
+  relocalization_cost: 12.0
+  relocalization_interval: 2
+  # Candidate index (hashing/factory.cpp), a FAISS-style string: exact (every frame);
+  # lsh:tables=6,key=12,probe=1 (multi-probe LSH, binary codes; key ~ log2(frames) - 4);
+  # kdtree:trees=4,checks=256 (randomized kd-trees, float descriptors). Seeded: the same
+  # map and string give the same candidates in every run. Hashed indices build on load.
+  candidate_index: exact
+  # Rows kept before the oldest answer is made final even if hypotheses disagree.
+  max_lag: 500
+  # Cost of float descriptors: l2, cosine or l1.
+  float_metric: l2
+

@@ -1,0 +1,96 @@
+#include "graph/speed_model.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "features/error.hpp"
+
+namespace seqloc {
+
+namespace {
+// floor((r + 1) a / b) - floor(r a / b): the frames a path at speed a/b advances when its
+// phase goes from r to r + 1 (over a period of b queries it advances a frames).
+int expected_step(Speed s, int r) {
+  return static_cast<int>((static_cast<long>(r + 1) * s.num) / s.den -
+                          (static_cast<long>(r) * s.num) / s.den);
+}
+}  // namespace
+
+SpeedStates::SpeedStates(const std::vector<Speed>& speeds) : speeds_(speeds) {
+  std::vector<std::uint16_t> first;
+  for (std::size_t v = 0; v < speeds_.size(); ++v) {
+    first.push_back(static_cast<std::uint16_t>(speed_of_.size()));
+    entries_.push_back(first.back());
+    for (int r = 0; r < speeds_[v].den; ++r) {
+      speed_of_.push_back(static_cast<std::uint16_t>(v));
+      phase_of_.push_back(static_cast<std::uint16_t>(r));
+      if (speeds_[v].num == 1 && speeds_[v].den == 1) start_ = first.back();
+    }
+  }
+  if (speed_of_.empty()) throw Error("speed states: no speeds");
+  moves_.resize(3 * speed_of_.size());
+  move_count_.assign(speed_of_.size(), 0);
+  for (std::size_t s = 0; s < speed_of_.size(); ++s) {
+    const int v = speed_of_[s];
+    const int r = phase_of_[s];
+    for (int dv = -1; dv <= 1; ++dv) {
+      const int v2 = v + dv;
+      if (v2 < 0 || v2 >= static_cast<int>(speeds_.size())) continue;
+      const Speed sp = speeds_[static_cast<std::size_t>(v2)];
+      // The same place within the period, in the new speed's phases.
+      const int r2 = dv == 0 ? r : (r * sp.den) / speeds_[static_cast<std::size_t>(v)].den;
+      Move m;
+      m.step = expected_step(sp, r2);
+      m.state = static_cast<std::uint16_t>(first[static_cast<std::size_t>(v2)] + (r2 + 1) % sp.den);
+      m.changed = dv != 0;
+      moves_[3 * s + move_count_[s]++] = m;
+    }
+  }
+}
+
+BackgroundSample::BackgroundSample(const ReferenceLayout& layout, std::size_t count) {
+  std::vector<std::size_t> first;
+  std::size_t total = 0;
+  for (std::uint32_t t = 0; t < layout.sequence_count(); ++t) {
+    first.push_back(total);
+    total += layout.sequence_length(t);
+  }
+  if (count == 0 || total == 0) return;
+  const std::size_t n = std::min(count, total);
+  std::uint32_t t = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    // Evenly spread: global frame floor((k + 1/2) * total / n).
+    const std::size_t g = static_cast<std::size_t>(
+        (static_cast<double>(k) + 0.5) * static_cast<double>(total) / static_cast<double>(n));
+    while (t + 1 < first.size() && first[t + 1] <= g) ++t;
+    frames_.push_back(FrameRef{t, static_cast<std::uint32_t>(g - first[t])});
+  }
+}
+
+Background BackgroundSample::measure(const QueryCosts& costs) const {
+  Background b;
+  if (frames_.empty()) return b;
+  double sum = 0, ss = 0;
+  std::vector<double> v(frames_.size());
+  for (std::size_t k = 0; k < frames_.size(); ++k) {
+    const float c = costs.cost(frames_[k].sequence, frames_[k].frame);
+    if (!std::isfinite(c))
+      throw Error("search: the cost source gave a non-finite cost for sequence " +
+                  std::to_string(frames_[k].sequence) + ", frame " +
+                  std::to_string(frames_[k].frame));
+    v[k] = c;
+    sum += c;
+  }
+  b.mean = sum / static_cast<double>(v.size());
+  for (double c : v) ss += (c - b.mean) * (c - b.mean);
+  b.spread = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size())) : 0.0;
+  return b;
+}
+
+float on_map_confidence(float evidence, const SearchConfig& config) {
+  const double x = static_cast<double>(config.confidence_slope) *
+                   (static_cast<double>(evidence) - config.off_map_z);
+  return static_cast<float>(1.0 / (1.0 + std::exp(x)));
+}
+
+}  // namespace seqloc

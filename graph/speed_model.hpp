@@ -1,0 +1,88 @@
+#pragma once
+// What the lazy and the exact search share beyond the node costs: the speed states of a
+// path, and the background sample (the query's costs elsewhere in the map). Both searches
+// use these same objects so that they compute bit-identical transitions and evidence.
+#include <cstdint>
+#include <vector>
+
+#include "graph/search_types.hpp"
+
+namespace seqloc {
+
+// The states (speed a/b, phase r) of SearchConfig::speeds, numbered 0..size()-1 in list
+// order. From a state a path moves to the same speed, or to the next slower or faster one
+// (keeping its place within the period as far as the new denominator allows), and the new
+// state says which step in frames is expected for that move.
+class SpeedStates {
+ public:
+  struct Move {
+    std::uint16_t state = 0;  // the state after the move
+    int step = 1;             // expected step in frames
+    bool changed = false;     // a change of speed (charged speed_change_cost)
+  };
+
+  explicit SpeedStates(const std::vector<Speed>& speeds);
+  std::size_t size() const { return speed_of_.size(); }
+  // Speed 1, phase 0.
+  std::uint16_t start() const { return start_; }
+  // Phase 0 of every speed: where paths from relocalization candidates or the source start
+  // (a relocalized query may run at any speed).
+  const std::vector<std::uint16_t>& entries() const { return entries_; }
+  // Phase 0 of speed `v` (one of the list).
+  std::uint16_t entry_of(Speed v) const {
+    for (std::size_t k = 0; k < speeds_.size(); ++k)
+      if (speeds_[k].num == v.num && speeds_[k].den == v.den) return entries_[k];
+    return start_;
+  }
+  Speed speed(std::uint16_t state) const { return speeds_[speed_of_[state]]; }
+  std::size_t speed_index(std::uint16_t state) const { return speed_of_[state]; }
+  // The moves from `state` (1 to 3 of them), in the order slower, same, faster.
+  const Move* moves(std::uint16_t state, std::size_t* count) const {
+    *count = move_count_[state];
+    return moves_.data() + 3 * static_cast<std::size_t>(state);
+  }
+
+ private:
+  std::vector<Speed> speeds_;
+  std::vector<std::uint16_t> speed_of_, phase_of_;
+  std::vector<Move> moves_;  // 3 per state
+  std::vector<std::uint8_t> move_count_;
+  std::vector<std::uint16_t> entries_;
+  std::uint16_t start_ = 0;
+};
+
+// The query's costs against a fixed sample of map frames spread evenly over the map (every
+// frame when the map is smaller): their mean and spread are the background that a match
+// must stand out from.
+struct Background {
+  double mean = 0, spread = 0;
+  bool valid() const { return spread > 0; }
+  // z of a raw cost against the background (0 without one).
+  float z(float raw) const {
+    return valid() ? static_cast<float>((raw - mean) / spread) : 0.0f;
+  }
+};
+
+class BackgroundSample {
+ public:
+  BackgroundSample(const ReferenceLayout& layout, std::size_t count);
+  std::size_t size() const { return frames_.size(); }
+  // Costs size() frames; throws when the source gives a non-finite cost.
+  Background measure(const QueryCosts& costs) const;
+
+ private:
+  std::vector<FrameRef> frames_;
+};
+
+// The on-map evidence after a node with background z `z` whose parent's evidence was
+// `parent` (0 for a path that starts here): an exponential average over about `window`
+// nodes.
+inline float next_evidence(float parent, float z, int window) {
+  const float w = 1.0f / static_cast<float>(window);
+  return (1.0f - w) * parent + w * z;
+}
+
+// Confidence that a path with this evidence is on the map.
+float on_map_confidence(float evidence, const SearchConfig& config);
+
+}  // namespace seqloc
