@@ -1,13 +1,17 @@
 // `seqloc eval`: every method of the harness (graph, exact, fi, ablem, seqslam) on one map
 // and one query drive with ground truth; writes report.json, metrics.csv, curves.csv,
-// answers.csv, PNG plots and summary.md to --out.
+// answers.csv, PNG plots and summary.md to --out; with the graph / exact searches also
+// robustness.csv: one row per query stream (the drive as it is, and streams derived from it
+// by --speeds and --detour, engine/eval_robust.hpp). With --matrix instead of --map /
+// --query, graph and exact run on a precomputed cost or similarity matrix.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -22,6 +26,7 @@
 #include "engine/eval_baselines.hpp"
 #include "engine/eval_fabmap.hpp"
 #include "engine/eval_report.hpp"
+#include "engine/eval_robust.hpp"
 #include "engine/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
 #include "engine/query_stream.hpp"
@@ -35,8 +40,11 @@
 namespace seqloc::app {
 namespace {
 
+const char* const kMapMethods = "graph,exact,fi,ablem,seqslam";
+
 struct EvalArgs {
-  std::string map, query, methods = "graph,exact,fi,ablem,seqslam", out, config;
+  std::string map, query, methods, out, config;
+  std::string speeds, detour, detour_images, matrix, matrix_kind = "cost";
   TruthSpec truth;
   bool no_verify = false, seqslam_online = false;
   std::size_t ablem_length = 300, sweep_points = 15, matrix_side = 900;
@@ -165,22 +173,20 @@ void plot_accuracy(const std::string& path, const std::vector<MethodReport>& rep
   write_png(path, img);
 }
 
-// The FI cost matrix of the ground truth's first sequence, rows = queries, grey (dark =
-// alike, each row stretched to its range), the truth in green and each method's answers.
-void plot_matrix(const std::string& path, const Map& map, const DescriptorMatrix& queries,
-                 FloatMetric metric, const GroundTruth& gt, const std::vector<MethodRun>& runs,
-                 std::size_t side) {
+// The cost matrix of the ground truth's first sequence (n frames; `row_of(q, out)` fills
+// query q's costs), rows = queries, grey (dark = alike, each row stretched to its range),
+// the truth in green and each method's answers.
+void plot_matrix(const std::string& path, std::size_t n, std::size_t nq,
+                 const std::function<void(std::size_t, float*)>& row_of, const GroundTruth& gt,
+                 const std::vector<MethodRun>& runs, std::size_t side) {
   const std::uint32_t seq = 0;
-  const std::size_t n = map.sequence(seq).size(), nq = queries.rows();
   const int w = static_cast<int>(std::min<std::size_t>(n, side));
   const int h = static_cast<int>(std::min<std::size_t>(nq, side));
   cv::Mat img(h + 40, w + 20, CV_8UC3, cv::Scalar(255, 255, 255));
-  DescriptorCosts costs({&map.sequence(seq).descriptors()}, metric);
   std::vector<float> row(n);
   for (int y = 0; y < h; ++y) {
     const std::size_t q = static_cast<std::size_t>(y) * nq / static_cast<std::size_t>(h);
-    costs.set_query(queries, q);
-    costs.costs(0, 0, static_cast<std::uint32_t>(n), row.data());
+    row_of(q, row.data());
     const auto [lo, hi] = std::minmax_element(row.begin(), row.end());
     for (int x = 0; x < w; ++x) {
       const float v = row[static_cast<std::size_t>(x) * n / static_cast<std::size_t>(w)];
@@ -257,8 +263,218 @@ fabmap::Grouping parse_group(const std::string& s) {
   return g;
 }
 
+// The derived streams the options ask for (none without --speeds / --detour); `queries` is
+// the drive's length, `detour_frames` the detour source's (0 when none is given).
+std::vector<DerivedStream> derived_streams(const EvalArgs& a, std::size_t queries,
+                                           std::size_t detour_frames) {
+  std::vector<DerivedStream> out;
+  if (!a.speeds.empty())
+    for (double s : parse_speeds(a.speeds)) out.push_back(speed_stream(queries, s));
+  if (!a.detour.empty()) {
+    if (a.detour_images.empty())
+      throw make_error("--detour", "needs --detour-images (the frames the map does not hold)");
+    out.push_back(detour_stream(queries, parse_detour(a.detour), detour_frames));
+  } else if (!a.detour_images.empty()) {
+    throw make_error("--detour-images", "given without --detour A:B");
+  }
+  return out;
+}
+
+bool is_search(const std::string& m) { return m == "graph" || m == "exact"; }
+
+// Robustness rows of the drive itself ("plain", from the runs already made) and of each
+// derived stream (the searches re-run at the configured m: `run(method, stream)`).
+std::vector<RobustnessRow> robustness_rows(
+    const std::vector<MethodRun>& runs, const GroundTruth& gt, const LocalizerConfig& cfg,
+    const std::vector<DerivedStream>& streams,
+    const std::function<MethodRun(const std::string&, const DerivedStream&)>& run) {
+  std::vector<RobustnessRow> rows;
+  const double m = cfg.search.non_match_cost;
+  std::vector<std::string> searches;
+  for (const MethodRun& r : runs)
+    if (is_search(r.name)) {
+      rows.push_back(robustness_row("plain", gt, r, m));
+      searches.push_back(r.name);
+    }
+  for (const DerivedStream& s : streams) {
+    const GroundTruth t = derive_truth(gt, s);
+    for (const std::string& name : searches) {
+      const auto t0 = std::chrono::steady_clock::now();
+      rows.push_back(robustness_row(s.name, t, run(name, s), m));
+      const RobustnessRow& r = rows.back();
+      std::printf("%-16s %-6s accuracy %.4f  on-map right %s  off-map no match %s  (%.1f s)\n",
+                  s.name.c_str(), name.c_str(), r.accuracy,
+                  std::isfinite(r.on_map_right) ? fmt(r.on_map_right, 4).c_str() : "-",
+                  std::isfinite(r.off_map_no_match) ? fmt(r.off_map_no_match, 4).c_str() : "-",
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+  }
+  return rows;
+}
+
+// The files every evaluation writes. `sequence_name(s)` names a map sequence in answers.csv;
+// `row_of` and `frames` draw the cost matrix of the first sequence.
+void write_outputs(const EvalArgs& a, const EvalContext& ctx, const GroundTruth& gt,
+                   const std::vector<MethodRun>& runs, const std::vector<MethodReport>& reports,
+                   const std::function<std::string(std::uint32_t)>& sequence_name,
+                   std::size_t frames, const std::function<void(std::size_t, float*)>& row_of) {
+  const std::string dir = a.out + "/";
+  write_text(dir + "report.json", report_json(ctx, reports));
+  write_text(dir + "metrics.csv", report_metrics_csv(reports));
+  write_text(dir + "curves.csv", report_curves_csv(reports));
+  if (!ctx.robustness.empty()) write_text(dir + "robustness.csv", robustness_csv(ctx.robustness));
+  std::ostringstream ans;
+  ans << "method,query,present,sequence,frame,score,decided,correct,confidence\n";
+  for (const MethodRun& r : runs)
+    for (std::size_t q = 0; q < r.best.size(); ++q) {
+      const Answer& b = r.best[q];
+      const bool decided = r.decides ? r.decided[q].present : b.present;
+      ans << r.name << "," << q << "," << b.present << ",";
+      if (b.present)
+        ans << sequence_name(b.match.sequence) << "," << b.match.frame << "," << b.score;
+      else
+        ans << ",,";
+      ans << "," << decided << "," << (b.present && gt.correct(q, b.match)) << ",";
+      if (q < r.confidence.size()) ans << r.confidence[q];
+      ans << "\n";
+    }
+  write_text(dir + "answers.csv", ans.str());
+  plot_pr(dir + "pr.png", reports);
+  plot_accuracy(dir + "accuracy.png", reports);
+  const std::string matrix = a.matrix_jpeg ? "matrix.jpg" : "matrix.png";
+  plot_matrix(dir + matrix, frames, ctx.queries, row_of, gt, runs, a.matrix_side);
+  write_text(dir + "summary.md", report_markdown(ctx, reports, {"pr.png", "accuracy.png", matrix}));
+  if (ctx.has_lazy_vs_exact)
+    std::printf(
+        "lazy vs exact: %.1f%% same answers, %.1f%% of its best accuracy, %.2f%% of its cost "
+        "evaluations\n",
+        100 * ctx.lazy_vs_exact.agreement, 100 * ctx.lazy_vs_exact.accuracy_ratio,
+        100 * ctx.lazy_vs_exact.evaluation_fraction);
+  std::printf(
+      "wrote "
+      "%s{summary.md,report.json,metrics.csv,curves.csv,answers.csv,%spr.png,accuracy.png,%s}\n",
+      dir.c_str(), ctx.robustness.empty() ? "" : "robustness.csv,", matrix.c_str());
+}
+
+void print_report(const MethodReport& r, double seconds) {
+  std::printf("%-8s best accuracy %.4f  PR AUC %.4f  R@1 %.4f  (%.1f s)\n", r.name.c_str(),
+              r.accuracy.best_accuracy(), r.pr.auc, r.recall_drop[0], seconds);
+}
+
+void set_lazy_vs_exact(EvalContext& ctx, const std::vector<MethodRun>& runs,
+                       const std::vector<MethodReport>& reports) {
+  const MethodRun* lazy = nullptr;
+  const MethodRun* exact = nullptr;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (runs[i].name == "graph") lazy = &runs[i];
+    if (runs[i].name == "exact") exact = &runs[i];
+  }
+  if (!lazy || !exact) return;
+  const auto& lr = reports[static_cast<std::size_t>(lazy - runs.data())];
+  const auto& er = reports[static_cast<std::size_t>(exact - runs.data())];
+  ctx.has_lazy_vs_exact = true;
+  ctx.lazy_vs_exact = compare_lazy_exact(*lazy, *exact, lr, er);
+}
+
+// The ground truth of a matrix's rows: align:T or a matching-set CSV over its columns.
+GroundTruth matrix_truth(const TruthSpec& t, std::size_t rows, std::size_t cols) {
+  if (t.places || !t.sequence.empty())
+    throw make_error("--matrix", "--gt-places and --gt-sequence need a map, not a matrix");
+  const auto len = static_cast<std::uint32_t>(cols);
+  if (t.source == "align" || t.source.rfind("align:", 0) == 0) {
+    long tol = 1;
+    if (t.source.size() > 6) {
+      char* end = nullptr;
+      tol = std::strtol(t.source.c_str() + 6, &end, 10);
+      if (*end != '\0' || tol < 0) throw make_error("--gt", "align:T needs a frame count T >= 0");
+    }
+    return truth_by_alignment(rows, 0, len, static_cast<std::uint32_t>(tol));
+  }
+  std::ifstream in(t.source);
+  if (!in) throw make_error(t.source, "cannot open ground truth (or give align:T)");
+  std::string header;
+  std::getline(in, header);
+  if (header.rfind("query_index,matching_ref_indices", 0) != 0)
+    throw make_error(t.source,
+                     "with --matrix the ground truth is align:T or a matching-set CSV "
+                     "(header query_index,matching_ref_indices)");
+  return truth_from_csv(t.source, 0, len, rows);
+}
+
+// `seqloc eval --matrix`: graph and exact on a precomputed matrix (rows = queries).
+void run_eval_matrix(const EvalArgs& a) {
+  if (!a.map.empty() || !a.query.empty())
+    throw make_error("--matrix", "replaces --map and --query; give one or the other");
+  if (a.matrix_kind != "cost" && a.matrix_kind != "similarity")
+    throw make_error("--matrix-values", "'" + a.matrix_kind + "' is neither cost nor similarity");
+  const auto methods = split(a.methods.empty() ? "graph,exact" : a.methods, ',');
+  for (const auto& m : methods)
+    if (!is_search(m))
+      throw make_error("--methods", "'" + m + "' cannot run on a matrix (graph and exact can)");
+  LocalizerConfig cfg;
+  if (!a.config.empty()) cfg = load_localizer_config(a.config);
+  const auto kind =
+      a.matrix_kind == "similarity" ? MatrixCosts::Values::Similarity : MatrixCosts::Values::Cost;
+  std::printf("reading %s ...\n", a.matrix.c_str());
+  const MatrixCosts mat = MatrixCosts::load(a.matrix, kind);
+  const GroundTruth gt = matrix_truth(a.truth, mat.rows(), mat.cols());
+  std::unique_ptr<MatrixCosts> detour;
+  if (!a.detour_images.empty()) {
+    detour = std::make_unique<MatrixCosts>(MatrixCosts::load(a.detour_images, kind));
+    if (detour->cols() != mat.cols())
+      throw make_error(a.detour_images, "has " + std::to_string(detour->cols()) +
+                                            " columns, --matrix " + std::to_string(mat.cols()));
+  }
+  const auto streams = derived_streams(a, mat.rows(), detour ? detour->rows() : 0);
+  std::filesystem::create_directories(a.out);
+  std::printf("%zu queries (%zu with a match) against %zu frames; ground truth: %s\n", mat.rows(),
+              gt.queries_with_match(), mat.cols(), gt.rule.c_str());
+  auto run_on = [&](const std::string& m, const MatrixCosts& c, const LocalizerConfig& conf) {
+    return m == "graph" ? run_graph_matrix(c, conf) : run_exact_matrix(c, conf);
+  };
+  std::vector<MethodRun> runs;
+  std::vector<MethodReport> reports;
+  runs.reserve(methods.size());
+  for (const auto& m : methods) {
+    const auto t0 = std::chrono::steady_clock::now();
+    runs.push_back(run_on(m, mat, cfg));
+    auto acc = accuracy_over_m(
+                   gt, cfg, m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
+                   [&](const LocalizerConfig& c) { return run_on(m, mat, c); }, &runs.back())
+                   .points;
+    reports.push_back(make_report(gt, runs.back(), std::move(acc), 200, cfg.search.non_match_cost));
+    print_report(reports.back(),
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  EvalContext ctx;
+  ctx.map = a.matrix;
+  ctx.query = a.matrix;
+  ctx.truth_rule = gt.rule;
+  ctx.descriptor = "precomputed matrix of " + a.matrix_kind +
+                   (a.matrix_kind == "similarity" ? "s (cost = 1 - s)" : "s");
+  ctx.config = a.config.empty() ? "built-in defaults" : a.config;
+  ctx.machine = machine();
+  ctx.map_sequences = 1;
+  ctx.map_frames = mat.cols();
+  ctx.queries = mat.rows();
+  ctx.queries_with_truth = gt.queries_with_match();
+  set_lazy_vs_exact(ctx, runs, reports);
+  ctx.robustness =
+      robustness_rows(runs, gt, cfg, streams, [&](const std::string& m, const DerivedStream& s) {
+        return run_on(m, derive_matrix(mat, detour.get(), s), cfg);
+      });
+  write_outputs(
+      a, ctx, gt, runs, reports, [](std::uint32_t) { return std::string("matrix"); }, mat.cols(),
+      [&](std::size_t q, float* out) {
+        std::copy(mat.row_values(q), mat.row_values(q) + mat.cols(), out);
+      });
+}
+
 void run_eval(const EvalArgs& a) {
-  const auto methods = split(a.methods, ',');
+  if (!a.matrix.empty()) return run_eval_matrix(a);
+  if (a.map.empty() || a.query.empty())
+    throw make_error("eval", "give --map and --query (or --matrix)");
+  const auto methods = split(a.methods.empty() ? kMapMethods : a.methods, ',');
   for (const auto& m : methods)
     if (!kColours.count(m))
       throw make_error("--methods", "unknown method '" + m +
@@ -274,11 +490,19 @@ void run_eval(const EvalArgs& a) {
       throw make_error("--methods", m + " needs --fabmap-colour-model and --fabmap-colour-config");
   }
   const fabmap::Grouping group = parse_group(a.fabmap_group);
+  if (!a.speeds.empty()) parse_speeds(a.speeds);  // bad options fail before the long work
+  if (!a.detour.empty()) parse_detour(a.detour);
   const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify);
   const LocalizerConfig& cfg = in.config;
   const Map& map = in.map;
   const DescriptorMatrix& queries = in.queries;
   const GroundTruth gt = load_ground_truth(a.truth, map, queries.rows(), in.query_images);
+  DescriptorMatrix detour;
+  if (!a.detour_images.empty()) {
+    std::printf("reading %s ...\n", a.detour_images.c_str());
+    detour = read_query_drive(a.detour_images, cfg.descriptor);
+  }
+  const auto streams = derived_streams(a, queries.rows(), detour.rows());
   std::filesystem::create_directories(a.out);
   std::printf("%zu queries (%zu with a match) against %zu frames; ground truth: %s\n",
               queries.rows(), gt.queries_with_match(), map.frame_count(), gt.rule.c_str());
@@ -286,8 +510,6 @@ void run_eval(const EvalArgs& a) {
   std::unique_ptr<FabMapInputs> fab_plain, fab_colour;  // loaded when a fabmap method runs
   std::vector<MethodRun> runs;
   std::vector<MethodReport> reports;
-  const MethodRun* lazy = nullptr;
-  const MethodRun* exact = nullptr;
   runs.reserve(methods.size());
   for (const auto& m : methods) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -305,7 +527,7 @@ void run_eval(const EvalArgs& a) {
                 gt, cfg, m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
                 [&](const LocalizerConfig& c) { return run_graph_matrix(map, costs, c); }, &runs.back())
                 .points;
-    } else if (m == "graph" || m == "exact") {
+    } else if (is_search(m)) {
       runs.push_back(m == "graph" ? run_graph(map, queries, cfg) : run_exact(map, queries, cfg));
       // Accuracy over m: one run per m (calibrate.hpp's grid over the default run's head costs).
       acc = search_accuracy_over_m(map, queries, cfg, gt,
@@ -333,14 +555,8 @@ void run_eval(const EvalArgs& a) {
       runs.push_back(run_seqslam(map, queries, s, cfg.float_metric));
     }
     reports.push_back(make_report(gt, runs.back(), std::move(acc), 200, cfg.search.non_match_cost));
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("%-8s best accuracy %.4f  PR AUC %.4f  R@1 %.4f  (%.1f s)\n", m.c_str(),
-                reports.back().accuracy.best_accuracy(), reports.back().pr.auc,
-                reports.back().recall_drop[0], s);
-  }
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    if (runs[i].name == "graph") lazy = &runs[i];
-    if (runs[i].name == "exact") exact = &runs[i];
+    print_report(reports.back(),
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   EvalContext ctx;
   ctx.map = a.map;
@@ -355,46 +571,33 @@ void run_eval(const EvalArgs& a) {
   ctx.map_frames = map.frame_count();
   ctx.queries = queries.rows();
   ctx.queries_with_truth = gt.queries_with_match();
-  if (lazy && exact) {
-    const auto& lr = reports[static_cast<std::size_t>(lazy - runs.data())];
-    const auto& er = reports[static_cast<std::size_t>(exact - runs.data())];
-    ctx.has_lazy_vs_exact = true;
-    ctx.lazy_vs_exact = compare_lazy_exact(*lazy, *exact, lr, er);
-  }
-  const std::string dir = a.out + "/";
-  write_text(dir + "report.json", report_json(ctx, reports));
-  write_text(dir + "metrics.csv", report_metrics_csv(reports));
-  write_text(dir + "curves.csv", report_curves_csv(reports));
-  std::ostringstream ans;
-  ans << "method,query,present,sequence,frame,score,decided,correct\n";
-  for (const MethodRun& r : runs)
-    for (std::size_t q = 0; q < r.best.size(); ++q) {
-      const Answer& b = r.best[q];
-      const bool decided = r.decides ? r.decided[q].present : b.present;
-      ans << r.name << "," << q << "," << b.present << ",";
-      if (b.present) ans << map.sequence(b.match.sequence).name() << "," << b.match.frame << "," << b.score;
-      else ans << ",,";
-      ans << "," << decided << "," << (b.present && gt.correct(q, b.match)) << "\n";
-    }
-  write_text(dir + "answers.csv", ans.str());
-  plot_pr(dir + "pr.png", reports);
-  plot_accuracy(dir + "accuracy.png", reports);
-  const std::string matrix = a.matrix_jpeg ? "matrix.jpg" : "matrix.png";
-  plot_matrix(dir + matrix, map, queries, cfg.float_metric, gt, runs, a.matrix_side);
-  write_text(dir + "summary.md", report_markdown(ctx, reports, {"pr.png", "accuracy.png", matrix}));
-  if (ctx.has_lazy_vs_exact)
-    std::printf("lazy vs exact: %.1f%% same answers, %.1f%% of its best accuracy, %.2f%% of its cost evaluations\n",
-                100 * ctx.lazy_vs_exact.agreement, 100 * ctx.lazy_vs_exact.accuracy_ratio,
-                100 * ctx.lazy_vs_exact.evaluation_fraction);
-  std::printf("wrote %s{summary.md,report.json,metrics.csv,curves.csv,answers.csv,pr.png,accuracy.png,%s}\n",
-              dir.c_str(), matrix.c_str());
+  set_lazy_vs_exact(ctx, runs, reports);
+  ctx.robustness =
+      robustness_rows(runs, gt, cfg, streams, [&](const std::string& m, const DerivedStream& s) {
+        const DescriptorMatrix q = derive_queries(queries, detour.empty() ? nullptr : &detour, s);
+        return m == "graph" ? run_graph(map, q, cfg) : run_exact(map, q, cfg);
+      });
+  DescriptorCosts costs({&map.sequence(0).descriptors()}, cfg.float_metric);
+  const auto n0 = static_cast<std::uint32_t>(map.sequence(0).size());
+  write_outputs(
+      a, ctx, gt, runs, reports, [&](std::uint32_t s) { return map.sequence(s).name(); }, n0,
+      [&](std::size_t q, float* out) {
+        costs.set_query(queries, q);
+        costs.costs(0, 0, n0, out);
+      });
 }
 
 const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   auto a = std::make_shared<EvalArgs>();
   auto* cmd = app.add_subcommand("eval", "Evaluate graph, exact, fi, ablem, seqslam (and fabmap) on one drive");
-  cmd->add_option("--map", a->map, "Map directory")->required();
-  cmd->add_option("--query", a->query, "Query images (folder or list) or descriptors (.npy)")->required();
+  cmd->add_option("--map", a->map, "Map directory (or --matrix)");
+  cmd->add_option("--query", a->query, "Query images (folder or list) or descriptors (.npy)");
+  cmd->add_option(
+      "--matrix", a->matrix,
+      "Instead of --map/--query: a precomputed matrix (.npy or 'rows cols' text, rows = "
+      "queries) for graph and exact");
+  cmd->add_option("--matrix-values", a->matrix_kind, "cost or similarity (cost = 1 - s)")
+      ->capture_default_str();
   cmd->add_option("--gt", a->truth.source,
                   "Ground truth: align:T (query k = frame k +- T), names (@utm image names), a matching-set CSV "
                   "(query_index,matching_ref_indices) or a query pose CSV (with --gt-radius)")
@@ -402,7 +605,18 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   cmd->add_option("--gt-radius", a->truth.radius, "Metres for a pose CSV or names")->capture_default_str();
   cmd->add_option("--gt-sequence", a->truth.sequence, "Map sequence of align / CSV indices (default: the first)");
   cmd->add_flag("--gt-places", a->truth.places, "Widen the truth to every frame of the same map place");
-  cmd->add_option("--methods", a->methods, "Comma-separated methods")->capture_default_str();
+  cmd->add_option("--methods", a->methods,
+                  std::string("Comma-separated methods (default ") + kMapMethods +
+                      "; with --matrix graph,exact)");
+  cmd->add_option("--speeds", a->speeds,
+                  "Robustness: also run graph / exact on the drive played at these speeds "
+                  "(query k = frame floor(k * s), e.g. 0.5,1.5,2,3)");
+  cmd->add_option("--detour", a->detour,
+                  "Robustness: also run graph / exact with queries A..B-1 (0-based, B exclusive) "
+                  "replaced by --detour-images (no ground truth there)");
+  cmd->add_option("--detour-images", a->detour_images,
+                  "Frames the map does not hold, for --detour: images (folder or list) or .npy "
+                  "(descriptors, or matrix rows with --matrix), used from the first");
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->add_option("--config", a->config, "Localizer YAML config (default: built-in defaults)");
   cmd->add_option("--ablem-length", a->ablem_length, "ABLE-M sequence length L")->capture_default_str();

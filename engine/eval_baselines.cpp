@@ -263,6 +263,7 @@ MethodRun run_localizer(Localizer& loc, std::size_t n, std::size_t k, Next next)
   MethodRun run = start("graph", n);
   run.decides = true;
   run.decided.resize(n);
+  run.confidence.resize(n);
   for (std::size_t q = 0; q < n; ++q) {
     const auto t0 = Clock::now();
     const LocalizeResult r = next(loc, q);
@@ -273,6 +274,7 @@ MethodRun run_localizer(Localizer& loc, std::size_t n, std::size_t k, Next next)
     loc.ranked(k, hyp);
     run.ranked[q] = ranked_matches(hyp);
     run.decided[q] = r.matched ? Answer{true, r.match, r.cost} : Answer{};
+    run.confidence[q] = r.confidence;
   }
   run.final_path = loc.finish();
   return run;
@@ -297,19 +299,28 @@ MethodRun run_graph_matrix(const Map& map, const MatrixCosts& costs, const Local
                        [](Localizer& l, std::size_t) { return l.localize_next_row(); });
 }
 
-MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
-                    std::size_t k) {
-  check_queries(map, queries, "exact");
+MethodRun run_graph_matrix(const MatrixCosts& costs, const LocalizerConfig& cfg, std::size_t k) {
+  if (costs.rows() == 0 || costs.cols() == 0)
+    throw Error("graph on a cost matrix: the matrix is empty");
+  Localizer loc(costs, cfg);
+  return run_localizer(loc, costs.rows(), k,
+                       [](Localizer& l, std::size_t) { return l.localize_next_row(); });
+}
+
+namespace {
+// ExactSearch over `n` queries; set(q) points `costs` at query q.
+template <typename Set>
+MethodRun run_exact_search(const ReferenceLayout& layout, const QueryCosts& costs,
+                           const LocalizerConfig& cfg, std::size_t n, std::size_t k, Set set) {
   std::vector<Hypothesis> hyp;
-  const MapLayout layout(map);
-  DescriptorCosts costs(sequences_of(map), cfg.float_metric);
   ExactSearch search(layout, cfg.search, true);
-  MethodRun run = start("exact", queries.rows());
+  MethodRun run = start("exact", n);
   run.decides = true;
-  run.decided.resize(queries.rows());
-  for (std::size_t q = 0; q < queries.rows(); ++q) {
+  run.decided.resize(n);
+  run.confidence.resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
     const auto t0 = Clock::now();
-    costs.set_query(queries, q);
+    set(q);
     const QueryAnswer a = search.step(costs);
     run.seconds[q] = since(t0);
     run.evaluations += a.evaluations;
@@ -317,9 +328,44 @@ MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const Local
     search.ranked(k, hyp);
     run.ranked[q] = ranked_matches(hyp);
     run.decided[q] = a.real ? Answer{true, a.match, a.cost} : Answer{};
+    run.confidence[q] = a.confidence;
   }
   run.final_path = search.final_path();
   return run;
+}
+}  // namespace
+
+MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
+                    std::size_t k) {
+  check_queries(map, queries, "exact");
+  const MapLayout layout(map);
+  DescriptorCosts costs(sequences_of(map), cfg.float_metric);
+  return run_exact_search(layout, costs, cfg, queries.rows(), k,
+                          [&](std::size_t q) { costs.set_query(queries, q); });
+}
+
+MethodRun run_exact_matrix(const MatrixCosts& matrix, const LocalizerConfig& cfg, std::size_t k) {
+  if (matrix.rows() == 0 || matrix.cols() == 0)
+    throw Error("exact on a cost matrix: the matrix is empty");
+  const PlainLayout layout({static_cast<std::uint32_t>(matrix.cols())});
+  MatrixCosts costs = matrix;
+  return run_exact_search(layout, costs, cfg, costs.rows(), k,
+                          [&](std::size_t q) { costs.set_query(q); });
+}
+
+std::vector<Answer> scored_answers(const MethodRun& run) {
+  if (run.confidence.empty()) return run.best;
+  if (run.confidence.size() != run.best.size() ||
+      (run.decides && run.decided.size() != run.best.size()))
+    throw Error(run.name + ": confidences for " + std::to_string(run.confidence.size()) +
+                " queries, answers for " + std::to_string(run.best.size()));
+  std::vector<Answer> out = run.best;
+  for (std::size_t q = 0; q < out.size(); ++q) {
+    const double c = std::clamp(static_cast<double>(run.confidence[q]), 0.0, 1.0);
+    const bool real = run.decides ? run.decided[q].present : out[q].present;
+    out[q].score = real ? 1.0 - c : 1.0 + c;
+  }
+  return out;
 }
 
 }  // namespace seqloc

@@ -38,7 +38,17 @@ struct MethodRun {
   std::size_t evaluations = 0;                    // cost evaluations, all queries ...
   std::size_t candidate_evaluations = 0;          // ... of which relocalization scans (graph)
   std::vector<PathEntry> final_path;              // graph / exact: the final best path
+  // Searches (graph, exact, graph-fabmap): per query the answer's confidence in [0, 1]
+  // (QueryAnswer::confidence: that the match, or the "no match", is right); empty for the
+  // other methods.
+  std::vector<float> confidence;
 };
+
+// The answers the PR curve and recall at 100% precision rank (lower score = better): for a
+// run with confidences, every query's head with score 1 - confidence when the search's
+// answer is real and 1 + confidence when it is hidden ("no match"), so the surest matches
+// come first and the surest "no match" last; for the others, `best` as it is.
+std::vector<Answer> scored_answers(const MethodRun& run);
 
 // Frames of a map's sequences in map order, as FrameRefs (the column space of the methods).
 std::vector<FrameRef> map_columns(const Map& map);
@@ -71,7 +81,8 @@ struct SeqSlamConfig {
 MethodRun run_seqslam(const Map& map, const DescriptorMatrix& queries, const SeqSlamConfig& cfg,
                       FloatMetric metric, std::size_t k = 20);
 
-// The Localizer on the query descriptors; the answer's score is the head's node cost. The
+// The Localizer on the query descriptors; the answer's score is the head's node cost (the
+// PR ranks by confidence instead: scored_answers). The
 // ranked list is the search's k best hypotheses after each query (the head first), scored
 // by their node costs.
 MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
@@ -81,10 +92,17 @@ MethodRun run_graph(const Map& map, const DescriptorMatrix& queries, const Local
 // Throws unless the map has one sequence whose length is the matrix's column count.
 MethodRun run_graph_matrix(const Map& map, const MatrixCosts& costs, const LocalizerConfig& cfg,
                            std::size_t k = 20);
+// The same on a cost matrix alone, no map (`seqloc eval --matrix`): one reference sequence
+// of the matrix's columns.
+MethodRun run_graph_matrix(const MatrixCosts& costs, const LocalizerConfig& cfg,
+                           std::size_t k = 20);
 // ExactSearch with the same costs and search config; ranked: the k frames of lowest
 // accumulated cost.
 MethodRun run_exact(const Map& map, const DescriptorMatrix& queries, const LocalizerConfig& cfg,
                     std::size_t k = 20);
+// ExactSearch on a cost matrix (one reference sequence of its columns).
+MethodRun run_exact_matrix(const MatrixCosts& costs, const LocalizerConfig& cfg,
+                           std::size_t k = 20);
 
 // The enhanced SeqSLAM matrix of one sequence (rows = queries), exposed for tests.
 std::vector<float> seqslam_enhance(const std::vector<float>& d, std::size_t rows,

@@ -22,7 +22,7 @@ MethodReport make_report(const GroundTruth& truth, const MethodRun& run,
   r.accuracy = accuracy.empty()
                    ? accuracy_sweep(truth, run.best, sweep_thresholds(run.best, sweep_points))
                    : make_accuracy_curve(std::move(accuracy));
-  r.pr = precision_recall(truth, run.best);
+  r.pr = precision_recall(truth, scored_answers(run));
   r.at_least_one = at_least_one_pr(truth, run.ranked);
   std::vector<std::vector<FrameRef>> ranked(run.ranked.size());
   for (std::size_t q = 0; q < run.ranked.size(); ++q) {
@@ -94,15 +94,21 @@ std::string report_json(const EvalContext& ctx, const std::vector<MethodReport>&
   std::ostringstream o;
   o << "{\n  \"map\": " << str(ctx.map) << ",\n  \"map_sequences\": " << ctx.map_sequences
     << ",\n  \"map_frames\": " << ctx.map_frames << ",\n  \"query\": " << str(ctx.query)
-    << ",\n  \"queries\": " << ctx.queries << ",\n  \"queries_with_truth\": " << ctx.queries_with_truth
-    << ",\n  \"ground_truth\": " << str(ctx.truth_rule) << ",\n  \"descriptor\": " << str(ctx.descriptor)
-    << ",\n  \"config\": " << str(ctx.config) << ",\n  \"machine\": " << str(ctx.machine)
+    << ",\n  \"queries\": " << ctx.queries
+    << ",\n  \"queries_with_truth\": " << ctx.queries_with_truth
+    << ",\n  \"ground_truth\": " << str(ctx.truth_rule)
+    << ",\n  \"descriptor\": " << str(ctx.descriptor) << ",\n  \"config\": " << str(ctx.config)
+    << ",\n  \"machine\": " << str(ctx.machine)
     << ",\n  \"definitions\": {\"accuracy\": \"paper 001, wrong answer = 0.5 FP + 0.5 FN\", "
-       "\"pr\": \"single best match per query, threshold on score (lower = better)\", "
+       "\"pr\": \"single best match per query, threshold on score (lower = better); graph, exact "
+       "and graph-fabmap score by confidence: 1 - confidence for a real answer, 1 + confidence "
+       "for a hidden one\", "
        "\"auc\": \"trapezoids over (recall, precision) from recall 0\", "
        "\"recall_at_n_drop\": \"queries without ground truth dropped (VPR_Tutorial)\", "
-       "\"recall_at_n_miss\": \"queries without ground truth counted as misses (VPR-methods-evaluation)\", "
-       "\"at_least_one\": \"paper 002: recalled if one accepted match of the query is correct; precision over matches\", "
+       "\"recall_at_n_miss\": \"queries without ground truth counted as misses "
+       "(VPR-methods-evaluation)\", "
+       "\"at_least_one\": \"paper 002: recalled if one accepted match of the query is correct; "
+       "precision over matches\", "
        "\"time\": \"seconds per query, percentiles by linear interpolation\"}";
   if (ctx.has_lazy_vs_exact)
     o << ",\n  \"lazy_vs_exact\": {\"agreement\": " << num(ctx.lazy_vs_exact.agreement)
@@ -137,7 +143,10 @@ std::string report_json(const EvalContext& ctx, const std::vector<MethodReport>&
       << num(r.evaluations_per_query) << ",\n      \"candidate_evaluations_per_query\": "
       << num(r.candidate_evaluations_per_query) << "\n    }";
   }
-  o << "\n  }\n}\n";
+  o << "\n  }";
+  if (!ctx.robustness.empty())
+    o << ",\n  \"robustness\": " << robustness_json(ctx.robustness, "  ");
+  o << "\n}\n";
   return o.str();
 }
 
@@ -220,6 +229,7 @@ std::string report_markdown(const EvalContext& ctx, const std::vector<MethodRepo
       << "% of its cost evaluations (the search alone "
       << fmt(100 * ctx.lazy_vs_exact.search_evaluation_fraction, 2)
       << "%, the rest relocalization scans).\n";
+  if (!ctx.robustness.empty()) o << "\n" << robustness_markdown(ctx.robustness);
   if (!pictures.empty()) {
     o << "\n";
     for (const auto& p : pictures) o << "![" << p << "](" << p << ")\n";

@@ -7,6 +7,7 @@
 
 #include "engine/eval_baselines.hpp"
 #include "engine/eval_metrics.hpp"
+#include "engine/eval_robust.hpp"
 
 namespace seqloc {
 
@@ -53,6 +54,9 @@ struct EvalContext {
   std::size_t map_sequences = 0, map_frames = 0, queries = 0, queries_with_truth = 0;
   bool has_lazy_vs_exact = false;
   LazyVsExact lazy_vs_exact;
+  // One row per (query stream, deciding method); in report.json as "robustness" and in
+  // summary.md as its own section when not empty.
+  std::vector<RobustnessRow> robustness;
 };
 
 std::string report_json(const EvalContext& ctx, const std::vector<MethodReport>& reports);

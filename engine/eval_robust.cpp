@@ -1,0 +1,295 @@
+#include "engine/eval_robust.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <sstream>
+
+#include "features/error.hpp"
+#include "features/json_text.hpp"
+
+namespace seqloc {
+
+std::vector<double> parse_speeds(const std::string& text, const std::string& option) {
+  std::vector<double> out;
+  std::string item;
+  std::stringstream ss(text);
+  while (std::getline(ss, item, ',')) {
+    const auto a = item.find_first_not_of(' ');
+    const auto b = item.find_last_not_of(' ');
+    item = a == std::string::npos ? "" : item.substr(a, b - a + 1);
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v))
+      throw make_error(option, "'" + item + "' in '" + text + "' is not a number");
+    if (!(v > 0) || v > 1000)
+      throw make_error(
+          option,
+          "speed '" + item + "' must be > 0 and at most 1000 (frames of the drive per query)");
+    out.push_back(v);
+  }
+  if (out.empty()) throw make_error(option, "no speed given (e.g. 0.5,1.5,2,3)");
+  return out;
+}
+
+DerivedStream speed_stream(std::size_t queries, double speed) {
+  if (!(speed > 0) || !std::isfinite(speed))
+    throw make_error("--speeds", "speed must be a finite number > 0");
+  if (queries == 0) throw make_error("--speeds", "the drive has no queries");
+  DerivedStream s;
+  std::ostringstream name;
+  name << "speed " << speed;
+  s.name = name.str();
+  for (std::size_t k = 0;; ++k) {
+    const double at = std::floor(static_cast<double>(k) * speed + 1e-9);
+    if (at >= static_cast<double>(queries)) break;
+    s.picks.push_back({false, static_cast<std::size_t>(at)});
+  }
+  return s;
+}
+
+namespace {
+std::size_t parse_count(const std::string& t, const std::string& option, const std::string& text) {
+  if (t.empty() || t.find_first_not_of("0123456789") != std::string::npos || t.size() > 12)
+    throw make_error(option, "'" + text + "' is not A:B (0-based query indices, B exclusive)");
+  return static_cast<std::size_t>(std::stoull(t));
+}
+}  // namespace
+
+DetourSpec parse_detour(const std::string& text, const std::string& option) {
+  const auto colon = text.find(':');
+  if (colon == std::string::npos)
+    throw make_error(option, "'" + text + "' is not A:B (0-based query indices, B exclusive)");
+  DetourSpec d;
+  d.first = parse_count(text.substr(0, colon), option, text);
+  d.end = parse_count(text.substr(colon + 1), option, text);
+  if (d.end <= d.first)
+    throw make_error(option,
+                     "'" + text + "': B must be greater than A (queries A .. B-1 are replaced)");
+  return d;
+}
+
+DerivedStream detour_stream(std::size_t queries, const DetourSpec& d, std::size_t detour_frames) {
+  if (d.end <= d.first) throw make_error("--detour", "B must be greater than A");
+  if (d.end > queries)
+    throw make_error("--detour", std::to_string(d.first) + ":" + std::to_string(d.end) +
+                                     " reaches beyond the drive's " + std::to_string(queries) +
+                                     " queries");
+  if (detour_frames < d.length())
+    throw make_error("--detour-images", "has " + std::to_string(detour_frames) +
+                                            " frames, the detour " + std::to_string(d.first) + ":" +
+                                            std::to_string(d.end) + " needs " +
+                                            std::to_string(d.length()));
+  DerivedStream s;
+  s.name = "detour " + std::to_string(d.first) + ":" + std::to_string(d.end);
+  s.picks.resize(queries);
+  for (std::size_t k = 0; k < queries; ++k)
+    s.picks[k] = k >= d.first && k < d.end ? StreamPick{true, k - d.first} : StreamPick{false, k};
+  return s;
+}
+
+GroundTruth derive_truth(const GroundTruth& truth, const DerivedStream& s) {
+  GroundTruth gt;
+  gt.rule = truth.rule + "; " + s.name + " (truth carried along, detour frames off the map)";
+  gt.matches.resize(s.size());
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    const StreamPick& p = s.picks[k];
+    if (p.detour) continue;
+    if (p.index >= truth.queries())
+      throw make_error(s.name, "query " + std::to_string(p.index) +
+                                   " lies beyond the ground truth's " +
+                                   std::to_string(truth.queries()) + " queries");
+    gt.matches[k] = truth.matches[p.index];
+  }
+  return gt;
+}
+
+DescriptorMatrix derive_queries(const DescriptorMatrix& drive, const DescriptorMatrix* detour,
+                                const DerivedStream& s) {
+  if (detour && (detour->kind() != drive.kind() || detour->dims() != drive.dims()))
+    throw make_error("--detour-images", "descriptors are " + to_string(detour->kind()) + " x" +
+                                            std::to_string(detour->dims()) +
+                                            " but the query's are " + to_string(drive.kind()) +
+                                            " x" + std::to_string(drive.dims()));
+  DescriptorMatrix out = drive.is_binary() ? DescriptorMatrix::binary(s.size(), drive.dims())
+                                           : DescriptorMatrix::floats(s.size(), drive.dims());
+  const std::size_t bytes = drive.row_bytes();
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    const StreamPick& p = s.picks[k];
+    const DescriptorMatrix* src = p.detour ? detour : &drive;
+    if (!src) throw make_error(s.name, "detour frames are needed (--detour-images)");
+    if (p.index >= src->rows())
+      throw make_error(p.detour ? "--detour-images" : s.name,
+                       "row " + std::to_string(p.index) + " beyond " + std::to_string(src->rows()));
+    if (drive.is_binary())
+      std::memcpy(out.mutable_code(k), src->code(p.index), bytes);
+    else
+      std::memcpy(out.mutable_vec(k), src->vec(p.index), bytes);
+  }
+  return out;
+}
+
+MatrixCosts derive_matrix(const MatrixCosts& drive, const MatrixCosts* detour,
+                          const DerivedStream& s) {
+  if (detour && detour->cols() != drive.cols())
+    throw make_error("--detour-images", "matrix has " + std::to_string(detour->cols()) +
+                                            " columns, the query matrix " +
+                                            std::to_string(drive.cols()));
+  const std::size_t cols = drive.cols();
+  std::vector<float> v(s.size() * cols);
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    const StreamPick& p = s.picks[k];
+    const MatrixCosts* src = p.detour ? detour : &drive;
+    if (!src) throw make_error(s.name, "detour rows are needed (--detour-images)");
+    if (p.index >= src->rows())
+      throw make_error(p.detour ? "--detour-images" : s.name,
+                       "row " + std::to_string(p.index) + " beyond " + std::to_string(src->rows()));
+    std::memcpy(v.data() + k * cols, src->row_values(p.index), cols * sizeof(float));
+  }
+  return MatrixCosts(s.size(), cols, std::move(v), MatrixCosts::Values::Cost);
+}
+
+Recovery recovery_counts(const GroundTruth& truth, const std::vector<Answer>& decided) {
+  if (decided.size() != truth.queries())
+    throw Error("recovery: " + std::to_string(decided.size()) + " answers for " +
+                std::to_string(truth.queries()) + " queries of ground truth");
+  Recovery r;
+  const std::size_t n = decided.size();
+  double sum = 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    if (!truth.has_match(k) || truth.has_match(k - 1)) continue;
+    ++r.returns;
+    std::size_t j = k;
+    bool right = false;
+    for (; j < n && truth.has_match(j); ++j)
+      if (decided[j].present && truth.correct(j, decided[j].match)) {
+        right = true;
+        break;
+      }
+    const std::size_t count = j - k;
+    r.unrecovered += !right;
+    r.counts.push_back(count);
+    r.max = std::max(r.max, count);
+    sum += static_cast<double>(count);
+  }
+  if (r.returns) r.mean = sum / static_cast<double>(r.returns);
+  return r;
+}
+
+RobustnessRow robustness_row(const std::string& stream, const GroundTruth& truth,
+                             const MethodRun& run, double configured_m) {
+  if (!run.decides) throw Error("robustness: " + run.name + " makes no match / no-match decision");
+  if (run.decided.size() != truth.queries())
+    throw Error("robustness: " + run.name + " answered " + std::to_string(run.decided.size()) +
+                " queries of a stream of " + std::to_string(truth.queries()));
+  RobustnessRow r;
+  r.stream = stream;
+  r.method = run.name;
+  r.queries = truth.queries();
+  r.configured_m = configured_m;
+  std::size_t hidden_off = 0, right_on = 0;
+  for (std::size_t q = 0; q < r.queries; ++q) {
+    const Answer& a = run.decided[q];
+    if (truth.has_match(q)) {
+      ++r.on_map;
+      right_on += a.present && truth.correct(q, a.match);
+    } else {
+      ++r.off_map;
+      hidden_off += !a.present;
+    }
+  }
+  if (r.off_map)
+    r.off_map_no_match = static_cast<double>(hidden_off) / static_cast<double>(r.off_map);
+  if (r.on_map) r.on_map_right = static_cast<double>(right_on) / static_cast<double>(r.on_map);
+  r.accuracy = accuracy_counts(truth, run.decided).accuracy();
+  r.recovery = recovery_counts(truth, run.decided);
+  const PRCurve pr = precision_recall(truth, scored_answers(run));
+  r.pr_auc = pr.auc;
+  r.recall_at_full_precision = pr.recall_at_full_precision;
+  return r;
+}
+
+namespace {
+std::string cell(double v) {
+  if (!std::isfinite(v)) return "";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+std::string fmt(double v, int d = 3) {
+  if (!std::isfinite(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", d, v);
+  return b;
+}
+}  // namespace
+
+std::string robustness_csv(const std::vector<RobustnessRow>& rows) {
+  std::ostringstream o;
+  o << "stream,method,queries,off_map,on_map,accuracy,off_map_no_match,on_map_right,returns,"
+       "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision\n";
+  for (const RobustnessRow& r : rows) {
+    const bool rec = r.recovery.returns > 0;
+    o << r.stream << "," << r.method << "," << r.queries << "," << r.off_map << "," << r.on_map
+      << "," << cell(r.accuracy) << "," << cell(r.off_map_no_match) << "," << cell(r.on_map_right)
+      << "," << r.recovery.returns << "," << r.recovery.unrecovered << "," << cell(r.recovery.mean)
+      << "," << (rec ? std::to_string(r.recovery.max) : "") << "," << cell(r.pr_auc) << ","
+      << cell(r.recall_at_full_precision) << "\n";
+  }
+  return o.str();
+}
+
+std::string robustness_json(const std::vector<RobustnessRow>& rows, const std::string& indent) {
+  std::ostringstream o;
+  o << "[";
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const RobustnessRow& r = rows[i];
+    const bool rec = r.recovery.returns > 0;
+    o << (i ? "," : "") << "\n"
+      << indent << "  {\"stream\": " << json::string(r.stream)
+      << ", \"method\": " << json::string(r.method) << ", \"queries\": " << r.queries
+      << ", \"off_map\": " << r.off_map << ", \"on_map\": " << r.on_map
+      << ", \"configured_m\": " << json::number(r.configured_m)
+      << ", \"accuracy\": " << json::number(r.accuracy)
+      << ", \"off_map_no_match\": " << json::number(r.off_map_no_match)
+      << ", \"on_map_right\": " << json::number(r.on_map_right)
+      << ", \"returns\": " << r.recovery.returns << ", \"unrecovered\": " << r.recovery.unrecovered
+      << ", \"recover_mean\": " << json::number(r.recovery.mean)
+      << ", \"recover_max\": " << (rec ? std::to_string(r.recovery.max) : "null")
+      << ", \"pr_auc\": " << json::number(r.pr_auc)
+      << ", \"recall_at_100_precision\": " << json::number(r.recall_at_full_precision) << "}";
+  }
+  o << "\n" << indent << "]";
+  return o.str();
+}
+
+std::string robustness_markdown(const std::vector<RobustnessRow>& rows) {
+  std::ostringstream o;
+  o << "## Robustness\n\n"
+    << "| stream | method | queries | off map | accuracy | off-map answered no match | on-map "
+       "right | "
+       "returns | queries to recover (mean / max) | PR AUC | R@100%P |\n"
+    << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const RobustnessRow& r : rows) {
+    const bool rec = r.recovery.returns > 0;
+    o << "| " << r.stream << " | " << r.method << " | " << r.queries << " | " << r.off_map << " | "
+      << fmt(r.accuracy) << " | " << fmt(r.off_map_no_match) << " | " << fmt(r.on_map_right)
+      << " | " << r.recovery.returns
+      << (r.recovery.unrecovered ? " (" + std::to_string(r.recovery.unrecovered) + " unrecovered)"
+                                 : "")
+      << " | " << (rec ? fmt(r.recovery.mean, 1) + " / " + std::to_string(r.recovery.max) : "-")
+      << " | " << fmt(r.pr_auc) << " | " << fmt(r.recall_at_full_precision) << " |\n";
+  }
+  o << "\nEach row is one query stream at the configured m (no sweep): \"speed s\" plays query "
+       "k = drive frame floor(k * s), its truth carried along; \"detour A:B\" replaces queries "
+       "A .. B-1 by frames the map does not hold (no truth). Off map = queries without truth. "
+       "Accuracy is paper 001's of the method's own decisions; off-map answered no match = "
+       "hidden answers / off-map queries; on-map right = real answers inside the truth / "
+       "on-map queries; queries to recover = per return to the map, the queries from the first "
+       "on-map one until the first right answer (0 = right at once; an unrecovered return "
+       "counts its stretch). PR scores a real answer 1 - confidence and a hidden one "
+       "1 + confidence (lower = better).\n";
+  return o.str();
+}
+
+}  // namespace seqloc
