@@ -1,5 +1,6 @@
 // `seqloc synth`: renders synthetic drives (features/synth.hpp) so that tests and the
-// README's default run need no downloaded data.
+// README's default run need no downloaded data; `seqloc synth matrix` writes a synthetic
+// similarity matrix with speed changes and a detour (features/synth_matrix.hpp).
 #include <unistd.h>
 
 #include <chrono>
@@ -8,11 +9,14 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "apps/command_registry.hpp"
 #include "features/error.hpp"
 #include "features/synth.hpp"
+#include "features/synth_matrix.hpp"
 
 namespace {
 
@@ -207,6 +211,56 @@ void run(const SynthArgs& a) {
   std::printf("manifest: %s\n", r.manifest.c_str());
 }
 
+struct MatrixArgs {
+  std::string out;
+  seqloc::SynthMatrixOptions o;
+  std::string speeds = "0.8:1.2", segments = "50:150";
+  std::string background = "0.3:0.05", path = "0.8:0.03", neighbours = "0.55:0.05";
+};
+
+// "A:B" as two numbers (for ranges and mean:sigma pairs).
+std::pair<double, double> pair_of(const std::string& s, const std::string& what) {
+  const auto c = s.find(':');
+  if (c == std::string::npos) throw seqloc::Error(what + ": '" + s + "' is not A:B");
+  return {number(s.substr(0, c), what), number(s.substr(c + 1), what)};
+}
+
+std::size_t count_of(double v, const std::string& what) {
+  if (!(v >= 0) || v != std::floor(v) || v > 1e9)
+    throw seqloc::Error(what + ": " + std::to_string(v) + " is not a whole number >= 0");
+  return static_cast<std::size_t>(v);
+}
+
+void run_matrix(MatrixArgs a) {
+  if (a.out.empty()) throw seqloc::Error("--out is required");
+  std::tie(a.o.speed_min, a.o.speed_max) = pair_of(a.speeds, "--speeds");
+  const auto seg = pair_of(a.segments, "--segments");
+  a.o.segment_min = count_of(seg.first, "--segments");
+  a.o.segment_max = count_of(seg.second, "--segments");
+  std::tie(a.o.background_mean, a.o.background_sigma) = pair_of(a.background, "--background");
+  std::tie(a.o.path_mean, a.o.path_sigma) = pair_of(a.path, "--path");
+  std::tie(a.o.neighbour_mean, a.o.neighbour_sigma) = pair_of(a.neighbours, "--neighbours");
+  const auto t0 = std::chrono::steady_clock::now();
+  const seqloc::SynthMatrix m = seqloc::make_synth_matrix(a.o);
+  const seqloc::SynthMatrixFiles f = seqloc::write_synth_matrix(a.out, m, a.o);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::size_t on = 0;
+  for (std::size_t q = 0; q < m.rows; ++q) on += m.on_map(q);
+  std::printf(
+      "wrote %s: %zu x %zu similarities (seed %llu, %zu queries on the map, %zu off; %.1f s)\n",
+      f.similarity.c_str(), m.rows, m.cols, static_cast<unsigned long long>(a.o.seed), on,
+      m.rows - on, secs);
+  for (const auto& g : m.segments) {
+    std::printf("  queries %5zu-%5zu  %-10s", g.first_query, g.first_query + g.queries - 1,
+                seqloc::to_string(g.kind).c_str());
+    if (g.kind == seqloc::SynthMatrixSegmentKind::Path)
+      std::printf("  speed %.3f from reference %.1f", g.speed, g.start_position);
+    std::printf("\n");
+  }
+  std::printf("truth: %s  positions: %s  segments: %s  options: %s\n", f.truth.c_str(),
+              f.positions.c_str(), f.segments.c_str(), f.manifest.c_str());
+}
+
 seqloc::app::RegisterCommand reg("synth", 20, [](CLI::App& app) {
   auto args = std::make_shared<SynthArgs>();
   auto* sub = app.add_subcommand(
@@ -231,7 +285,38 @@ seqloc::app::RegisterCommand reg("synth", 20, [](CLI::App& app) {
   sub->add_flag("--force", args->force, "Replace existing non-empty traversal folders");
   sub->add_flag("--list-presets", args->list, "List presets and overridable fields, then exit");
   sub->footer(kFooter);
-  sub->callback([args] { run(*args); });
+
+  auto margs = std::make_shared<MatrixArgs>();
+  auto* mx = sub->add_subcommand(
+      "matrix",
+      "Write a synthetic similarity matrix (rows = queries) with speed changes and a detour off "
+      "the map, its ground truth (matching-set CSV) and its segments");
+  mx->add_option("--out", margs->out, "Output folder")->required();
+  mx->add_option("--queries", margs->o.queries, "Queries (rows)")->capture_default_str();
+  mx->add_option("--references", margs->o.references, "Reference frames (columns)")
+      ->capture_default_str();
+  mx->add_option("--seed", margs->o.seed, "Seed")->capture_default_str();
+  mx->add_option("--speeds", margs->speeds, "Speed range MIN:MAX, reference frames per query")
+      ->capture_default_str();
+  mx->add_option("--segments", margs->segments, "Queries per speed segment MIN:MAX")
+      ->capture_default_str();
+  mx->add_option("--start", margs->o.start_reference, "Reference position of the first query")
+      ->capture_default_str();
+  mx->add_option("--detour-start", margs->o.detour_start, "First query off the map")
+      ->capture_default_str();
+  mx->add_option("--detour-length", margs->o.detour_length, "Queries off the map (0 = no detour)")
+      ->capture_default_str();
+  mx->add_option("--resume", margs->o.resume_reference,
+                 "Reference position after the detour (negative: where the path left)")
+      ->capture_default_str();
+  mx->add_option("--background", margs->background, "Background MEAN:SIGMA")->capture_default_str();
+  mx->add_option("--path", margs->path, "Path cell MEAN:SIGMA")->capture_default_str();
+  mx->add_option("--neighbours", margs->neighbours, "Cells beside the path MEAN:SIGMA")
+      ->capture_default_str();
+  mx->callback([margs] { run_matrix(*margs); });
+  sub->callback([args, mx] {
+    if (!mx->parsed()) run(*args);
+  });
 });
 
 }  // namespace
