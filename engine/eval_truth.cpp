@@ -28,8 +28,12 @@ GroundTruth truth_by_alignment(std::size_t queries, std::uint32_t sequence,
   GroundTruth gt;
   gt.rule = "frame alignment: query k matches frames k-" + std::to_string(tolerance) + " .. k+" +
             std::to_string(tolerance) + " of sequence " + std::to_string(sequence);
+  if (queries > sequence_length)
+    gt.rule += "; queries " + std::to_string(sequence_length) + " .. " +
+               std::to_string(queries - 1) + " lie beyond its " + std::to_string(sequence_length) +
+               " frames (off the map)";
   gt.matches.resize(queries);
-  for (std::size_t k = 0; k < queries; ++k) {
+  for (std::size_t k = 0; k < queries && k < sequence_length; ++k) {
     const std::size_t lo = k >= tolerance ? k - tolerance : 0;
     const std::size_t hi = std::min<std::size_t>(k + tolerance, std::size_t{sequence_length} - 1);
     if (sequence_length == 0) continue;
@@ -72,8 +76,8 @@ GroundTruth truth_from_csv(const std::string& path, std::uint32_t sequence,
   std::string line;
   if (!std::getline(in, line)) throw make_error(path, "empty file (expected a header)");
   if (trim(line) != "query_index,matching_ref_indices")
-    throw make_error(path + ":1", "header must be 'query_index,matching_ref_indices', got '" +
-                                      trim(line) + "'");
+    throw make_error(path + ":1",
+                     "header must be 'query_index,matching_ref_indices', got '" + trim(line) + "'");
   GroundTruth gt;
   gt.rule = "matching sets from " + path;
   std::vector<bool> seen;
@@ -193,19 +197,22 @@ GroundTruth load_ground_truth(const TruthSpec& a, const Map& map, std::size_t qu
     gt = truth_by_alignment(queries, seq, len, static_cast<std::uint32_t>(t));
   } else if (a.source == "names") {
     if (query_images.size() != queries)
-      throw make_error("--gt names", "needs the query drive as images whose names carry "
-                                     "their positions (not descriptors)");
+      throw make_error("--gt names",
+                       "needs the query drive as images whose names carry "
+                       "their positions (not descriptors)");
     std::vector<Position> pos(queries);
     for (std::size_t q = 0; q < queries; ++q) {
       const auto p = utm_from_file_name(query_images[q]);
       if (!p)
-        throw make_error(query_images[q], "the name does not start with @<utm_east>@<utm_north>@ "
-                                          "(needed by --gt names)");
+        throw make_error(query_images[q],
+                         "the name does not start with @<utm_east>@<utm_north>@ "
+                         "(needed by --gt names)");
       pos[q] = *p;
     }
     if (map.position_frame().kind != PositionKind::Metric)
-      throw make_error("--gt names", "the map's positions are not metric x/y (UTM), so UTM query "
-                                     "positions cannot be compared with them");
+      throw make_error("--gt names",
+                       "the map's positions are not metric x/y (UTM), so UTM query "
+                       "positions cannot be compared with them");
     gt = truth_by_positions(pos, map, a.radius);
     gt.rule = "positions from query image names (@utm): " + gt.rule;
   } else {

@@ -34,7 +34,9 @@ struct GroundTruth {
 };
 
 // Query k matches frames k - T .. k + T of `sequence` (clipped to [0, sequence_length)).
-// Queries with no frame in range (k - T >= sequence_length) get an empty set.
+// A query whose own aligned frame k lies beyond the sequence (k >= sequence_length: a map
+// built from the first part of the drive) shows a place the map does not hold and gets an
+// empty set (off the map), even where the tolerance would reach the sequence's last frames.
 GroundTruth truth_by_alignment(std::size_t queries, std::uint32_t sequence,
                                std::uint32_t sequence_length, std::uint32_t tolerance);
 

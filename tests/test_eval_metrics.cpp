@@ -25,7 +25,10 @@ TEST(EvalTruth, AlignmentWithToleranceClipsAtTheEnds) {
   ASSERT_EQ(gt.queries(), 5u);
   EXPECT_EQ(gt.matches[0], (std::vector<FrameRef>{f(0), f(1)}));
   EXPECT_EQ(gt.matches[2], (std::vector<FrameRef>{f(1), f(2), f(3)}));
-  EXPECT_EQ(gt.matches[4], (std::vector<FrameRef>{f(3)}));  // 3..5 clipped to 3
+  EXPECT_EQ(gt.matches[3], (std::vector<FrameRef>{f(2), f(3)}));  // 2..4 clipped to 2..3
+  // Query 4's own frame is beyond the 4-frame sequence: off the map, although frame 3
+  // lies within the tolerance.
+  EXPECT_TRUE(gt.matches[4].empty());
   EXPECT_TRUE(gt.correct(2, f(3)));
   EXPECT_FALSE(gt.correct(2, f(0)));
   EXPECT_FALSE(gt.correct(9, f(0)));  // beyond the truth
