@@ -46,7 +46,7 @@ struct EvalArgs {
   std::string map, query, methods, out, config;
   std::string speeds, detour, detour_images, matrix, matrix_kind = "cost";
   TruthSpec truth;
-  bool no_verify = false, seqslam_online = false;
+  bool no_verify = false, seqslam_online = false, no_sweep = false;
   std::size_t ablem_length = 300, sweep_points = 15, matrix_side = 900;
   bool matrix_jpeg = false;
   std::string fabmap_model, fabmap_config, fabmap_colour_model, fabmap_colour_config;
@@ -282,6 +282,12 @@ std::vector<DerivedStream> derived_streams(const EvalArgs& a, std::size_t querie
 
 bool is_search(const std::string& m) { return m == "graph" || m == "exact"; }
 
+// --no-sweep: the accuracy "curve" of a search is its run at the configured m alone.
+std::vector<AccuracyPoint> configured_point(const GroundTruth& gt, const LocalizerConfig& cfg,
+                                            const MethodRun& run) {
+  return {{cfg.search.non_match_cost, accuracy_counts(gt, run.decided)}};
+}
+
 // Robustness rows of the drive itself ("plain", from the runs already made) and of each
 // derived stream (the searches re-run at the configured m: `run(method, stream)`).
 std::vector<RobustnessRow> robustness_rows(
@@ -438,10 +444,13 @@ void run_eval_matrix(const EvalArgs& a) {
   for (const auto& m : methods) {
     const auto t0 = std::chrono::steady_clock::now();
     runs.push_back(run_on(m, mat, cfg));
-    auto acc = accuracy_over_m(
-                   gt, cfg, m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
-                   [&](const LocalizerConfig& c) { return run_on(m, mat, c); }, &runs.back())
-                   .points;
+    auto acc =
+        a.no_sweep
+            ? configured_point(gt, cfg, runs.back())
+            : accuracy_over_m(
+                  gt, cfg, m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
+                  [&](const LocalizerConfig& c) { return run_on(m, mat, c); }, &runs.back())
+                  .points;
     reports.push_back(make_report(gt, runs.back(), std::move(acc), 200, cfg.search.non_match_cost));
     print_report(reports.back(),
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -523,18 +532,25 @@ void run_eval(const EvalArgs& a) {
       const MatrixCosts costs = fabmap_matrix_costs(map, f.map_words, f.query_words, f.model, c);
       runs.push_back(run_graph_matrix(map, costs, cfg));
       runs.back().name = m;
-      acc = accuracy_over_m(
-                gt, cfg, m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
-                [&](const LocalizerConfig& c) { return run_graph_matrix(map, costs, c); }, &runs.back())
-                .points;
+      if (a.no_sweep)
+        acc = configured_point(gt, cfg, runs.back());
+      else
+        acc = accuracy_over_m(
+                  gt, cfg, m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
+                  [&](const LocalizerConfig& c) { return run_graph_matrix(map, costs, c); },
+                  &runs.back())
+                  .points;
     } else if (is_search(m)) {
       runs.push_back(m == "graph" ? run_graph(map, queries, cfg) : run_exact(map, queries, cfg));
       // Accuracy over m: one run per m (calibrate.hpp's grid over the default run's head costs).
-      acc = search_accuracy_over_m(map, queries, cfg, gt,
-                                   m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
-                                   m == "graph" ? SweptSearch::Graph : SweptSearch::Exact, {},
-                                   &runs.back())
-                .points;
+      if (a.no_sweep)
+        acc = configured_point(gt, cfg, runs.back());
+      else
+        acc = search_accuracy_over_m(
+                  map, queries, cfg, gt,
+                  m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
+                  m == "graph" ? SweptSearch::Graph : SweptSearch::Exact, {}, &runs.back())
+                  .points;
     } else if (m.rfind("fabmap", 0) == 0) {
       const bool colour = m.rfind("fabmap-colour", 0) == 0;
       FabMapInputs& f = fabmap_inputs(colour ? a.fabmap_colour_model : a.fabmap_model,
@@ -623,6 +639,8 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   cmd->add_option("--seqslam-ds", a->seqslam_ds, "SeqSLAM trajectory length d_s")->capture_default_str();
   cmd->add_flag("--seqslam-online", a->seqslam_online,
                 "SeqSLAM trajectories end at the query (default: centred, as the original)");
+  cmd->add_flag("--no-sweep", a->no_sweep,
+                "graph, exact, graph-fabmap: accuracy at the configured m only (no re-run per m)");
   cmd->add_option("--sweep-points", a->sweep_points, "Runs per method for graph / exact accuracy over m")
       ->capture_default_str();
   cmd->add_option("--matrix-side", a->matrix_side, "Largest side of the cost-matrix picture, pixels")

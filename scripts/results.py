@@ -39,9 +39,10 @@ def fmt(v, d=3):
 
 
 class Dataset:
-    def __init__(self, key, title, map_drive, query, gt, ablem_lengths, note):
+    def __init__(self, key, title, map_drive, query, gt, ablem_lengths, note, robust=()):
         self.key, self.title, self.map_drive, self.query = key, title, map_drive, query
         self.gt, self.ablem_lengths, self.note = gt, ablem_lengths, note
+        self.robust = list(robust)  # extra eval options of the first eval (--speeds ...)
         self.methods = []  # (label, method dict, report)
         self.reports = []
         self.calibration = None
@@ -184,6 +185,53 @@ def calibration_words(c):
                 fmt(w["without_truth_accuracy"]), fmt(b["separation"]))]
 
 
+ROBUST_HEADER = ("| stream | method | queries | off map | online accuracy | off-map answered "
+                 "\"no match\" | on-map right | returns | queries to recover (mean / max) | "
+                 "PR AUC | R@100%P |\n|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def robust_rows(report, label):
+    """The robustness rows of one eval's report.json as (label of the stream, row)."""
+    out = []
+    for r in report.get("robustness", []):
+        s = r["stream"]
+        out.append((label(s), r))
+    return out
+
+
+def robust_row(stream, r):
+    rec = "-" if not r["returns"] else "%s / %d%s" % (
+        fmt(r["recover_mean"], 1), r["recover_max"],
+        " (%d unrecovered)" % r["unrecovered"] if r["unrecovered"] else "")
+    return "| %s | %s | %d | %d | %s | %s | %s | %d | %s | %s | %s |" % (
+        stream, r["method"], r["queries"], r["off_map"], fmt(r["accuracy"]),
+        fmt(r["off_map_no_match"]), fmt(r["on_map_right"]), r["returns"], rec,
+        fmt(r["pr_auc"]), fmt(r["recall_at_100_precision"]))
+
+
+def robustness_words(rows):
+    """Where the searches hold and where they do not, computed from the rows."""
+    out = []
+    for method in ("graph", "exact"):
+        mine = [(s, r) for s, r in rows if r["method"] == method]
+        if not mine:
+            continue
+        worst = min(mine, key=lambda x: x[1]["accuracy"])
+        off = [(s, r) for s, r in mine if r["off_map_no_match"] is not None]
+        text = "- **%s**: online accuracy from %s (%s) to %s" % (
+            method, fmt(worst[1]["accuracy"]), worst[0], fmt(max(r["accuracy"] for _, r in mine)))
+        if off:
+            lo = min(off, key=lambda x: x[1]["off_map_no_match"])
+            text += "; off-map queries answered \"no match\": as few as %s (%s)" % (
+                fmt(lo[1]["off_map_no_match"]), lo[0])
+        rec = [(s, r) for s, r in mine if r["returns"]]
+        if rec:
+            slow = max(rec, key=lambda x: x[1]["recover_max"])
+            text += "; back on the map after at most %d queries (%s)" % (slow[1]["recover_max"], slow[0])
+        out.append(text + ".")
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seqloc", default=os.path.join(ROOT, "build", "apps", "seqloc"))
@@ -207,7 +255,8 @@ def main():
                 "summer=" + os.path.join(nord, "summer"), os.path.join(nord, "winter"), ["--gt", "align:1"],
                 [300, 80],
                 "1788 winter queries against 1788 summer frames (64x32 grey), correct = the same "
-                "frame +-1; every query has a match, so \"no match\" is never right here."),
+                "frame +-1; every query has a match, so \"no match\" is never right here.",
+                robust=["--speeds", "0.5,1.5,2,3"]),
         Dataset("corridor", "Corridor: reference traversal map, shifted query traversal",
                 "ref=" + os.path.join(cor, "ref"), os.path.join(cor, "query"),
                 ["--gt", os.path.join(cor, "ground_truth.csv")], [10],
@@ -231,7 +280,7 @@ def main():
             print("[%d] %s: eval %s (ABLE-M L = %d)" % (step, ds.key, methods, L), flush=True)
             run(S + ["eval", "--map", mp, "--query", ds.query, "--config", a.config] + ds.gt +
                 ["--methods", methods, "--ablem-length", str(L), "--matrix-side", "500",
-                 "--matrix-jpeg", "--out", out], out + ".log")
+                 "--matrix-jpeg", "--out", out] + (ds.robust if i == 0 else []), out + ".log")
             with open(os.path.join(out, "report.json")) as f:
                 rep = json.load(f)
             ds.reports.append(rep)
@@ -282,6 +331,46 @@ def main():
         with open(cj) as f:
             ds.calibration = json.load(f)
 
+    # Robustness: Nordland at other speeds (rows of the first Nordland eval), a map of only
+    # part of the line with the whole winter drive and a detour, and the synthetic matrix.
+    robust = robust_rows(sets[0].reports[0], lambda st: "Nordland, " + (
+        "speed 1" if st == "plain" else st))
+    step += 1
+    w = os.path.join(a.work, "nordland_part")
+    os.makedirs(w, exist_ok=True)
+    summer = sorted(os.listdir(os.path.join(nord, "summer")))
+    winter = sorted(os.listdir(os.path.join(nord, "winter")))
+    with open(os.path.join(w, "summer_1-1200.txt"), "w") as f:
+        f.write("".join(os.path.join(nord, "summer", x) + "\n" for x in summer[:1200]))
+    with open(os.path.join(w, "winter_1201-1400.txt"), "w") as f:
+        f.write("".join(os.path.join(nord, "winter", x) + "\n" for x in winter[1200:1400]))
+    mp = os.path.join(w, "map")
+    if os.path.exists(mp):
+        shutil.rmtree(mp)
+    print("[%d] robustness: map of summer 1-1200, winter 1-1788 (and a detour)" % step, flush=True)
+    run(S + ["build-map", "--config", a.config, "--drive",
+             "summer=" + os.path.join(w, "summer_1-1200.txt"), "--out", mp],
+        os.path.join(w, "build-map.log"))
+    out = os.path.join(w, "eval")
+    run(S + ["eval", "--map", mp, "--query", os.path.join(nord, "winter"), "--config", a.config,
+             "--gt", "align:1", "--methods", "graph,exact", "--no-sweep", "--detour", "700:900",
+             "--detour-images", os.path.join(w, "winter_1201-1400.txt"), "--matrix-side", "500",
+             "--matrix-jpeg", "--out", out], out + ".log")
+    with open(os.path.join(out, "report.json")) as f:
+        robust += robust_rows(json.load(f), lambda st: (
+            "Nordland, map summer 1-1200, winter 1-1788" if st == "plain" else
+            "Nordland, map summer 1-1200, winter 1-1788, queries 701-900 replaced by winter 1201-1400"))
+    step += 1
+    w = os.path.join(a.work, "synth_matrix")
+    print("[%d] robustness: synthetic 2000 x 10,000 similarity matrix" % step, flush=True)
+    run(S + ["synth", "matrix", "--out", w], os.path.join(a.work, "synth_matrix.log"))
+    out = os.path.join(a.work, "synth_matrix_eval")
+    run(S + ["eval", "--matrix", os.path.join(w, "similarity.npy"), "--matrix-values", "similarity",
+             "--gt", os.path.join(w, "truth.csv"), "--config", a.config, "--methods", "graph,exact",
+             "--no-sweep", "--matrix-side", "500", "--matrix-jpeg", "--out", out], out + ".log")
+    with open(os.path.join(out, "report.json")) as f:
+        robust += robust_rows(json.load(f), lambda st: "synthetic matrix" + ("" if st == "plain" else ", " + st))
+
     # Pictures of the first eval of each data set.
     pics = os.path.join(a.docs, "results")
     for ds in sets:
@@ -310,6 +399,19 @@ def main():
         lines += ["![precision-recall](results/%s/pr.png)" % ds.key, "",
                   "![accuracy against m](results/%s/accuracy.png)" % ds.key, "",
                   "![cost matrix with each method's answers; truth in green](results/%s/matrix.jpg)" % ds.key, ""]
+    lines += ["## Robustness: speed, off the map, the synthetic matrix", "",
+              "The searches at the configured m (no sweep) on streams derived from the drives "
+              "(`seqloc eval --speeds`, `--detour`; definitions in `docs/evaluation.md`): Nordland's "
+              "winter drive played at other speeds (query k = winter frame floor(k * s), truth "
+              "carried along); a map of summer frames 1-1200 with the whole winter drive as query "
+              "(winter 1201-1788 lie beyond the map, so they have no truth), once as it is and once "
+              "with queries 701-900 replaced by winter frames 1201-1400 (a part of the line the map "
+              "does not hold); and the synthetic 2000 x 10,000 similarity matrix of `seqloc synth "
+              "matrix` (background N(0.3, 0.05), path N(0.8, 0.03) with +-1 neighbours N(0.55, 0.05), "
+              "speed U(0.8, 1.2) in segments of 50-150 queries, from reference 500, queries 800-999 "
+              "off the map, then from reference 6000). PR AUC and R@100%P rank the answers by "
+              "confidence (a real answer 1 - confidence, a hidden one 1 + confidence).", "",
+              ROBUST_HEADER] + [robust_row(st, r) for st, r in robust] + [""] + robustness_words(robust) + [""]
     lines += ["## What the numbers say", ""] + HONEST + [""]
     md = "\n".join(lines)
     tmp = os.path.join(a.docs, ".results.md.tmp")

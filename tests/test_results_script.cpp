@@ -1,7 +1,8 @@
 // scripts/results.py, the generator of docs/results.md, end to end on ../shared/data into a
 // temporary folder: it runs, writes the page and its pictures, and the page says the graph
 // search beats exhaustive single-image search on both data sets (issue 6's requirement,
-// computed from the numbers, not written by hand). FAB-MAP runs on Corridor only here (its
+// computed from the numbers, not written by hand), with the robustness table (speeds, a map
+// of part of the line, the synthetic matrix). FAB-MAP runs on Corridor only here (its
 // Nordland training and words take minutes). Skips when ../shared is absent.
 #include <gtest/gtest.h>
 
@@ -34,7 +35,12 @@ TEST(ResultsScript, RegeneratesThePageFromSharedData) {
   for (const char* s : {"## Nordland", "## Corridor", "| graph |", "| exact |", "| fi |",
                         "| seqslam (centred) |", "| ablem (L = 80) |", "**Calibration**",
                         "| fabmap (grey) |", "| fabmap colour stack, grouped |",
-                        "| graph on FAB-MAP costs (-log p) |", "**FAB-MAP 2.0**"})
+                        "| graph on FAB-MAP costs (-log p) |", "**FAB-MAP 2.0**",
+                        "## Robustness", "| Nordland, speed 1 | graph |",
+                        "| Nordland, speed 0.5 | exact |", "| Nordland, speed 1.5 | graph |",
+                        "| Nordland, speed 2 | graph |", "| Nordland, speed 3 | graph |",
+                        "| Nordland, map summer 1-1200, winter 1-1788 | graph | 1788 | 588 |",
+                        "| synthetic matrix | graph | 2000 | 200 |"})
     EXPECT_NE(md.find(s), std::string::npos) << s;
   // Both data sets: "the graph beats it" (exhaustive search), never "does NOT beat".
   std::size_t beats = 0;
