@@ -288,8 +288,9 @@ std::vector<AccuracyPoint> configured_point(const GroundTruth& gt, const Localiz
   return {{cfg.search.non_match_cost, accuracy_counts(gt, run.decided)}};
 }
 
-// Robustness rows of the drive itself ("plain", from the runs already made) and of each
-// derived stream (the searches re-run at the configured m: `run(method, stream)`).
+// Robustness rows of the drive itself ("plain", from the runs already made, for every method
+// that decides: graph, exact, graph-fabmap) and of each derived stream (graph and exact
+// re-run at the configured m: `run(method, stream)`).
 std::vector<RobustnessRow> robustness_rows(
     const std::vector<MethodRun>& runs, const GroundTruth& gt, const LocalizerConfig& cfg,
     const std::vector<DerivedStream>& streams,
@@ -297,11 +298,10 @@ std::vector<RobustnessRow> robustness_rows(
   std::vector<RobustnessRow> rows;
   const double m = cfg.search.non_match_cost;
   std::vector<std::string> searches;
-  for (const MethodRun& r : runs)
-    if (is_search(r.name)) {
-      rows.push_back(robustness_row("plain", gt, r, m));
-      searches.push_back(r.name);
-    }
+  for (const MethodRun& r : runs) {
+    if (r.decides) rows.push_back(robustness_row("plain", gt, r, m));  // graph-fabmap too
+    if (is_search(r.name)) searches.push_back(r.name);
+  }
   for (const DerivedStream& s : streams) {
     const GroundTruth t = derive_truth(gt, s);
     for (const std::string& name : searches) {
