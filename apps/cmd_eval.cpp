@@ -499,8 +499,15 @@ void run_eval(const EvalArgs& a) {
       throw make_error("--methods", m + " needs --fabmap-colour-model and --fabmap-colour-config");
   }
   const fabmap::Grouping group = parse_group(a.fabmap_group);
-  if (!a.speeds.empty()) parse_speeds(a.speeds);  // bad options fail before the long work
+  // Bad robustness options fail before the long work.
+  if (!a.speeds.empty()) parse_speeds(a.speeds);
   if (!a.detour.empty()) parse_detour(a.detour);
+  if (!a.detour_images.empty() && a.detour.empty())
+    throw make_error("--detour-images", "given without --detour A:B");
+  if ((!a.speeds.empty() || !a.detour.empty()) &&
+      std::none_of(methods.begin(), methods.end(), is_search))
+    throw make_error(a.speeds.empty() ? "--detour" : "--speeds",
+                     "derived streams run graph and exact: give one of them in --methods");
   const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify);
   const LocalizerConfig& cfg = in.config;
   const Map& map = in.map;

@@ -359,7 +359,7 @@ def main():
     with open(os.path.join(out, "report.json")) as f:
         robust += robust_rows(json.load(f), lambda st: (
             "Nordland, map summer 1-1200, winter 1-1788" if st == "plain" else
-            "Nordland, map summer 1-1200, winter 1-1788, queries 701-900 replaced by winter 1201-1400"))
+            "Nordland, map summer 1-1200, winter 1-1788, detour: queries 701-900 = winter 1201-1400"))
     step += 1
     w = os.path.join(a.work, "synth_matrix")
     print("[%d] robustness: synthetic 2000 x 10,000 similarity matrix" % step, flush=True)

@@ -167,6 +167,11 @@ TEST(EvalRobustCli, NordlandSubsetSpeedAndDetourRows) {
                        "' --methods graph --detour 100:200 --detour-images detour.txt --out bad");
   EXPECT_EQ(few.code, 1);
   EXPECT_NE(few.out.find("--detour-images"), std::string::npos) << few.out;
+  // Derived streams need a search that decides.
+  const auto nosearch = run("eval --map map --query query.txt --config '" + kConfig +
+                            "' --methods fi --speeds 2 --out bad2");
+  EXPECT_EQ(nosearch.code, 1);
+  EXPECT_NE(nosearch.out.find("--speeds"), std::string::npos) << nosearch.out;
 }
 
 }  // namespace
