@@ -22,10 +22,9 @@ std::vector<double> parse_speeds(const std::string& text, const std::string& opt
     const double v = std::strtod(item.c_str(), &end);
     if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v))
       throw make_error(option, "'" + item + "' in '" + text + "' is not a number");
-    if (!(v > 0) || v > 1000)
+    if (!(v > 0) || v < 0.01 || v > 1000)
       throw make_error(
-          option,
-          "speed '" + item + "' must be > 0 and at most 1000 (frames of the drive per query)");
+          option, "speed '" + item + "' must be > 0: 0.01 .. 1000 frames of the drive per query");
     out.push_back(v);
   }
   if (out.empty()) throw make_error(option, "no speed given (e.g. 0.5,1.5,2,3)");
@@ -33,8 +32,8 @@ std::vector<double> parse_speeds(const std::string& text, const std::string& opt
 }
 
 DerivedStream speed_stream(std::size_t queries, double speed) {
-  if (!(speed > 0) || !std::isfinite(speed))
-    throw make_error("--speeds", "speed must be a finite number > 0");
+  if (!(speed >= 0.01) || !(speed <= 1000))
+    throw make_error("--speeds", "speed must be > 0: 0.01 .. 1000 frames of the drive per query");
   if (queries == 0) throw make_error("--speeds", "the drive has no queries");
   DerivedStream s;
   std::ostringstream name;

@@ -33,13 +33,13 @@ struct DerivedStream {
   std::size_t size() const { return picks.size(); }
 };
 
-// "0.5,1.5,2,3": each a finite number > 0 (at most 1000). Throws naming `option`.
+// "0.5,1.5,2,3": each a number in 0.01 .. 1000. Throws naming `option`.
 std::vector<double> parse_speeds(const std::string& text, const std::string& option = "--speeds");
 
 // Speed s: query k is original frame floor(k * s) for k = 0, 1, ... while that frame lies
 // inside the drive of `queries` frames (s = 0.5 repeats every frame twice, 2 keeps every
 // second). floor is taken with a tolerance of 1e-9 so that decimal speeds (0.1, 0.29) give
-// the frames their decimal products name. Throws unless s > 0 and queries > 0.
+// the frames their decimal products name. Throws unless 0.01 <= s <= 1000 and queries > 0.
 DerivedStream speed_stream(std::size_t queries, double speed);
 
 // A detour: queries [first, end) (0-based, half-open, as a Python slice) of the drive are

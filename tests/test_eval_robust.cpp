@@ -42,7 +42,7 @@ TEST(EvalRobust, SpeedStreamsPickFloorOfKTimesS) {
 TEST(EvalRobust, SpeedOptionsAndTheirErrors) {
   EXPECT_EQ(parse_speeds("0.5,1.5,2,3"), (std::vector<double>{0.5, 1.5, 2, 3}));
   EXPECT_EQ(parse_speeds(" 2 "), (std::vector<double>{2}));
-  for (const char* bad : {"0", "-1", "2,0", "abc", "", "1,,2x", "nan", "inf", "5000"}) {
+  for (const char* bad : {"0", "-1", "2,0", "abc", "", "1,,2x", "nan", "inf", "5000", "0.001"}) {
     const std::string msg = test::error_message([&] { parse_speeds(bad); });
     EXPECT_NE(msg.find("--speeds"), std::string::npos) << bad << ": " << msg;
   }
