@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "engine/eval_report.hpp"
 #include "engine/eval_robust.hpp"
 #include "test_util.hpp"
 
@@ -205,6 +206,8 @@ TEST(EvalRobust, RobustnessRowAndConfidenceScores) {
   run.best = {real(0), real(7), real(2), real(3), real(4), real(5)};
   run.decided = {real(0), Answer{}, Answer{}, real(3), Answer{}, real(5)};
   run.confidence = {0.9f, 0.2f, 0.8f, 0.3f, 0.6f, 0.7f};
+  run.ranked.resize(6);
+  run.seconds.assign(6, 0.0);
   const std::vector<Answer> s = scored_answers(run);
   ASSERT_EQ(s.size(), 6u);
   EXPECT_NEAR(s[0].score, 0.1, 1e-6);  // real: 1 - c
@@ -226,6 +229,10 @@ TEST(EvalRobust, RobustnessRowAndConfidenceScores) {
   EXPECT_DOUBLE_EQ(pr.recall_at_full_precision, 0.5);
   EXPECT_DOUBLE_EQ(r.recall_at_full_precision, 0.5);
   EXPECT_DOUBLE_EQ(r.pr_auc, pr.auc);
+  // The eval report's PR of a search is the same confidence-ranked one.
+  const MethodReport rep = make_report(gt, run, {{1.5, accuracy_counts(gt, run.decided)}}, 0, 1.5);
+  EXPECT_DOUBLE_EQ(rep.pr.auc, pr.auc);
+  EXPECT_DOUBLE_EQ(rep.pr.recall_at_full_precision, 0.5);
   // The CSV, JSON and Markdown forms carry the row.
   const std::string csv = robustness_csv({r});
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
