@@ -169,7 +169,9 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
     // Ties as the lazy search breaks them: the lower unclamped node cost, then the frame
     // and state.
     if (best == n || next_acc_[i] < next_acc_[best] ||
-        (next_acc_[i] == next_acc_[best] && cost_[g] < cost_[best / ns_]))
+        (next_acc_[i] == next_acc_[best] &&
+         (cost_[g] < cost_[best / ns_] ||
+          (cost_[g] == cost_[best / ns_] && !cand_[i] && cand_[best]))))
       best = i;
   }
   if (!sigma_known_) {

@@ -294,6 +294,9 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     // Equal accumulated costs are common among hidden nodes (each enters with m): the
     // unclamped node cost still says which is more alike, so it decides before the frame.
     if (x.cost != y.cost) return x.cost < y.cost;
+    // A path that goes on before a candidate's new one at the same cost (which would start
+    // its evidence anew).
+    if (x.from_candidate != y.from_candidate) return !x.from_candidate;
     if (x.ref.sequence != y.ref.sequence) return x.ref.sequence < y.ref.sequence;
     if (x.ref.frame != y.ref.frame) return x.ref.frame < y.ref.frame;
     return x.state < y.state;

@@ -2,6 +2,8 @@
 // and against the exact dynamic-programming search as its oracle.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "features/error.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/exact_search.hpp"
@@ -232,6 +234,10 @@ void expect_lazy_equals_exact(SearchConfig cfg, std::uint64_t seed) {
     ASSERT_EQ(a.real, b.real) << "query " << q;
     ASSERT_EQ(a.lost, b.lost) << "query " << q;
     ASSERT_FLOAT_EQ(a.accumulated, b.accumulated) << "query " << q;
+    ASSERT_FLOAT_EQ(a.evidence, b.evidence) << "query " << q;
+    ASSERT_FLOAT_EQ(a.confidence, b.confidence) << "query " << q;
+    ASSERT_EQ(a.speed.num, b.speed.num) << "query " << q;
+    ASSERT_EQ(a.speed.den, b.speed.den) << "query " << q;
     // Their ranked hypotheses are the same frames in the same order, the answer first.
     std::vector<Hypothesis> hl, he;
     lazy.ranked(10, hl);
@@ -269,6 +275,121 @@ TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedLocalContrast) {
   cfg.step_min = -2;
   cfg.step_max = 3;
   expect_lazy_equals_exact(cfg, 12);
+}
+
+// The speed model: (frame, speed, phase) states, the contrast floor from the background
+// sample and the on-map evidence, all shared by both searches.
+SearchConfig speed_config() {
+  SearchConfig cfg = test::raw_config();
+  cfg.speeds = default_speeds();
+  cfg.speed_change_cost = 2.0f;
+  cfg.background_frames = 16;
+  cfg.evidence_window = 4;
+  cfg.off_map_z = -0.5f;
+  return cfg;
+}
+
+TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedSpeedModelRawCosts) {
+  expect_lazy_equals_exact(speed_config(), 13);
+}
+
+TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedSpeedModelLocalContrast) {
+  SearchConfig cfg = speed_config();
+  cfg.normalisation = CostNormalisation::LocalContrast;
+  cfg.contrast_floor = 1.0f;
+  cfg.sigma = 0;
+  cfg.non_match_cost = -1.0f;
+  cfg.transition_penalty = 4.0f;
+  cfg.speed_change_cost = 4.0f;
+  expect_lazy_equals_exact(cfg, 14);
+}
+
+// A drive whose speed changes between 1/4 and 4 frames a query: the speed model follows it,
+// the constant-speed model cannot.
+std::vector<std::uint32_t> varying_speed_truth() {
+  const std::vector<std::pair<double, int>> segments = {
+      {1.0, 30}, {0.5, 30}, {2.0, 30}, {1.5, 30}, {3.0, 20}, {0.25, 40}, {4.0, 15}, {1.0, 20}};
+  std::vector<std::uint32_t> truth;
+  double pos = 20;
+  for (const auto& [v, n] : segments)
+    for (int k = 0; k < n; ++k) {
+      truth.push_back(static_cast<std::uint32_t>(std::floor(pos + 1e-9)));
+      pos += v;
+    }
+  return truth;
+}
+
+std::size_t right_answers(const std::vector<std::uint32_t>& truth, SearchConfig cfg) {
+  const std::uint32_t len = truth.back() + 40;
+  TableCosts costs(truth.size(), {len}, 21);
+  // A weak match (0.3, neighbours 0.45, background U(0.6, 1)): a constant-speed path
+  // cannot follow a speed 2 stretch by hidden nodes and relocalization alone.
+  for (std::size_t q = 0; q < truth.size(); ++q) costs.plant(q, 0, truth[q], 0.3f, 0.45f);
+  PlainLayout layout({len});
+  LazySearch search(layout, cfg);
+  const auto answers = test::run_lazy(costs, search, layout);
+  std::size_t right = 0;
+  for (std::size_t q = 0; q < truth.size(); ++q)
+    right += answers[q].real && std::abs(static_cast<long>(answers[q].match.frame) -
+                                         static_cast<long>(truth[q])) <= 1;
+  return right;
+}
+
+TEST(GraphSearch, SpeedModelFollowsSpeedsFromAQuarterToFour) {
+  const auto truth = varying_speed_truth();
+  const std::size_t with_speeds = right_answers(truth, speed_config());
+  SearchConfig constant = test::raw_config();
+  const std::size_t without = right_answers(truth, constant);
+  // Measured: 204 and 162 of 215.
+  EXPECT_GE(with_speeds, truth.size() * 93 / 100) << "of " << truth.size();
+  EXPECT_LT(without, truth.size() * 80 / 100) << "of " << truth.size();
+}
+
+TEST(GraphSearch, SpeedModelHidesAnOffMapStretchByItsEvidenceAndComesBack) {
+  // On the map (frames 10..), 60 queries of background only, then back at frame 200.
+  const std::size_t n = 160;
+  TableCosts costs(n, {400}, 31);
+  for (std::uint32_t q = 0; q < 50; ++q) costs.plant(q, 0, 10 + q);
+  for (std::uint32_t q = 110; q < n; ++q) costs.plant(q, 0, 200 + (q - 110));
+  PlainLayout layout({400});
+  SearchConfig cfg = speed_config();
+  cfg.non_match_cost = 10.0f;  // no node is hidden by its cost: only the evidence decides
+  // In this world a path through background frames, chosen by the search, has evidence
+  // about -1 to -1.6 and the planted path about -6: the threshold between them.
+  cfg.off_map_z = -3.0f;
+  LazySearch search(layout, cfg);
+  const auto answers = test::run_lazy(costs, search, layout);
+  std::size_t hidden_off = 0, right_on = 0;
+  for (std::size_t q = 50; q < 110; ++q) hidden_off += !answers[q].real;
+  for (std::size_t q = 120; q < n; ++q)
+    right_on += answers[q].real && answers[q].match.frame == 200 + (q - 110);
+  EXPECT_GE(hidden_off, 54u);
+  EXPECT_EQ(right_on, n - 120);
+  // Confidence: high on the map, and a hidden answer off it is confident too.
+  EXPECT_GT(answers[40].confidence, 0.9f);
+  EXPECT_GT(answers[90].confidence, 0.9f);
+  EXPECT_FALSE(answers[90].real);
+  for (const auto& a : answers) {
+    EXPECT_GE(a.confidence, 0.0f);
+    EXPECT_LE(a.confidence, 1.0f);
+  }
+}
+
+TEST(GraphSearch, SpeedsParseAndValidate) {
+  EXPECT_EQ(to_string(parse_speed("1/4")), "1/4");
+  EXPECT_EQ(to_string(parse_speed("0.5")), "1/2");
+  EXPECT_EQ(to_string(parse_speed("1.5")), "3/2");
+  EXPECT_EQ(to_string(parse_speed("2")), "2");
+  EXPECT_EQ(to_string(parse_speed("4/2")), "2");
+  for (const char* bad : {"0", "-1", "abc", "1/0", "0.123456", "1/13", "nan", "1/2x"})
+    EXPECT_THROW(parse_speed(bad), Error) << bad;
+  SearchConfig cfg;
+  cfg.speeds = {Speed{1, 2}, Speed{2, 1}};
+  EXPECT_THROW(cfg.validate(), Error);  // no speed 1
+  cfg.speeds = {Speed{2, 1}, Speed{1, 1}};
+  EXPECT_THROW(cfg.validate(), Error);  // not ascending
+  cfg.speeds = default_speeds();
+  EXPECT_NO_THROW(cfg.validate());
 }
 
 TEST(GraphSearch, FinalPathRevisesEarlierAnswers) {
