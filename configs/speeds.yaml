@@ -1,8 +1,8 @@
 # seqloc's speed model (issue 11, work in progress): speeds 1/4 .. 4 in the path's state,
-# the contrast floor, the background sample and the on-map evidence. On Nordland (winter vs
-# summer, LDB 256, docs/graph-search.md) it follows every speed 0.5 .. 3 where the default
-# config scores 0.00, at speed 1's accuracy, but it is not yet the default: its off-map
-# decision catches few off-map queries (docs/graph-search.md has the numbers). Keys as in
+# the contrast floor from a background sample of map frames. On Nordland (winter vs summer,
+# LDB 256) its exact search holds every speed 0.5 .. 3 at >= 0.96 where the default config
+# scores 0.00, but the lazy search still loses 4-28 points at some speeds, so it is not yet
+# the default (docs/graph-search.md has the numbers). Keys as in
 # configs/default.yaml. Every key is required: a config says what it means.
 # Unknown keys are an error.
 
@@ -42,18 +42,23 @@ localizer:
   # Local contrast divides by max(window spread, contrast_floor * background spread), so a
   # frame among far worse neighbours (a tunnel's edge) does not look like a strong match.
   contrast_floor: 1.0
-  # Map frames, spread evenly, costed every query as its background: the query's costs
-  # elsewhere in the map (for the contrast floor and the on-map evidence). 0 = none.
+  # Map frames, spread evenly, costed every query as its background for the contrast floor
+  # (the query's costs elsewhere in the map). 0 = none.
   background_frames: 64
-  # "No match" off the map: the path's evidence is an exponential average over about
-  # evidence_window path nodes of z = (raw cost - background mean) / background spread.
-  # Above off_map_z the answer is hidden and the path counts as lost (relocalization
-  # candidates then enter at no extra cost). A new path starts at evidence 0.
-  evidence_window: 8
-  off_map_z: 0.0
-  # confidence = 1 / (1 + exp(confidence_slope * (evidence - off_map_z))) that the path is
-  # on the map: for a real answer that it is right, for a hidden one 1 minus that.
-  confidence_slope: 4.0
+  # "No match" off the map, decided per query. Each path carries a recent cost (node costs
+  # and transitions, relocalization edges included, over about margin_window queries). The
+  # margin is how much lower (sigma units) the best path's recent cost is than that of the
+  # best established path elsewhere in the map (farther than distinct_radius frames from the head and its
+  # correspondences, not born of a relocalization candidate in the last 8 queries). Off the
+  # map every path fits noise and the best one elsewhere is about as good; on it the true
+  # path is well ahead. Below off_map_margin the query is answered hidden and the path counts
+  # as lost (0 = never off the map).
+  distinct_radius: 20
+  margin_window: 32
+  off_map_margin: 0.0
+  # confidence = 1 / (1 + exp(-confidence_slope * (margin - off_map_margin))) that the query
+  # is on the map: for a real answer that it is right, for a hidden one 1 minus that.
+  confidence_slope: 1.0
   # Non-match cost m, in node-cost units: a node costlier than m is hidden ("no match")
   # and enters the path with the constant m.
   non_match_cost: 1.5

@@ -29,8 +29,9 @@ const std::vector<std::string> kLocalizerKeys = {"non_match_cost",
                                                  "normalisation_window",
                                                  "contrast_floor",
                                                  "background_frames",
-                                                 "evidence_window",
-                                                 "off_map_z",
+                                                 "distinct_radius",
+                                                 "margin_window",
+                                                 "off_map_margin",
                                                  "confidence_slope",
                                                  "decay",
                                                  "expansion_rate",
@@ -82,8 +83,9 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
   s.normalisation_window = get<int>(node, "normalisation_window", where, "a whole number");
   s.contrast_floor = get<float>(node, "contrast_floor", where, "a number");
   s.background_frames = get<std::size_t>(node, "background_frames", where, "a whole number");
-  s.evidence_window = get<int>(node, "evidence_window", where, "a whole number");
-  s.off_map_z = get<float>(node, "off_map_z", where, "a number");
+  s.distinct_radius = get<int>(node, "distinct_radius", where, "a whole number");
+  s.margin_window = get<int>(node, "margin_window", where, "a whole number");
+  s.off_map_margin = get<float>(node, "off_map_margin", where, "a number");
   s.confidence_slope = get<float>(node, "confidence_slope", where, "a number");
   s.decay = get<float>(node, "decay", where, "a number");
   s.expansion_rate = get<float>(node, "expansion_rate", where, "a number");

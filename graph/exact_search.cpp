@@ -27,9 +27,12 @@ ExactSearch::ExactSearch(const ReferenceLayout& layout, SearchConfig config, boo
   } else if (config_.normalisation == CostNormalisation::LocalContrast) {
     sigma_known_ = true;
   }
-  for (auto* v : {&raw_, &cost_, &z_}) v->assign(total_, 0.0f);
+  for (auto* v : {&raw_, &cost_}) v->assign(total_, 0.0f);
   const std::size_t n = total_ * ns_;
-  for (auto* v : {&acc_, &next_acc_, &incoming_, &ev_, &next_ev_}) v->assign(n, 0.0f);
+  for (auto* v : {&acc_, &next_acc_, &incoming_, &trans_, &recent_, &next_recent_})
+    v->assign(n, 0.0f);
+  age_.assign(n, 0);
+  next_age_.assign(n, 0);
   hist_.assign(n, 0);
   next_hist_.assign(n, 0);
   parent_.assign(n, kNone);
@@ -66,7 +69,6 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
       c = local_contrast(window_.data(), window_.size(), static_cast<std::size_t>(j - lo), floor);
     }
   }
-  for (std::size_t g = 0; g < total_; ++g) z_[g] = bg.z(raw_[g]);
 
   const float sigma = sigma_;
   const float pen = config_.transition_penalty * sigma;
@@ -76,6 +78,7 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
   std::fill(incoming_.begin(), incoming_.end(), INFINITY);
   std::fill(parent_.begin(), parent_.end(), kNone);
   std::fill(cand_.begin(), cand_.end(), std::uint8_t{0});
+  std::fill(trans_.begin(), trans_.end(), 0.0f);
   if (first) {
     // Every frame is a candidate of the first query, at every speed (as in the lazy search).
     for (std::size_t g = 0; g < total_; ++g)
@@ -86,13 +89,17 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
   } else {
     // Ties as the lazy search breaks them: the parent with the lower node cost, then the
     // lower (frame, state) (sources come in that order, so "not better" keeps the earlier).
-    auto relax = [&](std::size_t target, float value, std::size_t source, bool candidate) {
+    auto relax = [&](std::size_t target, float value, float trans, std::size_t source,
+                     bool candidate) {
       if (value < incoming_[target] ||
           (value == incoming_[target] && parent_[target] != kNone &&
-           prev_cost_[source / ns_] < prev_cost_[parent_[target] / ns_])) {
+           (prev_cost_[source / ns_] < prev_cost_[parent_[target] / ns_] ||
+            (prev_cost_[source / ns_] == prev_cost_[parent_[target] / ns_] &&
+             source < parent_[target])))) {
         incoming_[target] = value;
         parent_[target] = static_cast<std::uint32_t>(source);
         cand_[target] = candidate ? 1 : 0;
+        trans_[target] = trans;
       }
     };
     for (std::size_t i = 0; i < n; ++i) {
@@ -112,18 +119,19 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
         for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
           const std::int64_t k = static_cast<std::int64_t>(p.frame) + move.step + d;
           if (k < 0 || k >= len) continue;
+          const float trans = change + pen * static_cast<float>(std::abs(d));
           relax((first_[p.sequence] + static_cast<std::size_t>(k)) * ns_ + move.state,
-                base + change + pen * static_cast<float>(std::abs(d)), i, false);
+                base + trans, trans, i, false);
         }
         for (std::size_t c = 0; c < ncorr; ++c) {
           const std::int64_t clen = layout_.sequence_length(corr[c].sequence);
           for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
             const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + move.step + d;
             if (k < 0 || k >= clen) continue;
+            const float trans =
+                change + pen * static_cast<float>(std::abs(d)) + config_.switch_cost * sigma;
             relax((first_[corr[c].sequence] + static_cast<std::size_t>(k)) * ns_ + move.state,
-                  base + change + pen * static_cast<float>(std::abs(d)) +
-                      config_.switch_cost * sigma,
-                  i, false);
+                  base + trans, trans, i, false);
           }
         }
       }
@@ -134,12 +142,13 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
       const float reloc =
           config_.decay * acc_[best_] + (was_lost_ ? 0.0f : config_.relocalization_cost * sigma);
       for (std::size_t g = 0; g < total_; ++g)
-        for (const std::uint16_t st : states_.entries()) relax(g * ns_ + st, reloc, best_, true);
+        for (const std::uint16_t st : states_.entries())
+          relax(g * ns_ + st, reloc, reloc - config_.decay * acc_[best_], best_, true);
     }
   }
 
   const float m = config_.non_match_cost;
-  const bool judge = background_.size() > 0;
+  const float keep_recent = 1.0f - 1.0f / static_cast<float>(config_.margin_window);
   const std::uint32_t window = static_cast<std::uint32_t>(config_.lost_window);
   const std::uint32_t wmask = window >= 32 ? ~0u : ((1u << window) - 1u);
   std::size_t best = n;
@@ -148,16 +157,18 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
       next_acc_[i] = INFINITY;
       next_hist_[i] = 0;
       next_len_[i] = 0;
-      next_ev_[i] = 0;
+      next_age_[i] = 0;
       continue;
     }
     const std::size_t g = i / ns_;
     const bool hidden = cost_[g] > m;
     next_acc_[i] = incoming_[i] + (hidden ? m : cost_[g]);
-    const bool continued = parent_[i] != kNone && !cand_[i];
-    next_ev_[i] =
-        next_evidence(continued ? ev_[parent_[i]] : 0.0f, z_[g], config_.evidence_window);
-    const bool real = !hidden && !(judge && next_ev_[i] > config_.off_map_z);
+    next_recent_[i] = (hidden ? m : cost_[g]) + trans_[i] +
+                      (parent_[i] != kNone ? keep_recent * recent_[parent_[i]] : 0.0f);
+    next_age_[i] = cand_[i] || parent_[i] == kNone
+                       ? std::uint8_t{0}
+                       : static_cast<std::uint8_t>(std::min(255, age_[parent_[i]] + 1));
+    const bool real = !hidden;
     if (parent_[i] != kNone) {
       next_hist_[i] = ((hist_[parent_[i]] << 1) | (real ? 0u : 1u)) & wmask;
       next_len_[i] =
@@ -174,6 +185,35 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
           (cost_[g] == cost_[best / ns_] && !cand_[i] && cand_[best]))))
       best = i;
   }
+  // The on-map margin (the lazy search's rule): the best state against the best established
+  // one at another place.
+  float margin = INFINITY;
+  bool off = false;
+  {
+    const FrameRef head = refs_[best / ns_];
+    float far_best = INFINITY;
+    for (std::size_t g = 0; g < total_; ++g) {
+      bool checked = false, distinct = false;
+      for (std::size_t i = g * ns_; i < (g + 1) * ns_; ++i) {
+        if (i == best || next_age_[i] < kEstablishedAge || !(next_recent_[i] < far_best)) continue;
+        if (!checked) {
+          distinct = distinct_place(layout_, head, refs_[g], config_.distinct_radius);
+          checked = true;
+        }
+        if (distinct) far_best = next_recent_[i];
+      }
+    }
+    // No established path elsewhere: the previous query's margin (the lazy search's rule).
+    margin = !std::isinf(far_best) ? (far_best - next_recent_[best]) / sigma
+             : next_age_[best] >= kEstablishedAge ? INFINITY
+             : first ? 0.0f
+                     : last_margin_;
+    last_margin_ = margin;
+    off = config_.off_map_margin > 0 && margin < config_.off_map_margin;
+    if (off)
+      for (std::size_t i = 0; i < n; ++i)
+        if (std::isfinite(next_acc_[i])) next_hist_[i] |= 1u;
+  }
   if (!sigma_known_) {
     double sum = 0, ss = 0;
     for (float v : raw_) sum += v;
@@ -187,12 +227,13 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
   acc_.swap(next_acc_);
   hist_.swap(next_hist_);
   len_.swap(next_len_);
-  ev_.swap(next_ev_);
+  age_.swap(next_age_);
+  recent_.swap(next_recent_);
   if (keep_path_) {
     back_.push_back(parent_);
     path_cost_.push_back(cost_);
     path_raw_.push_back(raw_);
-    path_ev_.push_back(ev_);
+    path_margin_.push_back(margin);
   }
   best_ = best;
 
@@ -203,13 +244,12 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
   a.match = refs_[bg_frame];
   a.cost = cost_[bg_frame];
   a.raw_cost = raw_[bg_frame];
-  a.evidence = ev_[best];
+  a.margin = margin;
   a.speed = states_.speed(static_cast<std::uint16_t>(best % ns_));
-  const bool off = judge && ev_[best] > config_.off_map_z;
   a.real = !(cost_[bg_frame] > m) && !off;
   {
-    const float on = judge ? on_map_confidence(ev_[best], config_) : 1.0f;
-    a.confidence = a.real ? on : (judge ? 1.0f - on : 0.0f);
+    const float on = on_map_confidence(margin, config_);
+    a.confidence = a.real ? on : 1.0f - on;
   }
   a.accumulated = acc_[best];
   const int hidden = __builtin_popcount(hist_[best] & ((1u << len_[best]) - 1u));
@@ -227,7 +267,6 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
 std::vector<PathEntry> ExactSearch::final_path() const {
   if (!keep_path_) throw Error("exact search: the final path was not kept");
   std::vector<PathEntry> path(queries_);
-  const bool judge = background_.size() > 0;
   std::size_t i = best_;
   for (std::size_t q = queries_; q-- > 0;) {
     PathEntry& e = path[q];
@@ -236,13 +275,11 @@ std::vector<PathEntry> ExactSearch::final_path() const {
     e.match = refs_[g];
     e.cost = path_cost_[q][g];
     e.raw_cost = path_raw_[q][g];
-    const float ev = path_ev_[q][i];
-    const bool off = judge && ev > config_.off_map_z;
+    const float margin = path_margin_[q];
+    const bool off = config_.off_map_margin > 0 && margin < config_.off_map_margin;
     e.real = !(e.cost > config_.non_match_cost) && !off;
-    if (judge) {
-      const float on = on_map_confidence(ev, config_);
-      e.confidence = e.real ? on : 1.0f - on;
-    }
+    const float on = on_map_confidence(margin, config_);
+    e.confidence = e.real ? on : 1.0f - on;
     const std::uint32_t p = back_[q][i];
     // Only the first query has no parent.
     i = p == kNone ? 0 : p;

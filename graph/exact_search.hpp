@@ -6,6 +6,7 @@
 // Cost per query: every frame and speed state of the map (O(N * states * fan-out));
 // memory: one back-pointer per frame and state per query when the final path is kept.
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "graph/search_types.hpp"
@@ -43,15 +44,17 @@ class ExactSearch {
   bool was_lost_ = false;
   std::size_t since_lost_ = 1000;
   std::size_t best_ = 0;
+  float last_margin_ = std::numeric_limits<float>::infinity();
 
   // Per frame: raw and node cost, z against the background, the previous query's costs.
-  std::vector<float> raw_, cost_, z_, prev_cost_;
+  std::vector<float> raw_, cost_, prev_cost_;
   // Per (frame, state).
-  std::vector<float> acc_, next_acc_, incoming_, ev_, next_ev_;
+  std::vector<float> acc_, next_acc_, incoming_, trans_, recent_, next_recent_;
   std::vector<std::uint32_t> hist_, next_hist_, parent_;
-  std::vector<std::uint8_t> len_, next_len_, cand_;
+  std::vector<std::uint8_t> len_, next_len_, cand_, age_, next_age_;
   std::vector<std::vector<std::uint32_t>> back_;  // per query: parent of each (frame, state)
-  std::vector<std::vector<float>> path_cost_, path_raw_, path_ev_;  // per query, keep_path
+  std::vector<std::vector<float>> path_cost_, path_raw_;  // per query, when keep_path
+  std::vector<float> path_margin_;                        // per query, when keep_path
   std::vector<float> window_;
 };
 

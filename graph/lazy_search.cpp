@@ -135,8 +135,8 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   const float speed_change = config_.speed_change_cost * sigma;
   Row* prev = rows_.empty() ? nullptr : &rows_.back();
 
-  auto relax = [&](FrameRef ref, std::uint16_t state, float incoming, std::uint32_t parent,
-                   bool candidate) {
+  auto relax = [&](FrameRef ref, std::uint16_t state, float incoming, float trans,
+                   std::uint32_t parent, bool candidate) {
     bool inserted = false;
     const std::uint32_t idx =
         child_index_.insert(ref, static_cast<std::uint32_t>(children_.size()), &inserted, state);
@@ -146,23 +146,31 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
                   : (parent != kNone && prev->nodes[parent].grace > 0
                          ? static_cast<std::uint8_t>(prev->nodes[parent].grace - 1)
                          : std::uint8_t{0});
+    const std::uint8_t age =
+        candidate || parent == kNone
+            ? std::uint8_t{0}
+            : static_cast<std::uint8_t>(std::min(255, prev->nodes[parent].age + 1));
     if (inserted) {
       Node n;
       n.ref = ref;
       n.state = state;
       n.incoming = incoming;
+      n.trans = trans;
       n.parent = parent;
       n.from_candidate = candidate;
       n.grace = grace;
+      n.age = age;
       children_.push_back(n);
     } else if (incoming < children_[idx].incoming ||
                (incoming == children_[idx].incoming && parent != kNone &&
                 children_[idx].parent != kNone &&
                 better_parent(prev->nodes[parent], prev->nodes[children_[idx].parent]))) {
       children_[idx].incoming = incoming;
+      children_[idx].trans = trans;
       children_[idx].parent = parent;
       children_[idx].from_candidate = candidate;
       children_[idx].grace = grace;
+      children_[idx].age = age;
     }
   };
 
@@ -183,18 +191,19 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
         for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
           const std::int64_t k = static_cast<std::int64_t>(p.ref.frame) + move.step + d;
           if (k < 0 || k >= len) continue;
+          const float trans = change + pen * static_cast<float>(std::abs(d));
           relax(FrameRef{p.ref.sequence, static_cast<std::uint32_t>(k)}, move.state,
-                base + change + pen * static_cast<float>(std::abs(d)), pi, false);
+                base + trans, trans, pi, false);
         }
         for (std::size_t c = 0; c < ncorr; ++c) {
           const std::int64_t clen = layout_.sequence_length(corr[c].sequence);
           for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
             const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + move.step + d;
             if (k < 0 || k >= clen) continue;
+            const float trans =
+                change + pen * static_cast<float>(std::abs(d)) + config_.switch_cost * sigma;
             relax(FrameRef{corr[c].sequence, static_cast<std::uint32_t>(k)}, move.state,
-                  base + change + pen * static_cast<float>(std::abs(d)) +
-                      config_.switch_cost * sigma,
-                  pi, false);
+                  base + trans, trans, pi, false);
           }
         }
       }
@@ -223,6 +232,12 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       const auto& all = states_.entries();
       for (std::size_t k = v == 0 ? 0 : v - 1; k <= std::min(v + 1, all.size() - 1); ++k)
         if (all[k] != states_.start()) entry_states.push_back(all[k]);
+      // And one more speed in turn, so that every speed is tried every few schedules: a path
+      // that is not lost but follows the wrong speed still meets the right one.
+      const std::size_t interval = std::max<std::size_t>(1, config_.relocalization_interval);
+      const std::uint16_t turn = all[(next_query_ / interval) % all.size()];
+      if (std::find(entry_states.begin(), entry_states.end(), turn) == entry_states.end())
+        entry_states.push_back(turn);
     }
     for (const FrameRef& c : candidates) {
       if (c.sequence >= layout_.sequence_count() || c.frame >= layout_.sequence_length(c.sequence))
@@ -230,9 +245,10 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
                     ", frame " + std::to_string(c.frame) + ") is not in the map");
       for (const std::uint16_t st : entry_states) {
         if (prev != nullptr)
-          relax(c, st, config_.decay * prev->nodes[prev->best].acc + reloc, prev->best, true);
+          relax(c, st, config_.decay * prev->nodes[prev->best].acc + reloc, reloc, prev->best,
+                true);
         else
-          relax(c, st, 0.0f, kNone, true);
+          relax(c, st, 0.0f, 0.0f, kNone, true);
       }
     }
   }
@@ -252,17 +268,13 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   const float m = config_.non_match_cost;
   const std::uint32_t window = static_cast<std::uint32_t>(config_.lost_window);
   const std::uint32_t wmask = window >= 32 ? ~0u : ((1u << window) - 1u);
-  const bool judge = background_.size() > 0;
+  const float keep_recent = 1.0f - 1.0f / static_cast<float>(config_.margin_window);
   for (Node& c : children_) {
     const bool hidden = c.cost > m;
     c.acc = c.incoming + (hidden ? m : c.cost);
-    c.z = bg.z(c.raw);
-    // A candidate's path starts anew: no evidence yet that it is on the map.
-    const bool continued = c.parent != kNone && !c.from_candidate;
-    c.evidence = next_evidence(continued ? prev->nodes[c.parent].evidence : 0.0f, c.z,
-                               config_.evidence_window);
-    const bool off = judge && c.evidence > config_.off_map_z;
-    c.real = !hidden && !off;
+    c.recent = (hidden ? m : c.cost) + c.trans +
+               (c.parent != kNone ? keep_recent * prev->nodes[c.parent].recent : 0.0f);
+    c.real = !hidden;
     if (c.parent != kNone) {
       const Node& p = prev->nodes[c.parent];
       c.hist = ((p.hist << 1) | (c.real ? 0u : 1u)) & wmask;
@@ -294,8 +306,7 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     // Equal accumulated costs are common among hidden nodes (each enters with m): the
     // unclamped node cost still says which is more alike, so it decides before the frame.
     if (x.cost != y.cost) return x.cost < y.cost;
-    // A path that goes on before a candidate's new one at the same cost (which would start
-    // its evidence anew).
+    // A path that goes on before a candidate's new one at the same cost.
     if (x.from_candidate != y.from_candidate) return !x.from_candidate;
     if (x.ref.sequence != y.ref.sequence) return x.ref.sequence < y.ref.sequence;
     if (x.ref.frame != y.ref.frame) return x.ref.frame < y.ref.frame;
@@ -359,6 +370,28 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   }
   row.live = row.nodes.size();
   row.best = 0;  // sorted: the best comes first
+  {
+    // The on-map margin: the best path's recent cost against the lowest of an established
+    // path elsewhere.
+    const Node& head = row.nodes[0];
+    float far_best = INFINITY;
+    for (std::size_t k = 1; k < row.nodes.size(); ++k) {
+      const Node& n = row.nodes[k];
+      if (n.age < kEstablishedAge || !(n.recent < far_best)) continue;
+      if (distinct_place(layout_, head.ref, n.ref, config_.distinct_radius)) far_best = n.recent;
+    }
+    if (std::isinf(far_best)) {
+      // No established path elsewhere. When the head's own path is established, every path
+      // elsewhere fell behind by more than the search keeps: an infinite margin. Otherwise
+      // (the start, or candidates have replaced every path) the previous query's margin.
+      row.margin = head.age >= kEstablishedAge ? INFINITY : (prev != nullptr ? prev->margin : 0.0f);
+    } else {
+      row.margin = (far_best - head.recent) / sigma;
+    }
+    row.off = config_.off_map_margin > 0 && row.margin < config_.off_map_margin;
+    if (row.off)
+      for (Node& n : row.nodes) n.hist |= 1u;  // an off-map query: every path's node is hidden
+  }
   if (prev != nullptr) {
     const std::size_t prev_index = rows_.size() - 1;
     for (std::uint32_t pi = 0; pi < prev->nodes.size(); ++pi) {
@@ -374,15 +407,15 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   const Node& head = last.nodes[last.best];
   answer.has_node = true;
   answer.match = head.ref;
-  answer.real = head.real;
+  answer.real = head.real && !last.off;
   answer.cost = head.cost;
   answer.raw_cost = head.raw;
   answer.accumulated = head.acc;
-  answer.evidence = head.evidence;
+  answer.margin = last.margin;
   answer.speed = states_.speed(head.state);
   {
-    const float on = judge ? on_map_confidence(head.evidence, config_) : 1.0f;
-    answer.confidence = head.real ? on : (judge ? 1.0f - on : 0.0f);
+    const float on = on_map_confidence(last.margin, config_);
+    answer.confidence = answer.real ? on : 1.0f - on;
   }
   answer.lost = is_lost(head);
   answer.relocalized = was_lost_ && !answer.lost;
@@ -413,13 +446,11 @@ PathEntry LazySearch::entry(const Row& row, const Node& n) const {
   PathEntry e;
   e.query = row.query;
   e.match = n.ref;
-  e.real = n.real;
+  e.real = n.real && !row.off;
   e.cost = n.cost;
   e.raw_cost = n.raw;
-  if (background_.size() > 0) {
-    const float on = on_map_confidence(n.evidence, config_);
-    e.confidence = n.real ? on : 1.0f - on;
-  }
+  const float on = on_map_confidence(row.margin, config_);
+  e.confidence = e.real ? on : 1.0f - on;
   return e;
 }
 

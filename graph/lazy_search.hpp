@@ -13,7 +13,7 @@
 // e(child) + min over parents of [decay * acc(parent) + penalty * sigma * |step - expected|
 // (+ speed change, switch or relocalization cost)] with e = min(node cost, m): a hidden node
 // (cost > m) enters with the constant m. The answer is real when the head's node is not
-// hidden and its path's evidence says it is on the map (docs/graph-search.md).
+// hidden and the query is on the map by the margin of its path (docs/graph-search.md).
 //
 // Per query the work depends on the nodes kept (bounded by max_nodes), never on how long
 // the stream has run: running sums replace walks over the path, and rows of nodes that no
@@ -77,8 +77,8 @@ class LazySearch {
     float cost = 0;                // e: node cost after normalisation, before the hidden clamp
     float raw = 0;                 // cost source's value
     float incoming = 0;            // best incoming edge value (decay * acc(parent) + transition)
-    float z = 0;                   // raw cost against the query's background
-    float evidence = 0;            // on-map evidence of the path ending here
+    float trans = 0;               // its transition cost (not a relocalization edge's)
+    float recent = 0;              // recent cost of the path ending here (on-map margin)
     std::uint32_t parent = kNone;  // index in the previous row
     std::uint32_t refs = 0;        // live children + 1 while in the newest row
     std::uint32_t hist = 0;        // hidden flags of the last path nodes, bit 0 = this
@@ -87,12 +87,15 @@ class LazySearch {
     bool real = false;        // real node and the path on the map
     bool from_candidate = false;
     std::uint8_t grace = 0;  // queries left in which a candidate-born path may pass the cap
+    std::uint8_t age = 0;    // queries since the path was born of a candidate (saturating)
   };
   struct Row {
     std::size_t query = 0;
     std::vector<Node> nodes;
     std::size_t live = 0;
     std::uint32_t best = kNone;
+    float margin = 0;  // on-map margin of the query (sigma units)
+    bool off = false;  // the query is off the map
   };
 
   void cost_children(const QueryCosts& costs, double contrast_floor);

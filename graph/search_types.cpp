@@ -153,8 +153,11 @@ void SearchConfig::validate() const {
   if (!(contrast_floor >= 0) || !std::isfinite(contrast_floor))
     bad("contrast_floor", "must be >= 0");
   if (background_frames > 100000) bad("background_frames", "must be at most 100000");
-  if (evidence_window < 1 || evidence_window > 1000) bad("evidence_window", "must be in 1..1000");
-  if (!std::isfinite(off_map_z)) bad("off_map_z", "must be a finite number");
+  if (distinct_radius < 0 || distinct_radius > 100000)
+    bad("distinct_radius", "must be in 0..100000");
+  if (margin_window < 1 || margin_window > 10000) bad("margin_window", "must be in 1..10000");
+  if (!(off_map_margin >= 0) || !std::isfinite(off_map_margin))
+    bad("off_map_margin", "must be >= 0 (0 = never off the map)");
   if (!(confidence_slope > 0) || !std::isfinite(confidence_slope))
     bad("confidence_slope", "must be > 0");
   if (!(transition_penalty >= 0) || !std::isfinite(transition_penalty))

@@ -127,20 +127,24 @@ struct SearchConfig {
   // frame among far worse neighbours (a tunnel's edge) does not look like a strong match
   // when it is only a little better than they are. 0 = the window's spread alone.
   float contrast_floor = 0.0f;
-  // Map frames (evenly spread over the map) costed every query as the background: the
-  // costs of the query elsewhere in the map, for the contrast floor and for the evidence
-  // that the path is on the map. 0 = none (no floor, no off-map decision).
+  // Map frames (evenly spread over the map) costed every query as the background for the
+  // contrast floor: the query's costs elsewhere in the map. 0 = none (no floor).
   std::size_t background_frames = 0;
-  // Off the map: the path's evidence is the mean, over about evidence_window recent path
-  // nodes (an exponential average), of z = (raw cost - background mean) / background
-  // spread. Off the map the path's nodes are the best of the search's choices among
-  // background frames; on it, matches stand out. Evidence above off_map_z: the answer is
-  // "no match" (hidden) and the path counts as lost. A new path starts at evidence 0.
-  int evidence_window = 8;
-  float off_map_z = 0.0f;
-  // Confidence = 1 / (1 + exp(confidence_slope * (evidence - off_map_z))) that the path is
-  // on the map (for a real answer; 1 minus that for a hidden one).
-  float confidence_slope = 4.0f;
+  // On or off the map, decided per query. Each path also carries a recent cost: node costs
+  // and transitions (a relocalization edge's cost too) over about margin_window queries, an
+  // exponential sum. The margin is how much lower (sigma units) the best path's recent cost
+  // is than that of the best established path elsewhere: farther than
+  // distinct_radius frames from the head and from the head's correspondences, and not born of
+  // a relocalization candidate in the last 8 queries. Off the map every path fits noise and
+  // the best one elsewhere is about as good; on it the true path is well ahead. A margin below
+  // off_map_margin: the query is answered "no match" and the path counts as lost
+  // (0 = never). No path elsewhere: the margin is infinite.
+  int distinct_radius = 20;
+  int margin_window = 32;
+  float off_map_margin = 0.0f;
+  // confidence = 1 / (1 + exp(-confidence_slope * (margin - off_map_margin))) that the query
+  // is on the map: for a real answer that it is right, for a hidden one 1 minus that.
+  float confidence_slope = 1.0f;
   // Accumulated cost decay: acc = node + transition + decay * acc(parent); 1 = plain sum.
   float decay = 0.98f;
   // Expansion rate in (0, 1]: nodes whose accumulated cost is within
@@ -181,7 +185,7 @@ struct QueryAnswer {
   float cost = 0;                // node cost of the head (after normalisation)
   float raw_cost = 0;            // the cost source's cost of the head
   float accumulated = 0;         // accumulated path cost of the head
-  float evidence = 0;            // the head path's on-map evidence (see SearchConfig)
+  float margin = 0;              // on-map margin in sigma units (see SearchConfig); may be inf
   Speed speed;                   // the head's speed state
   // How sure the search is that this answer is right, in [0, 1] (calibrated: of the answers
   // given confidence c, about a share c are right). For a hidden answer: that "no match" is

@@ -87,10 +87,24 @@ Background BackgroundSample::measure(const QueryCosts& costs) const {
   return b;
 }
 
-float on_map_confidence(float evidence, const SearchConfig& config) {
-  const double x = static_cast<double>(config.confidence_slope) *
-                   (static_cast<double>(evidence) - config.off_map_z);
+float on_map_confidence(float margin, const SearchConfig& config) {
+  if (std::isinf(margin)) return 1.0f;
+  const double x = -static_cast<double>(config.confidence_slope) *
+                   (static_cast<double>(margin) - config.off_map_margin);
   return static_cast<float>(1.0 / (1.0 + std::exp(x)));
+}
+
+bool distinct_place(const ReferenceLayout& layout, FrameRef head, FrameRef ref, int radius) {
+  auto near = [&](FrameRef a) {
+    return a.sequence == ref.sequence &&
+           std::abs(static_cast<long>(a.frame) - static_cast<long>(ref.frame)) <= radius;
+  };
+  if (near(head)) return false;
+  std::size_t n = 0;
+  const FrameRef* corr = layout.correspondences(head.sequence, head.frame, &n);
+  for (std::size_t k = 0; k < n; ++k)
+    if (near(corr[k])) return false;
+  return true;
 }
 
 }  // namespace seqloc

@@ -1,7 +1,7 @@
 #pragma once
 // What the lazy and the exact search share beyond the node costs: the speed states of a
 // path, and the background sample (the query's costs elsewhere in the map). Both searches
-// use these same objects so that they compute bit-identical transitions and evidence.
+// use these same objects so that they compute bit-identical transitions and margins.
 #include <cstdint>
 #include <vector>
 
@@ -57,10 +57,6 @@ class SpeedStates {
 struct Background {
   double mean = 0, spread = 0;
   bool valid() const { return spread > 0; }
-  // z of a raw cost against the background (0 without one).
-  float z(float raw) const {
-    return valid() ? static_cast<float>((raw - mean) / spread) : 0.0f;
-  }
 };
 
 class BackgroundSample {
@@ -74,15 +70,15 @@ class BackgroundSample {
   std::vector<FrameRef> frames_;
 };
 
-// The on-map evidence after a node with background z `z` whose parent's evidence was
-// `parent` (0 for a path that starts here): an exponential average over about `window`
-// nodes.
-inline float next_evidence(float parent, float z, int window) {
-  const float w = 1.0f / static_cast<float>(window);
-  return (1.0f - w) * parent + w * z;
-}
+// Queries after a relocalization candidate from which its path counts as established (an
+// alternative for the on-map margin) and no longer passes the node cap.
+constexpr std::uint8_t kEstablishedAge = 8;
 
-// Confidence that a path with this evidence is on the map.
-float on_map_confidence(float evidence, const SearchConfig& config);
+// Confidence that the query is on the map, from the margin (sigma units, may be inf).
+float on_map_confidence(float margin, const SearchConfig& config);
+
+// Whether `ref` shows another place than `head`: farther than `radius` frames from it in
+// its sequence, and from each of its correspondences in theirs.
+bool distinct_place(const ReferenceLayout& layout, FrameRef head, FrameRef ref, int radius);
 
 }  // namespace seqloc

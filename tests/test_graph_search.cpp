@@ -2,6 +2,7 @@
 // and against the exact dynamic-programming search as its oracle.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "features/error.hpp"
@@ -234,7 +235,10 @@ void expect_lazy_equals_exact(SearchConfig cfg, std::uint64_t seed) {
     ASSERT_EQ(a.real, b.real) << "query " << q;
     ASSERT_EQ(a.lost, b.lost) << "query " << q;
     ASSERT_FLOAT_EQ(a.accumulated, b.accumulated) << "query " << q;
-    ASSERT_FLOAT_EQ(a.evidence, b.evidence) << "query " << q;
+    if (std::isinf(a.margin) || std::isinf(b.margin))
+      ASSERT_EQ(a.margin, b.margin) << "query " << q;
+    else
+      ASSERT_FLOAT_EQ(a.margin, b.margin) << "query " << q;
     ASSERT_FLOAT_EQ(a.confidence, b.confidence) << "query " << q;
     ASSERT_EQ(a.speed.num, b.speed.num) << "query " << q;
     ASSERT_EQ(a.speed.den, b.speed.den) << "query " << q;
@@ -278,14 +282,16 @@ TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedLocalContrast) {
 }
 
 // The speed model: (frame, speed, phase) states, the contrast floor from the background
-// sample and the on-map evidence, all shared by both searches.
+// sample and the on-map margin, all shared by both searches.
 SearchConfig speed_config() {
   SearchConfig cfg = test::raw_config();
   cfg.speeds = default_speeds();
   cfg.speed_change_cost = 2.0f;
   cfg.background_frames = 16;
-  cfg.evidence_window = 4;
-  cfg.off_map_z = -0.5f;
+  cfg.off_map_margin = 0.0f;  // the margin gives the confidence; no query is off the map
+  // Between a weak match (0.3 - 0.45) and the background (0.6 - 1): a path of hidden nodes
+  // must cost more than a true one, or every path elsewhere is as good (margin 0).
+  cfg.non_match_cost = 0.55f;
   return cfg;
 }
 
@@ -345,30 +351,45 @@ TEST(GraphSearch, SpeedModelFollowsSpeedsFromAQuarterToFour) {
   EXPECT_LT(without, truth.size() * 80 / 100) << "of " << truth.size();
 }
 
-TEST(GraphSearch, SpeedModelHidesAnOffMapStretchByItsEvidenceAndComesBack) {
+TEST(GraphSearch, SpeedModelMarginIsHighOnTheMapLowOffItAndThePathComesBack) {
   // On the map (frames 10..), 60 queries of background only, then back at frame 200.
   const std::size_t n = 160;
   TableCosts costs(n, {400}, 31);
+  // Decoys: single frames anywhere that look like matches (repeated structure), which the
+  // candidate scan returns beside the true frame, so paths elsewhere exist to compare with.
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<std::uint32_t> frame(0, 399);
+  for (std::uint32_t q = 0; q < n; ++q)
+    for (int k = 0; k < 4; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
   for (std::uint32_t q = 0; q < 50; ++q) costs.plant(q, 0, 10 + q);
   for (std::uint32_t q = 110; q < n; ++q) costs.plant(q, 0, 200 + (q - 110));
   PlainLayout layout({400});
   SearchConfig cfg = speed_config();
-  cfg.non_match_cost = 10.0f;  // no node is hidden by its cost: only the evidence decides
-  // In this world a path through background frames, chosen by the search, has evidence
-  // about -1 to -1.6 and the planted path about -6: the threshold between them.
-  cfg.off_map_z = -3.0f;
+  cfg.non_match_cost = 10.0f;  // no node is hidden by its cost
+  // Candidates every 2 queries: the paths elsewhere that the margin is measured against.
+  cfg.relocalization_interval = 2;
   LazySearch search(layout, cfg);
   const auto answers = test::run_lazy(costs, search, layout);
-  std::size_t hidden_off = 0, right_on = 0;
-  for (std::size_t q = 50; q < 110; ++q) hidden_off += !answers[q].real;
-  for (std::size_t q = 120; q < n; ++q)
+  auto mean_confidence = [&](std::size_t a, std::size_t b) {
+    double sum = 0;
+    for (std::size_t q = a; q < b; ++q) sum += answers[q].confidence;
+    return sum / static_cast<double>(b - a);
+  };
+  const double on = mean_confidence(30, 50), off = mean_confidence(70, 110);
+  const double back = mean_confidence(140, 160);
+  EXPECT_GT(on, 0.99);
+  EXPECT_GT(back, 0.99);
+  EXPECT_LT(off, on - 0.02);
+  // Off the map the best path is only a little ahead of paths elsewhere; on it, far.
+  std::vector<float> off_margins;
+  for (std::size_t q = 70; q < 110; ++q) off_margins.push_back(answers[q].margin);
+  std::sort(off_margins.begin(), off_margins.end());
+  EXPECT_LT(off_margins[off_margins.size() / 2], 6.0f);
+  for (std::size_t q = 30; q < 50; ++q) EXPECT_GT(answers[q].margin, 20.0f) << q;
+  std::size_t right_on = 0;
+  for (std::size_t q = 115; q < n; ++q)
     right_on += answers[q].real && answers[q].match.frame == 200 + (q - 110);
-  EXPECT_GE(hidden_off, 54u);
-  EXPECT_EQ(right_on, n - 120);
-  // Confidence: high on the map, and a hidden answer off it is confident too.
-  EXPECT_GT(answers[40].confidence, 0.9f);
-  EXPECT_GT(answers[90].confidence, 0.9f);
-  EXPECT_FALSE(answers[90].real);
+  EXPECT_EQ(right_on, n - 115);
   for (const auto& a : answers) {
     EXPECT_GE(a.confidence, 0.0f);
     EXPECT_LE(a.confidence, 1.0f);

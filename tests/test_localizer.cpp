@@ -79,7 +79,7 @@ TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
   expect(replace("  speeds: [1]\n", "  speeds: [1/2, 2]\n"), "must contain 1");
   expect(replace("  speeds: [1]\n", "  speeds: [1, fast]\n"), "speed 'fast'");
   expect(replace("  speeds: [1]\n", "  speeds: 1\n"), "expected a list of speeds");
-  expect(replace("  off_map_z: 0.0\n", "  off_map_z: .nan\n"), "off_map_z");
+  expect(replace("  off_map_margin: 0.0\n", "  off_map_margin: .nan\n"), "off_map_margin");
   expect(replace("  decay: 0.98\n", "  decay: 1.5\n"), "decay");
   expect(replace("  normalisation: local_contrast\n", "  normalisation: zscore\n"), "zscore");
   expect(replace("  candidate_index: exact\n", "  candidate_index: magic\n"), "magic");
