@@ -51,10 +51,12 @@ localizer:
   # best established path elsewhere in the map (farther than distinct_radius frames from the head and its
   # correspondences, not born of a relocalization candidate in the last 8 queries). Off the
   # map every path fits noise and the best one elsewhere is about as good; on it the true
-  # path is well ahead. Below off_map_margin the query is answered hidden and the path counts
-  # as lost (0 = never off the map).
+  # path is well ahead. Below off_map_margin the query is answered hidden ("no match"; the
+  # search goes on as before). 0 = never. Measured on Nordland (map of summer 1-1200, whole
+  # winter drive): 4 answers 94% of the off-map queries "no match" and keeps 93% of the
+  # on-map ones right (0: 1.5% and 96%); at speed 1 on the whole map 0.953 instead of 0.974.
   distinct_radius: 20
-  margin_window: 32
+  margin_window: 64
   off_map_margin: 0.0
   # confidence = 1 / (1 + exp(-confidence_slope * (margin - off_map_margin))) that the query
   # is on the map: for a real answer that it is right, for a hidden one 1 minus that.

@@ -210,9 +210,6 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
                      : last_margin_;
     last_margin_ = margin;
     off = config_.off_map_margin > 0 && margin < config_.off_map_margin;
-    if (off)
-      for (std::size_t i = 0; i < n; ++i)
-        if (std::isfinite(next_acc_[i])) next_hist_[i] |= 1u;
   }
   if (!sigma_known_) {
     double sum = 0, ss = 0;

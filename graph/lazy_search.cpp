@@ -389,8 +389,6 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       row.margin = (far_best - head.recent) / sigma;
     }
     row.off = config_.off_map_margin > 0 && row.margin < config_.off_map_margin;
-    if (row.off)
-      for (Node& n : row.nodes) n.hist |= 1u;  // an off-map query: every path's node is hidden
   }
   if (prev != nullptr) {
     const std::size_t prev_index = rows_.size() - 1;

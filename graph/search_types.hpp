@@ -137,10 +137,11 @@ struct SearchConfig {
   // distinct_radius frames from the head and from the head's correspondences, and not born of
   // a relocalization candidate in the last 8 queries. Off the map every path fits noise and
   // the best one elsewhere is about as good; on it the true path is well ahead. A margin below
-  // off_map_margin: the query is answered "no match" and the path counts as lost
-  // (0 = never). No path elsewhere: the margin is infinite.
+  // off_map_margin: the query is answered "no match" (0 = never). The decision does not feed
+  // "lost": while lost, free candidates every query would replace every path elsewhere, and
+  // the margin, with nothing established to compare with, would freeze.
   int distinct_radius = 20;
-  int margin_window = 32;
+  int margin_window = 64;
   float off_map_margin = 0.0f;
   // confidence = 1 / (1 + exp(-confidence_slope * (margin - off_map_margin))) that the query
   // is on the map: for a real answer that it is right, for a hidden one 1 minus that.

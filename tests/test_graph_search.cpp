@@ -396,6 +396,38 @@ TEST(GraphSearch, SpeedModelMarginIsHighOnTheMapLowOffItAndThePathComesBack) {
   }
 }
 
+TEST(GraphSearch, OffMapMarginAnswersNoMatchOffTheMapAndRealBackOnIt) {
+  // The world of the test above, with the margin as a decision.
+  const std::size_t n = 160;
+  TableCosts costs(n, {400}, 31);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<std::uint32_t> frame(0, 399);
+  for (std::uint32_t q = 0; q < n; ++q)
+    for (int k = 0; k < 4; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
+  for (std::uint32_t q = 0; q < 50; ++q) costs.plant(q, 0, 10 + q);
+  for (std::uint32_t q = 110; q < n; ++q) costs.plant(q, 0, 200 + (q - 110));
+  PlainLayout layout({400});
+  SearchConfig cfg = speed_config();
+  cfg.non_match_cost = 10.0f;
+  cfg.relocalization_interval = 2;
+  cfg.off_map_margin = 8.0f;
+  LazySearch search(layout, cfg);
+  const auto answers = test::run_lazy(costs, search, layout);
+  std::size_t hidden_off = 0, right_on = 0, right_back = 0;
+  for (std::size_t q = 60; q < 110; ++q) hidden_off += !answers[q].real;
+  for (std::size_t q = 20; q < 50; ++q) right_on += answers[q].real && answers[q].match.frame == 10 + q;
+  // Back on the map within 10 queries (measured: 8; the margin must grow past 8 sigma).
+  for (std::size_t q = 120; q < n; ++q)
+    right_back += answers[q].real && answers[q].match.frame == 200 + (q - 110);
+  EXPECT_GE(hidden_off, 40u);  // of 50
+  EXPECT_EQ(right_on, 30u);
+  EXPECT_EQ(right_back, n - 120);
+  // A hidden answer off the map is more sure than not that there is no match.
+  std::size_t sure = 0;
+  for (std::size_t q = 60; q < 110; ++q) sure += !answers[q].real && answers[q].confidence > 0.5f;
+  EXPECT_GE(sure, 40u);
+}
+
 TEST(GraphSearch, SpeedsParseAndValidate) {
   EXPECT_EQ(to_string(parse_speed("1/4")), "1/4");
   EXPECT_EQ(to_string(parse_speed("0.5")), "1/2");
