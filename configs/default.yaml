@@ -53,8 +53,9 @@ localizer:
   distinct_radius: 20
   margin_window: 64
   off_map_margin: 0.0
-  # confidence = 1 / (1 + exp(-confidence_slope * (margin - off_map_margin))) that the query
-  # is on the map: for a real answer that it is right, for a hidden one 1 minus that.
+  # confidence = 1 / (1 + exp(-confidence_slope * (margin - confidence_center))) that the
+  # query is on the map: for a real answer that it is right, for a hidden one 1 minus that.
+  confidence_center: 4.0
   confidence_slope: 1.0
   # Non-match cost m, in node-cost units: a node costlier than m is hidden ("no match")
   # and enters the path with the constant m.

@@ -32,6 +32,7 @@ const std::vector<std::string> kLocalizerKeys = {"non_match_cost",
                                                  "distinct_radius",
                                                  "margin_window",
                                                  "off_map_margin",
+                                                 "confidence_center",
                                                  "confidence_slope",
                                                  "decay",
                                                  "expansion_rate",
@@ -86,6 +87,7 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
   s.distinct_radius = get<int>(node, "distinct_radius", where, "a whole number");
   s.margin_window = get<int>(node, "margin_window", where, "a whole number");
   s.off_map_margin = get<float>(node, "off_map_margin", where, "a number");
+  s.confidence_center = get<float>(node, "confidence_center", where, "a number");
   s.confidence_slope = get<float>(node, "confidence_slope", where, "a number");
   s.decay = get<float>(node, "decay", where, "a number");
   s.expansion_rate = get<float>(node, "expansion_rate", where, "a number");

@@ -158,6 +158,7 @@ void SearchConfig::validate() const {
   if (margin_window < 1 || margin_window > 10000) bad("margin_window", "must be in 1..10000");
   if (!(off_map_margin >= 0) || !std::isfinite(off_map_margin))
     bad("off_map_margin", "must be >= 0 (0 = never off the map)");
+  if (!std::isfinite(confidence_center)) bad("confidence_center", "must be a finite number");
   if (!(confidence_slope > 0) || !std::isfinite(confidence_slope))
     bad("confidence_slope", "must be > 0");
   if (!(transition_penalty >= 0) || !std::isfinite(transition_penalty))

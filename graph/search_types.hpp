@@ -143,8 +143,9 @@ struct SearchConfig {
   int distinct_radius = 20;
   int margin_window = 64;
   float off_map_margin = 0.0f;
-  // confidence = 1 / (1 + exp(-confidence_slope * (margin - off_map_margin))) that the query
-  // is on the map: for a real answer that it is right, for a hidden one 1 minus that.
+  // confidence = 1 / (1 + exp(-confidence_slope * (margin - confidence_center))) that the
+  // query is on the map: for a real answer that it is right, for a hidden one 1 minus that.
+  float confidence_center = 4.0f;
   float confidence_slope = 1.0f;
   // Accumulated cost decay: acc = node + transition + decay * acc(parent); 1 = plain sum.
   float decay = 0.98f;

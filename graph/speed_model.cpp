@@ -90,7 +90,7 @@ Background BackgroundSample::measure(const QueryCosts& costs) const {
 float on_map_confidence(float margin, const SearchConfig& config) {
   if (std::isinf(margin)) return 1.0f;
   const double x = -static_cast<double>(config.confidence_slope) *
-                   (static_cast<double>(margin) - config.off_map_margin);
+                   (static_cast<double>(margin) - config.confidence_center);
   return static_cast<float>(1.0 / (1.0 + std::exp(x)));
 }
 
