@@ -351,18 +351,24 @@ TEST(GraphSearch, SpeedModelFollowsSpeedsFromAQuarterToFour) {
   EXPECT_LT(without, truth.size() * 80 / 100) << "of " << truth.size();
 }
 
-TEST(GraphSearch, SpeedModelMarginIsHighOnTheMapLowOffItAndThePathComesBack) {
-  // On the map (frames 10..), 60 queries of background only, then back at frame 200.
-  const std::size_t n = 160;
-  TableCosts costs(n, {400}, 31);
-  // Decoys: single frames anywhere that look like matches (repeated structure), which the
-  // candidate scan returns beside the true frame, so paths elsewhere exist to compare with.
+// On the map (frames 10..) for 50 queries, 60 queries of background only, then back at
+// frame 200 for 50. Decoys: single frames anywhere that look like matches (repeated
+// structure), which the candidate scan returns beside the true frame, so paths elsewhere
+// exist to compare with.
+TableCosts off_map_world() {
+  TableCosts costs(160, {400}, 31);
   std::mt19937 rng(5);
   std::uniform_int_distribution<std::uint32_t> frame(0, 399);
-  for (std::uint32_t q = 0; q < n; ++q)
+  for (std::uint32_t q = 0; q < 160; ++q)
     for (int k = 0; k < 4; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
   for (std::uint32_t q = 0; q < 50; ++q) costs.plant(q, 0, 10 + q);
-  for (std::uint32_t q = 110; q < n; ++q) costs.plant(q, 0, 200 + (q - 110));
+  for (std::uint32_t q = 110; q < 160; ++q) costs.plant(q, 0, 200 + (q - 110));
+  return costs;
+}
+
+TEST(GraphSearch, SpeedModelMarginIsHighOnTheMapLowOffItAndThePathComesBack) {
+  const std::size_t n = 160;
+  TableCosts costs = off_map_world();
   PlainLayout layout({400});
   SearchConfig cfg = speed_config();
   cfg.non_match_cost = 10.0f;  // no node is hidden by its cost
@@ -397,15 +403,8 @@ TEST(GraphSearch, SpeedModelMarginIsHighOnTheMapLowOffItAndThePathComesBack) {
 }
 
 TEST(GraphSearch, OffMapMarginAnswersNoMatchOffTheMapAndRealBackOnIt) {
-  // The world of the test above, with the margin as a decision.
   const std::size_t n = 160;
-  TableCosts costs(n, {400}, 31);
-  std::mt19937 rng(5);
-  std::uniform_int_distribution<std::uint32_t> frame(0, 399);
-  for (std::uint32_t q = 0; q < n; ++q)
-    for (int k = 0; k < 4; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
-  for (std::uint32_t q = 0; q < 50; ++q) costs.plant(q, 0, 10 + q);
-  for (std::uint32_t q = 110; q < n; ++q) costs.plant(q, 0, 200 + (q - 110));
+  TableCosts costs = off_map_world();  // with the margin as a decision
   PlainLayout layout({400});
   SearchConfig cfg = speed_config();
   cfg.non_match_cost = 10.0f;
