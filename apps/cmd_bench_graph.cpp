@@ -101,10 +101,31 @@ void exact_benchmark(benchmark::State& state) {
   }
 }
 
+// The speed model of configs/speeds.yaml (issue 11, opt-in), beside the default it is
+// measured against in the same run.
+LocalizerConfig speeds_localizer_config() {
+  LocalizerConfig c;
+  SearchConfig& s = c.search;
+  s.speeds = default_speeds();
+  s.speed_change_cost = 10.0f;
+  s.transition_penalty = 12.0f;
+  s.contrast_floor = 1.0f;
+  s.background_frames = 64;
+  s.decay = 0.99f;
+  s.max_nodes = 256;
+  return c;
+}
+
 void register_graph_benchmarks() {
   benchmark::RegisterBenchmark(
       "graph_stream_10k_default",
       [](benchmark::State& s) { stream_benchmark(s, 10'000, LocalizerConfig{}); })
+      ->Iterations(1)
+      ->UseManualTime()
+      ->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark(
+      "graph_stream_10k_speeds",
+      [](benchmark::State& s) { stream_benchmark(s, 10'000, speeds_localizer_config()); })
       ->Iterations(1)
       ->UseManualTime()
       ->Unit(benchmark::kMicrosecond);
@@ -134,7 +155,8 @@ void graph_summary(const Results& r, std::ostream& os) {
                 "end/start");
   os << line;
   for (const char* name :
-       {"graph_stream_10k_default", "graph_stream_10k_tracking", "graph_stream_1M_tracking"}) {
+       {"graph_stream_10k_default", "graph_stream_10k_speeds", "graph_stream_10k_tracking",
+        "graph_stream_1M_tracking"}) {
     const Measurement* m = r.find(name);
     if (!m) continue;
     auto c = [&](const char* k) {
@@ -157,7 +179,8 @@ void graph_summary(const Results& r, std::ostream& os) {
     os << line;
   }
   os << "  (default = the shipped config: candidates from the exact-scan index every 2 queries,"
-        " as Nordland needs; tracking = candidates only when lost, m = -1)\n";
+        " as Nordland needs; speeds = configs/speeds.yaml's speed model; tracking = candidates"
+        " only when lost, m = -1)\n";
 }
 
 BenchSuite make_graph_suite() {
@@ -179,6 +202,10 @@ BenchSuite make_graph_suite() {
        "rss_growth_mb", 16.0, "MB"},
       {"lazy search vs exact DP, 10k refs (speed-up)", K::AtLeast, "graph_exact_dp_10k", "speedup",
        10.0, "x"},
+      {"speed model / default, median at start, 10k refs", K::RatioAtMost,
+       "graph_stream_10k_speeds", "graph_stream_10k_default", 2.0, "", "start_median_us"},
+      {"end / start median, 10k refs, speed model", K::AtMost, "graph_stream_10k_speeds",
+       "end_over_start", 1.2, ""},
   };
   return s;
 }
