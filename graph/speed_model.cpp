@@ -1,5 +1,6 @@
 #include "graph/speed_model.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -17,16 +18,27 @@ int expected_step(Speed s, int r) {
 }  // namespace
 
 SpeedStates::SpeedStates(const std::vector<Speed>& speeds) : speeds_(speeds) {
-  std::vector<std::uint16_t> first;
-  for (std::size_t v = 0; v < speeds_.size(); ++v) {
-    first.push_back(static_cast<std::uint16_t>(speed_of_.size()));
-    entries_.push_back(first.back());
+  // States are numbered from the speeds nearest 1 outwards (|log speed|, the slower first):
+  // both searches break exact ties by the lower state, so equal paths (the first query,
+  // identical frames) go at speed 1 rather than at the slowest speed.
+  std::vector<std::size_t> order(speeds_.size());
+  for (std::size_t v = 0; v < order.size(); ++v) order[v] = v;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const double la = std::abs(std::log(speeds_[a].value()));
+    const double lb = std::abs(std::log(speeds_[b].value()));
+    if (std::abs(la - lb) > 1e-12) return la < lb;
+    return a < b;
+  });
+  std::vector<std::uint16_t> first(speeds_.size());
+  for (std::size_t v : order) {
+    first[v] = static_cast<std::uint16_t>(speed_of_.size());
     for (int r = 0; r < speeds_[v].den; ++r) {
       speed_of_.push_back(static_cast<std::uint16_t>(v));
       phase_of_.push_back(static_cast<std::uint16_t>(r));
-      if (speeds_[v].num == 1 && speeds_[v].den == 1) start_ = first.back();
     }
+    if (speeds_[v].num == 1 && speeds_[v].den == 1) start_ = first[v];
   }
+  for (std::size_t v = 0; v < speeds_.size(); ++v) entries_.push_back(first[v]);
   if (speed_of_.empty()) throw Error("speed states: no speeds");
   moves_.resize(3 * speed_of_.size());
   move_count_.assign(speed_of_.size(), 0);
