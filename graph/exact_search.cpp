@@ -71,8 +71,6 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
   }
 
   const float sigma = sigma_;
-  const float pen = config_.transition_penalty * sigma;
-  const float speed_change = config_.speed_change_cost * sigma;
   const bool first = queries_ == 0;
   const std::size_t n = total_ * ns_;
   std::fill(incoming_.begin(), incoming_.end(), INFINITY);
@@ -108,33 +106,11 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
       const auto st = static_cast<std::uint16_t>(i % ns_);
       const FrameRef p = refs_[g];
       const float base = config_.decay * acc_[i];
-      const std::int64_t len = layout_.sequence_length(p.sequence);
-      std::size_t nmoves = 0;
-      const SpeedStates::Move* moves = states_.moves(st, &nmoves);
-      std::size_t ncorr = 0;
-      const FrameRef* corr = layout_.correspondences(p.sequence, p.frame, &ncorr);
-      for (std::size_t mv = 0; mv < nmoves; ++mv) {
-        const SpeedStates::Move& move = moves[mv];
-        const float change = move.changed ? speed_change : 0.0f;
-        for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
-          const std::int64_t k = static_cast<std::int64_t>(p.frame) + move.step + d;
-          if (k < 0 || k >= len) continue;
-          const float trans = change + pen * static_cast<float>(std::abs(d));
-          relax((first_[p.sequence] + static_cast<std::size_t>(k)) * ns_ + move.state,
-                base + trans, trans, i, false);
-        }
-        for (std::size_t c = 0; c < ncorr; ++c) {
-          const std::int64_t clen = layout_.sequence_length(corr[c].sequence);
-          for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
-            const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + move.step + d;
-            if (k < 0 || k >= clen) continue;
-            const float trans =
-                change + pen * static_cast<float>(std::abs(d)) + config_.switch_cost * sigma;
-            relax((first_[corr[c].sequence] + static_cast<std::size_t>(k)) * ns_ + move.state,
-                  base + trans, trans, i, false);
-          }
-        }
-      }
+      for_each_transition(layout_, states_, config_, sigma, p, st,
+                          [&](FrameRef to, std::uint16_t state, float trans) {
+                            relax((first_[to.sequence] + to.frame) * ns_ + state, base + trans,
+                                  trans, i, false);
+                          });
     }
     if (since_lost_ < static_cast<std::size_t>(config_.lost_window)) {
       // The lazy search's rule: while lost and for lost_window queries after, relocalization

@@ -131,8 +131,6 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
 
   const float sigma = sigma_;
   const float margin = sigma * (1.0f / config_.expansion_rate - 1.0f);
-  const float pen = config_.transition_penalty * sigma;
-  const float speed_change = config_.speed_change_cost * sigma;
   Row* prev = rows_.empty() ? nullptr : &rows_.back();
 
   auto relax = [&](FrameRef ref, std::uint16_t state, float incoming, float trans,
@@ -180,33 +178,10 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       const Node& p = prev->nodes[pi];
       if (p.acc > best_acc + margin) continue;  // not worth expanding
       const float base = config_.decay * p.acc;
-      const std::int64_t len = layout_.sequence_length(p.ref.sequence);
-      std::size_t nmoves = 0;
-      const SpeedStates::Move* moves = states_.moves(p.state, &nmoves);
-      std::size_t ncorr = 0;
-      const FrameRef* corr = layout_.correspondences(p.ref.sequence, p.ref.frame, &ncorr);
-      for (std::size_t mv = 0; mv < nmoves; ++mv) {
-        const SpeedStates::Move& move = moves[mv];
-        const float change = move.changed ? speed_change : 0.0f;
-        for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
-          const std::int64_t k = static_cast<std::int64_t>(p.ref.frame) + move.step + d;
-          if (k < 0 || k >= len) continue;
-          const float trans = change + pen * static_cast<float>(std::abs(d));
-          relax(FrameRef{p.ref.sequence, static_cast<std::uint32_t>(k)}, move.state,
-                base + trans, trans, pi, false);
-        }
-        for (std::size_t c = 0; c < ncorr; ++c) {
-          const std::int64_t clen = layout_.sequence_length(corr[c].sequence);
-          for (int d = config_.step_min - 1; d <= config_.step_max - 1; ++d) {
-            const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + move.step + d;
-            if (k < 0 || k >= clen) continue;
-            const float trans =
-                change + pen * static_cast<float>(std::abs(d)) + config_.switch_cost * sigma;
-            relax(FrameRef{corr[c].sequence, static_cast<std::uint32_t>(k)}, move.state,
-                  base + trans, trans, pi, false);
-          }
-        }
-      }
+      for_each_transition(layout_, states_, config_, sigma, p.ref, p.state,
+                          [&](FrameRef to, std::uint16_t state, float trans) {
+                            relax(to, state, base + trans, trans, pi, false);
+                          });
     }
   }
   if (use_candidates) {

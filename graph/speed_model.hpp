@@ -3,6 +3,7 @@
 // path, and the background sample (the query's costs elsewhere in the map). Both searches
 // use these same objects so that they compute bit-identical transitions and margins.
 #include <cstdint>
+#include <cstdlib>
 #include <vector>
 
 #include "graph/search_types.hpp"
@@ -69,6 +70,44 @@ class BackgroundSample {
  private:
   std::vector<FrameRef> frames_;
 };
+
+// The transition rules, written once for both searches: every edge out of (from, state)
+// within its sequence (E^X) and through its correspondences (E^m), in a fixed order (the
+// moves slower, same, faster; the sequence, then each correspondence; steps ascending).
+// visit(target frame, target state, transition cost) for each target inside the map; the
+// transition is the speed change, the step's deviation from the expected one and, through a
+// correspondence, the switch cost - all in sigma units times `sigma`.
+template <typename Visit>
+void for_each_transition(const ReferenceLayout& layout, const SpeedStates& states,
+                         const SearchConfig& config, float sigma, FrameRef from,
+                         std::uint16_t state, Visit&& visit) {
+  const float pen = config.transition_penalty * sigma;
+  const float speed_change = config.speed_change_cost * sigma;
+  const std::int64_t len = layout.sequence_length(from.sequence);
+  std::size_t nmoves = 0;
+  const SpeedStates::Move* moves = states.moves(state, &nmoves);
+  std::size_t ncorr = 0;
+  const FrameRef* corr = layout.correspondences(from.sequence, from.frame, &ncorr);
+  for (std::size_t mv = 0; mv < nmoves; ++mv) {
+    const SpeedStates::Move& move = moves[mv];
+    const float change = move.changed ? speed_change : 0.0f;
+    for (int d = config.step_min - 1; d <= config.step_max - 1; ++d) {
+      const std::int64_t k = static_cast<std::int64_t>(from.frame) + move.step + d;
+      if (k < 0 || k >= len) continue;
+      visit(FrameRef{from.sequence, static_cast<std::uint32_t>(k)}, move.state,
+            change + pen * static_cast<float>(std::abs(d)));
+    }
+    for (std::size_t c = 0; c < ncorr; ++c) {
+      const std::int64_t clen = layout.sequence_length(corr[c].sequence);
+      for (int d = config.step_min - 1; d <= config.step_max - 1; ++d) {
+        const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + move.step + d;
+        if (k < 0 || k >= clen) continue;
+        visit(FrameRef{corr[c].sequence, static_cast<std::uint32_t>(k)}, move.state,
+              change + pen * static_cast<float>(std::abs(d)) + config.switch_cost * sigma);
+      }
+    }
+  }
+}
 
 // Queries after a relocalization candidate from which its path counts as established (an
 // alternative for the on-map margin) and no longer passes the node cap.
