@@ -106,13 +106,17 @@ void exact_benchmark(benchmark::State& state) {
 LocalizerConfig speeds_localizer_config() {
   LocalizerConfig c;
   SearchConfig& s = c.search;
-  s.speeds = default_speeds();
+  s.speeds = {Speed{1, 4}, Speed{1, 3}, Speed{1, 2}, Speed{2, 3}, Speed{4, 5}, Speed{1, 1},
+              Speed{5, 4}, Speed{3, 2}, Speed{2, 1}, Speed{3, 1}, Speed{4, 1}};
   s.speed_change_cost = 10.0f;
+  s.speed_entry_cost = 3.0f;
   s.transition_penalty = 12.0f;
   s.contrast_floor = 1.0f;
   s.background_frames = 64;
-  s.decay = 0.99f;
+  s.margin_window = 100;
+  s.off_map_margin = 5.0f;
   s.max_nodes = 256;
+  s.relocalization_trace = 32;
   return c;
 }
 

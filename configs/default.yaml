@@ -68,6 +68,10 @@ localizer:
   speeds: [1]
   # Moving to the next slower or faster speed of the list, in sigma units.
   speed_change_cost: 10.0
+  # A path entering (first query, relocalization) at a speed k places from 1 in the list
+  # pays k * speed_entry_cost * sigma: speed 1 is the prior (configs/speeds.yaml; without
+  # it a look-alike frame starts a path that stands still on it at speed 1/4).
+  speed_entry_cost: 3.0
   # Steps around the expected step e of the path's speed: e + step_min - 1 ..
   # e + step_max - 1 frames, each charged transition_penalty * sigma * |step - e|.
   step_min: 0
@@ -96,6 +100,11 @@ localizer:
   relocalization_candidates: 10
   relocalization_cost: 12.0
   relocalization_interval: 2
+  # Queries back a candidate's path is traced (along its speed, each past node costed as the
+  # search costed it then) and joined to the best node of the query where that is cheapest:
+  # the candidate enters with a sequence's evidence, not one frame's. 0 = not traced (the
+  # candidate joins the current best node). configs/speeds.yaml uses 32.
+  relocalization_trace: 0
   # Candidate index (hashing/factory.cpp), a FAISS-style string: exact (every frame);
   # lsh:tables=6,key=12,probe=1 (multi-probe LSH, binary codes; key ~ log2(frames) - 4);
   # kdtree:trees=4,checks=256 (randomized kd-trees, float descriptors). Seeded: the same

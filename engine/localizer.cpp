@@ -67,6 +67,8 @@ Localizer::Localizer(const Map& map, LocalizerConfig config) : config_(std::move
   std::vector<const DescriptorMatrix*> seqs;
   for (const auto& s : map.sequences()) seqs.push_back(&s.descriptors());
   descriptor_costs_ = std::make_unique<DescriptorCosts>(seqs, config_.float_metric);
+  history_ = std::make_unique<DescriptorHistory>(*descriptor_costs_,
+                                                 config_.search.relocalization_trace + 1);
   layout_ = std::make_unique<MapLayout>(map);
   index_ = make_candidate_index(config_.candidate_index, config_.float_metric);
   for (const auto& s : map.sequences()) index_->add_sequence(s.descriptors());
@@ -78,6 +80,7 @@ Localizer::Localizer(MatrixCosts matrix, LocalizerConfig config) : config_(std::
   layout_ = std::make_unique<PlainLayout>(
       std::vector<std::uint32_t>{static_cast<std::uint32_t>(matrix_->cols())});
   index_ = std::make_unique<MatrixRowIndex>(*matrix_);
+  history_ = std::make_unique<MatrixHistory>(*matrix_, config_.search.relocalization_trace);
   search_ = std::make_unique<LazySearch>(*layout_, config_.search);
 }
 
@@ -95,7 +98,7 @@ LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* q
       candidates.push_back(c.frame);
     candidate_costs = index_->last_search_cost();
   }
-  const QueryAnswer a = search_->step(costs, candidates);
+  const QueryAnswer a = search_->step(costs, candidates, history_.get());
   if (record_explored_) search_->explored(explored_);
   LocalizeResult r;
   r.query = a.query;
@@ -130,6 +133,7 @@ LocalizeResult Localizer::localize(const DescriptorMatrix& descriptors, std::siz
   if (!descriptor_costs_)
     throw Error("localizer: this localizer runs on a cost matrix; it takes no descriptors");
   descriptor_costs_->set_query(descriptors, row);
+  static_cast<DescriptorHistory&>(*history_).push(descriptors, row);
   return run(*descriptor_costs_, &descriptors, row);
 }
 
@@ -137,6 +141,7 @@ LocalizeResult Localizer::localize_next_row() {
   if (!matrix_) throw Error("localizer: no cost matrix to read rows from");
   const std::size_t row = search_->queries();
   matrix_->set_query(row);
+  static_cast<MatrixHistory&>(*history_).set_row(row);
   return run(*matrix_, nullptr, row);
 }
 
@@ -146,6 +151,13 @@ const QueryCosts& Localizer::last_costs() const {
 }
 
 std::vector<PathEntry> Localizer::take_final_path() { return search_->take_committed(); }
-std::vector<PathEntry> Localizer::finish() { return search_->finish(); }
+std::vector<PathEntry> Localizer::finish() {
+  // A new stream: its candidates are not traced back into the old one.
+  if (matrix_)
+    static_cast<MatrixHistory&>(*history_).restart();
+  else
+    static_cast<DescriptorHistory&>(*history_).clear();
+  return search_->finish();
+}
 
 }  // namespace seqloc

@@ -93,6 +93,7 @@ class Localizer {
   std::unique_ptr<Describer> describer_;
   std::unique_ptr<DescriptorCosts> descriptor_costs_;
   std::unique_ptr<MatrixCosts> matrix_;
+  std::unique_ptr<QueryHistory> history_;  // the last queries, for relocalization candidates
   std::unique_ptr<CandidateIndex> index_;
   std::unique_ptr<LazySearch> search_;
   DescriptorMatrix scratch_;

@@ -21,6 +21,7 @@ T get(const YAML::Node& node, const std::string& key, const std::string& where,
 const std::vector<std::string> kLocalizerKeys = {"non_match_cost",
                                                  "speeds",
                                                  "speed_change_cost",
+                                                 "speed_entry_cost",
                                                  "step_min",
                                                  "step_max",
                                                  "transition_penalty",
@@ -44,6 +45,7 @@ const std::vector<std::string> kLocalizerKeys = {"non_match_cost",
                                                  "relocalization_candidates",
                                                  "relocalization_cost",
                                                  "relocalization_interval",
+                                                 "relocalization_trace",
                                                  "max_lag",
                                                  "float_metric",
                                                  "candidate_index"};
@@ -71,6 +73,7 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
     }
   }
   s.speed_change_cost = get<float>(node, "speed_change_cost", where, "a number");
+  s.speed_entry_cost = get<float>(node, "speed_entry_cost", where, "a number");
   s.step_min = get<int>(node, "step_min", where, "a whole number");
   s.step_max = get<int>(node, "step_max", where, "a whole number");
   s.transition_penalty = get<float>(node, "transition_penalty", where, "a number");
@@ -101,6 +104,8 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
   s.relocalization_cost = get<float>(node, "relocalization_cost", where, "a number");
   s.relocalization_interval =
       get<std::size_t>(node, "relocalization_interval", where, "a whole number");
+  s.relocalization_trace =
+      get<std::size_t>(node, "relocalization_trace", where, "a whole number");
   s.max_lag = get<std::size_t>(node, "max_lag", where, "a whole number");
   try {
     config.float_metric =

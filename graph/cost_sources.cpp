@@ -125,4 +125,60 @@ std::vector<FrameRef> exhaustive_candidates(const QueryCosts& costs, const Refer
   return out;
 }
 
+DescriptorHistory::DescriptorHistory(const DescriptorCosts& like, std::size_t capacity)
+    : ring_(like.kind() == DescriptorKind::Binary ? DescriptorMatrix::binary(capacity, like.dims())
+                                                  : DescriptorMatrix::floats(capacity, like.dims())),
+      costs_(capacity, like) {
+  if (capacity == 0) throw Error("query history: the capacity must be at least 1");
+}
+
+void DescriptorHistory::push(const DescriptorMatrix& query, std::size_t row) {
+  const std::size_t slot = pushed_ % ring_.rows();
+  if (ring_.is_binary())
+    std::copy_n(query.code(row), ring_.words_per_row(), ring_.mutable_code(slot));
+  else
+    std::copy_n(query.vec(row), ring_.dims(), ring_.mutable_vec(slot));
+  costs_[slot].set_query(ring_, slot);
+  ++pushed_;
+}
+
+std::size_t DescriptorHistory::depth() const {
+  return pushed_ == 0 ? 0 : std::min(pushed_ - 1, ring_.rows() - 1);
+}
+
+const QueryCosts& DescriptorHistory::past(std::size_t age) const {
+  if (age == 0 || age > depth())
+    throw Error("query history: no query " + std::to_string(age) + " back (" +
+                std::to_string(depth()) + " kept)");
+  return costs_[(pushed_ - 1 - age) % ring_.rows()];
+}
+
+MatrixHistory::MatrixHistory(const MatrixCosts& matrix, std::size_t capacity)
+    : matrix_(matrix), capacity_(capacity), rows_(capacity) {}
+
+void MatrixHistory::set_row(std::size_t row) {
+  if (row >= matrix_.rows())
+    throw Error("query history: row " + std::to_string(row) + " of " +
+                std::to_string(matrix_.rows()));
+  row_ = row;
+  for (std::size_t age = 1; age <= depth(); ++age)
+    rows_[age - 1].values = matrix_.row_values(row - age);
+}
+
+std::size_t MatrixHistory::depth() const {
+  return row_ < first_ ? 0 : std::min(row_ - first_, capacity_);
+}
+
+const QueryCosts& MatrixHistory::past(std::size_t age) const {
+  if (age == 0 || age > depth())
+    throw Error("query history: no row " + std::to_string(age) + " back (" +
+                std::to_string(depth()) + " kept)");
+  return rows_[age - 1];
+}
+
+void MatrixHistory::Row::costs(std::uint32_t, std::uint32_t first, std::uint32_t count,
+                               float* out) const {
+  std::copy_n(values + first, count, out);
+}
+
 }  // namespace seqloc

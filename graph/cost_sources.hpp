@@ -64,6 +64,46 @@ class MatrixCosts : public QueryCosts {
   std::size_t row_ = 0;
 };
 
+// The last few query descriptors, as the search's QueryHistory: each query is pushed after
+// its own costs were set up; past(age) costs the query `age` pushes before the newest.
+class DescriptorHistory : public QueryHistory {
+ public:
+  // `like` gives the map and metric; `capacity` queries are kept (the newest among them).
+  DescriptorHistory(const DescriptorCosts& like, std::size_t capacity);
+  void push(const DescriptorMatrix& query, std::size_t row);
+  void clear() { pushed_ = 0; }
+  std::size_t depth() const override;
+  const QueryCosts& past(std::size_t age) const override;
+
+ private:
+  DescriptorMatrix ring_;
+  std::vector<DescriptorCosts> costs_;
+  std::size_t pushed_ = 0;
+};
+
+// The rows before the current one of a cost matrix, as a QueryHistory.
+class MatrixHistory : public QueryHistory {
+ public:
+  MatrixHistory(const MatrixCosts& matrix, std::size_t capacity);
+  // The current row (the matrix's set_query row); rows since `first` count as history.
+  void set_row(std::size_t row);
+  void restart() { first_ = row_ + 1; }
+  std::size_t depth() const override;
+  const QueryCosts& past(std::size_t age) const override;
+
+ private:
+  class Row : public QueryCosts {
+   public:
+    const float* values = nullptr;
+    float cost(std::uint32_t, std::uint32_t frame) const override { return values[frame]; }
+    void costs(std::uint32_t, std::uint32_t first, std::uint32_t count, float* out) const override;
+  };
+  const MatrixCosts& matrix_;
+  std::size_t capacity_;
+  std::size_t row_ = 0, first_ = 0;
+  std::vector<Row> rows_;  // rows_[age - 1]
+};
+
 // The k lowest-cost frames of the current query over the whole map, by scanning every
 // frame (the plain candidate search the index issue replaces; also its oracle).
 std::vector<FrameRef> exhaustive_candidates(const QueryCosts& costs, const ReferenceLayout& layout,

@@ -72,6 +72,10 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
 
   const float sigma = sigma_;
   const bool first = queries_ == 0;
+  // Entering at another speed than 1 costs its speed changes (the lazy search's rule).
+  auto entry_cost = [&](std::uint16_t st) {
+    return config_.speed_entry_cost * sigma * static_cast<float>(states_.changes_from_one(st));
+  };
   const std::size_t n = total_ * ns_;
   std::fill(incoming_.begin(), incoming_.end(), INFINITY);
   std::fill(parent_.begin(), parent_.end(), kNone);
@@ -81,7 +85,8 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
     // Every frame is a candidate of the first query, at every speed (as in the lazy search).
     for (std::size_t g = 0; g < total_; ++g)
       for (const std::uint16_t st : states_.entries()) {
-        incoming_[g * ns_ + st] = 0.0f;
+        incoming_[g * ns_ + st] = entry_cost(st);
+        trans_[g * ns_ + st] = entry_cost(st);
         cand_[g * ns_ + st] = 1;
       }
   } else {
@@ -119,7 +124,8 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
           config_.decay * acc_[best_] + (was_lost_ ? 0.0f : config_.relocalization_cost * sigma);
       for (std::size_t g = 0; g < total_; ++g)
         for (const std::uint16_t st : states_.entries())
-          relax(g * ns_ + st, reloc, reloc - config_.decay * acc_[best_], best_, true);
+          relax(g * ns_ + st, reloc + entry_cost(st),
+                reloc - config_.decay * acc_[best_] + entry_cost(st), best_, true);
     }
   }
 
@@ -185,7 +191,9 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
              : first ? 0.0f
                      : last_margin_;
     last_margin_ = margin;
-    off = config_.off_map_margin > 0 && margin < config_.off_map_margin;
+    // Off the map only after a first clear fix (the lazy search's rule).
+    if (config_.off_map_margin > 0 && margin >= 2 * config_.off_map_margin) fixed_ = true;
+    off = config_.off_map_margin > 0 && fixed_ && margin < config_.off_map_margin;
   }
   if (!sigma_known_) {
     double sum = 0, ss = 0;
@@ -207,6 +215,7 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
     path_cost_.push_back(cost_);
     path_raw_.push_back(raw_);
     path_margin_.push_back(margin);
+    path_off_.push_back(off);
   }
   best_ = best;
 
@@ -249,7 +258,7 @@ std::vector<PathEntry> ExactSearch::final_path() const {
     e.cost = path_cost_[q][g];
     e.raw_cost = path_raw_[q][g];
     const float margin = path_margin_[q];
-    const bool off = config_.off_map_margin > 0 && margin < config_.off_map_margin;
+    const bool off = path_off_[q];
     e.real = !(e.cost > config_.non_match_cost) && !off;
     const float on = on_map_confidence(margin, config_);
     e.confidence = e.real ? on : 1.0f - on;

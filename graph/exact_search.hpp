@@ -55,6 +55,8 @@ class ExactSearch {
   std::vector<std::vector<std::uint32_t>> back_;  // per query: parent of each (frame, state)
   std::vector<std::vector<float>> path_cost_, path_raw_;  // per query, when keep_path
   std::vector<float> path_margin_;                        // per query, when keep_path
+  std::vector<bool> path_off_;                            // per query: off the map
+  bool fixed_ = false;                                    // a first clear fix was made
   std::vector<float> window_;
 };
 

@@ -123,8 +123,93 @@ bool LazySearch::better_parent(const Node& a, const Node& b) {
   return a.state < b.state;
 }
 
-QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef>& candidates) {
+LazySearch::Backfill LazySearch::backfill(const QueryHistory& history, FrameRef c,
+                                          std::uint16_t state, float reloc) {
+  // The candidate's path at its (phase-0) speed a/b, traced back: at age k (query t = -k)
+  // it stood at frame c + n a + floor(r a / b), t = n b + r, 0 <= r < b. Each past node is
+  // costed as the search would have costed it then (local contrast with that query's
+  // floor, the hidden clamp; before the sequence's first frame, hidden). The path joins
+  // the best node of some past query by a relocalization edge (relocalization cost plus
+  // junction_): of the junctions 1 .. relocalization_trace + 1 queries back, the cheapest - the path
+  // with one relocalization edge that the candidate's frame and speed can best have had.
+  Backfill b;
+  const Speed v = states_.speed(state);
+  const bool contrast = config_.normalisation == CostNormalisation::LocalContrast;
+  const std::int64_t half = contrast ? config_.normalisation_window / 2 : 0;
+  const std::int64_t len = layout_.sequence_length(c.sequence);
+  const float m = config_.non_match_cost;
+  const float d = config_.decay;
+  const float w = 1.0f - 1.0f / static_cast<float>(config_.margin_window);
+  const std::uint32_t window = static_cast<std::uint32_t>(config_.lost_window);
+  const std::uint32_t wmask = window >= 32 ? ~0u : ((1u << window) - 1u);
+  const std::size_t ages =
+      std::min({config_.relocalization_trace, history.depth(), past_.size()});
+  float inc = 0, rec = 0, dk = 1.0f, wk = 1.0f;
+  std::uint32_t bits = 0;
+  bool have = false;
+  // The path traced over ages 1 .. k, joined to the best node k + 1 queries back (or, when
+  // the stream has no query there, started at the source).
+  auto consider = [&](std::size_t k) {
+    float total = inc, recent = rec;
+    std::uint32_t hist = bits;
+    std::size_t hist_len = k;
+    if (k < past_.size()) {
+      const Past& j = past_[k];
+      total += dk * (reloc + d * (j.acc + junction_));
+      // Its recent cost before the junction: that of the best path elsewhere then (a path
+      // elsewhere is as good as the paths elsewhere were known to be, neither borrowing the
+      // head's evidence nor starting from nothing against paths with long histories).
+      recent += wk * (reloc + w * j.elsewhere);
+      hist |= k >= 32 ? 0u : j.hist << k;
+      hist_len += j.hist_len;
+    }
+    if (have && !(total < b.incoming)) return;
+    have = true;
+    b.incoming = total;
+    b.recent_in = recent;
+    b.hist_in = hist & wmask;
+    b.hist_len_in = static_cast<std::uint8_t>(std::min<std::size_t>(hist_len, window));
+    b.traced = k;
+  };
+  consider(0);
+  for (std::size_t k = 1; k <= ages; ++k) {
+    const std::int64_t t = -static_cast<std::int64_t>(k);
+    const std::int64_t n = (t - (v.den - 1)) / v.den;  // floor(t / b) for t < 0
+    const std::int64_t r = t - n * v.den;
+    const std::int64_t pos = static_cast<std::int64_t>(c.frame) + n * v.num + (r * v.num) / v.den;
+    float e = m + 1.0f;  // before the sequence's first frame: hidden
+    if (pos >= 0 && pos < len) {
+      const std::int64_t lo = std::max<std::int64_t>(0, pos - half);
+      const std::int64_t hi = std::min<std::int64_t>(len - 1, pos + half);
+      window_.resize(static_cast<std::size_t>(hi - lo + 1));
+      history.past(k).costs(c.sequence, static_cast<std::uint32_t>(lo),
+                            static_cast<std::uint32_t>(window_.size()), window_.data());
+      b.evaluations += window_.size();
+      for (std::size_t i = 0; i < window_.size(); ++i)
+        if (!std::isfinite(window_[i]))
+          throw Error("search: the cost source gave a non-finite cost for sequence " +
+                      std::to_string(c.sequence) + ", frame " + std::to_string(lo + i) + " (" +
+                      std::to_string(k) + " queries back)");
+      e = contrast ? local_contrast(window_.data(), window_.size(),
+                                    static_cast<std::size_t>(pos - lo), past_[k - 1].floor)
+                   : window_[static_cast<std::size_t>(pos - lo)];
+    }
+    const bool hidden = e > m;
+    dk *= d;
+    wk *= w;
+    inc += dk * (hidden ? m : e);
+    rec += wk * (hidden ? m : e);
+    if (hidden) bits |= 1u << std::min<std::size_t>(k - 1, 31);
+    consider(k);
+  }
+  return b;
+}
+
+QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef>& candidates,
+                             const QueryHistory* history) {
   const bool use_candidates = needs_candidates();
+  const bool traced = history != nullptr && config_.relocalization_trace > 0;
+  std::size_t backfill_evaluations = 0;
   child_index_.clear();
   children_.clear();
   evaluations_ = 0;
@@ -134,7 +219,7 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   Row* prev = rows_.empty() ? nullptr : &rows_.back();
 
   auto relax = [&](FrameRef ref, std::uint16_t state, float incoming, float trans,
-                   std::uint32_t parent, bool candidate) {
+                   std::uint32_t parent, bool candidate, const Backfill* bf = nullptr) {
     bool inserted = false;
     const std::uint32_t idx =
         child_index_.insert(ref, static_cast<std::uint32_t>(children_.size()), &inserted, state);
@@ -144,8 +229,10 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
                   : (parent != kNone && prev->nodes[parent].grace > 0
                          ? static_cast<std::uint8_t>(prev->nodes[parent].grace - 1)
                          : std::uint8_t{0});
+    // A traced candidate's path holds its own evidence of that many queries: that is its age.
     const std::uint8_t age =
-        candidate || parent == kNone
+        bf != nullptr ? static_cast<std::uint8_t>(std::min<std::size_t>(255, bf->traced))
+        : candidate || parent == kNone
             ? std::uint8_t{0}
             : static_cast<std::uint8_t>(std::min(255, prev->nodes[parent].age + 1));
     if (inserted) {
@@ -158,6 +245,12 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       n.from_candidate = candidate;
       n.grace = grace;
       n.age = age;
+      if (bf != nullptr) {
+        n.backfilled = true;
+        n.recent_in = bf->recent_in;
+        n.hist_in = bf->hist_in;
+        n.hist_len_in = bf->hist_len_in;
+      }
       children_.push_back(n);
     } else if (incoming < children_[idx].incoming ||
                (incoming == children_[idx].incoming && parent != kNone &&
@@ -169,6 +262,12 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       children_[idx].from_candidate = candidate;
       children_[idx].grace = grace;
       children_[idx].age = age;
+      children_[idx].backfilled = bf != nullptr;
+      if (bf != nullptr) {
+        children_[idx].recent_in = bf->recent_in;
+        children_[idx].hist_in = bf->hist_in;
+        children_[idx].hist_len_in = bf->hist_len_in;
+      }
     }
   };
 
@@ -196,7 +295,8 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     // a candidate at every speed every few queries gives false paths nine chances each
     // (measured on Nordland: 0.98 -> 0.89 at speed 1).
     const bool any_speed =
-        prev == nullptr || lost || since_lost_ < static_cast<std::size_t>(config_.lost_window);
+        prev == nullptr || lost || since_lost_ < static_cast<std::size_t>(config_.lost_window) ||
+        (traced && history->depth() > 0);
     std::vector<std::uint16_t>& entry_states = entry_scratch_;
     if (any_speed) {
       entry_states = states_.entries();
@@ -219,11 +319,24 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
         throw Error("search: relocalization candidate (sequence " + std::to_string(c.sequence) +
                     ", frame " + std::to_string(c.frame) + ") is not in the map");
       for (const std::uint16_t st : entry_states) {
-        if (prev != nullptr)
-          relax(c, st, config_.decay * prev->nodes[prev->best].acc + reloc, reloc, prev->best,
-                true);
+        const float ec = config_.speed_entry_cost * sigma *
+                         static_cast<float>(states_.changes_from_one(st));
+        if (prev != nullptr && traced && history->depth() > 0) {
+          // Not lost: the candidate's path elsewhere starts behind the head by the margin that
+          // paths elsewhere are known to be behind it, at most the expansion margin (a path
+          // pruned from the search was at least that far behind). Lost: level with it.
+          junction_ = lost ? 0.0f : std::min(std::max(prev->margin, 0.0f) * sigma, margin);
+          const Backfill bf = backfill(*history, c, st, reloc);
+          backfill_evaluations += bf.evaluations;
+          Backfill entered = bf;
+          entered.incoming += ec;
+          entered.recent_in += ec;
+          relax(c, st, entered.incoming, reloc + ec, prev->best, true, &entered);
+        } else if (prev != nullptr)
+          relax(c, st, config_.decay * prev->nodes[prev->best].acc + reloc + ec, reloc + ec,
+                prev->best, true);
         else
-          relax(c, st, 0.0f, 0.0f, kNone, true);
+          relax(c, st, ec, ec, kNone, true);
       }
     }
   }
@@ -239,17 +352,25 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   }
 
   const Background bg = background_.measure(costs);
-  cost_children(costs, config_.contrast_floor * bg.spread);
+  const double contrast_floor = config_.contrast_floor * bg.spread;
+  cost_children(costs, contrast_floor);
   const float m = config_.non_match_cost;
   const std::uint32_t window = static_cast<std::uint32_t>(config_.lost_window);
   const std::uint32_t wmask = window >= 32 ? ~0u : ((1u << window) - 1u);
   const float keep_recent = 1.0f - 1.0f / static_cast<float>(config_.margin_window);
+  float far_best = INFINITY;  // the lowest recent cost of an established path elsewhere
   for (Node& c : children_) {
     const bool hidden = c.cost > m;
     c.acc = c.incoming + (hidden ? m : c.cost);
+    c.real = !hidden;
+    if (c.backfilled) {
+      c.recent = (hidden ? m : c.cost) + c.recent_in;
+      c.hist = ((c.hist_in << 1) | (c.real ? 0u : 1u)) & wmask;
+      c.hist_len = static_cast<std::uint8_t>(std::min<std::uint32_t>(c.hist_len_in + 1u, window));
+      continue;
+    }
     c.recent = (hidden ? m : c.cost) + c.trans +
                (c.parent != kNone ? keep_recent * prev->nodes[c.parent].recent : 0.0f);
-    c.real = !hidden;
     if (c.parent != kNone) {
       const Node& p = prev->nodes[c.parent];
       c.hist = ((p.hist << 1) | (c.real ? 0u : 1u)) & wmask;
@@ -349,7 +470,7 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     // The on-map margin: the best path's recent cost against the lowest of an established
     // path elsewhere.
     const Node& head = row.nodes[0];
-    float far_best = INFINITY;
+    far_best = INFINITY;
     for (std::size_t k = 1; k < row.nodes.size(); ++k) {
       const Node& n = row.nodes[k];
       if (n.age < kEstablishedAge || !(n.recent < far_best)) continue;
@@ -363,7 +484,11 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     } else {
       row.margin = (far_best - head.recent) / sigma;
     }
-    row.off = config_.off_map_margin > 0 && row.margin < config_.off_map_margin;
+    // Off the map only after a first clear fix (a margin of twice the threshold): before
+    // it, a low margin says the place is ambiguous (a stream's start, a corridor of look-
+    // alike frames), not that it is unmapped; the confidence says how unsure the answer is.
+    if (config_.off_map_margin > 0 && row.margin >= 2 * config_.off_map_margin) fixed_ = true;
+    row.off = config_.off_map_margin > 0 && fixed_ && row.margin < config_.off_map_margin;
   }
   if (prev != nullptr) {
     const std::size_t prev_index = rows_.size() - 1;
@@ -392,8 +517,11 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   }
   answer.lost = is_lost(head);
   answer.relocalized = was_lost_ && !answer.lost;
-  answer.evaluations = evaluations_ + background_.size();
+  answer.evaluations = evaluations_ + background_.size() + backfill_evaluations;
   answer.nodes = last.nodes.size();
+  past_.push_front(Past{head.acc, head.recent, head.hist, head.hist_len, contrast_floor,
+                        std::isfinite(far_best) ? far_best : 0.0f});
+  if (past_.size() > config_.relocalization_trace + 1) past_.pop_back();
   was_lost_ = answer.lost;
   since_lost_ = answer.lost ? 0 : since_lost_ + 1;
   ++next_query_;
@@ -495,6 +623,8 @@ std::vector<PathEntry> LazySearch::finish() {
   }
   std::vector<PathEntry> out = take_committed();
   out.insert(out.end(), tail.begin(), tail.end());
+  past_.clear();
+  fixed_ = false;
   was_lost_ = true;
   since_lost_ = 0;
   return out;

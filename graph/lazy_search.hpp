@@ -43,7 +43,13 @@ class LazySearch {
   bool needs_candidates() const;
 
   // Processes the next query. `candidates` are used only when needs_candidates().
-  QueryAnswer step(const QueryCosts& costs, const std::vector<FrameRef>& candidates);
+  // `history`, when given and relocalization_trace > 0, holds the costs of the queries
+  // before this one: a candidate's path is then traced up to relocalization_trace queries
+  // back along its speed's diagonal and joined by a relocalization edge to the best node of
+  // the query where that is cheapest, so it enters with the evidence of a sequence instead
+  // of one frame's.
+  QueryAnswer step(const QueryCosts& costs, const std::vector<FrameRef>& candidates,
+                   const QueryHistory* history = nullptr);
 
   // Final-path entries that can no longer change, in query order, since the last call.
   std::vector<PathEntry> take_committed();
@@ -88,7 +94,27 @@ class LazySearch {
     bool from_candidate = false;
     std::uint8_t grace = 0;  // queries left in which a candidate-born path may pass the cap
     std::uint8_t age = 0;    // queries since the path was born of a candidate (saturating)
+    bool backfilled = false;  // a candidate traced back over past queries: the next two
+    float recent_in = 0;      // hold its recent cost and hidden flags before this node
+    std::uint32_t hist_in = 0;
+    std::uint8_t hist_len_in = 0;
   };
+  // What a candidate's traced-back path needs of a past query's best node.
+  struct Past {
+    float acc = 0, recent = 0;
+    std::uint32_t hist = 0;
+    std::uint8_t hist_len = 0;
+    double floor = 0;     // the contrast floor of that query
+    float elsewhere = 0;  // recent cost of the best established path elsewhere (0: none)
+  };
+  struct Backfill {
+    float incoming = 0, recent_in = 0;
+    std::uint32_t hist_in = 0;
+    std::uint8_t hist_len_in = 0;
+    std::size_t traced = 0;  // past queries on the traced path
+    std::size_t evaluations = 0;
+  };
+  Backfill backfill(const QueryHistory& history, FrameRef c, std::uint16_t state, float reloc);
   struct Row {
     std::size_t query = 0;
     std::vector<Node> nodes;
@@ -118,9 +144,13 @@ class LazySearch {
   bool sigma_known_ = false;
   bool was_lost_ = false;
   std::size_t since_lost_ = 1000;  // queries since the best path was last lost
+  float junction_ = 0;
+  bool fixed_ = false;  // the stream has had a clear fix (off-map answers only after one)
+  std::deque<Past> past_;  // the best node of the last relocalization_trace + 1 queries, newest first
 
   // Per-row scratch, reused.
   std::vector<float> cached_costs_;  // raw costs evaluated this row
+  std::vector<float> window_;        // raw costs of one traced-back node's window
   detail::FrameTable child_index_;
   detail::FrameTable kept_index_;
   std::vector<Node> children_;

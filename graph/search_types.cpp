@@ -150,6 +150,8 @@ void SearchConfig::validate() const {
   if (states > 128) bad("speeds", "too many speed states (the denominators sum to more than 128)");
   if (!(speed_change_cost >= 0) || !std::isfinite(speed_change_cost))
     bad("speed_change_cost", "must be >= 0");
+  if (!(speed_entry_cost >= 0) || !std::isfinite(speed_entry_cost))
+    bad("speed_entry_cost", "must be >= 0");
   if (!(contrast_floor >= 0) || !std::isfinite(contrast_floor))
     bad("contrast_floor", "must be >= 0");
   if (background_frames > 100000) bad("background_frames", "must be at most 100000");
@@ -176,6 +178,8 @@ void SearchConfig::validate() const {
   if (!std::isfinite(relocalization_cost) || relocalization_cost < 0)
     bad("relocalization_cost", "must be >= 0");
   if (max_lag < 2) bad("max_lag", "must be at least 2");
+  if (relocalization_trace > kMaxRelocalizationTrace)
+    bad("relocalization_trace", "must be at most " + std::to_string(kMaxRelocalizationTrace));
 }
 
 }  // namespace seqloc

@@ -27,6 +27,19 @@ class QueryCosts {
                      float* out) const;
 };
 
+// The costs of the queries before the current one, so that a relocalization candidate
+// can be judged by the sequence behind it (the last few queries along its diagonal), not
+// by one frame. Implementations keep a short ring of past queries.
+class QueryHistory {
+ public:
+  virtual ~QueryHistory() = default;
+  // How many queries before the current one can be asked (0 = none).
+  virtual std::size_t depth() const = 0;
+  // Costs of the query `age` queries before the current one (1 = the previous one),
+  // 1 <= age <= depth().
+  virtual const QueryCosts& past(std::size_t age) const = 0;
+};
+
 // What the search needs of a map: how long each sequence is, and which frames of other
 // sequences show the same place as frame j of sequence t (paper 001's M(j, t)).
 class ReferenceLayout {
@@ -113,6 +126,10 @@ struct SearchConfig {
   std::vector<Speed> speeds = {Speed{1, 1}};
   // Moving to the next slower or faster speed of the list, in sigma units.
   float speed_change_cost = 10.0f;
+  // A path that enters (at the first query, or by relocalization) at a speed k places from
+  // 1 in the list pays k * speed_entry_cost * sigma: speed 1 is the prior, and a look-alike
+  // frame does not start a path that stands still on it (slow speeds) for free.
+  float speed_entry_cost = 3.0f;
   // Steps around the expected step e: e + step_min - 1 .. e + step_max - 1 frames (with
   // speeds [1]: steps step_min..step_max), each charged penalty * sigma * |step - e|.
   int step_min = 0;
@@ -170,6 +187,11 @@ struct SearchConfig {
   // on weak descriptors a wrong start is never "lost" (its costs look ordinary), and
   // fresh candidates beside the current paths let the costs correct it.
   std::size_t relocalization_interval = 2;
+  // Queries back a candidate's path is traced along its speed (0 = not traced): with a
+  // QueryHistory the search costs those past nodes as it costed them then and joins the
+  // path to the best node of the query where that is cheapest (LazySearch::step).
+  std::size_t relocalization_trace = 0;
+  static constexpr std::size_t kMaxRelocalizationTrace = 256;
   // Rows kept for the final path before the oldest is committed even if hypotheses still
   // disagree (bounds memory on an endless stream).
   std::size_t max_lag = 500;

@@ -36,6 +36,13 @@ class SpeedStates {
     return start_;
   }
   Speed speed(std::uint16_t state) const { return speeds_[speed_of_[state]]; }
+  // Speed changes between speed 1 and the state's speed (its distance in the list): a path
+  // that enters at another speed pays for them as if it had entered at 1 and changed, so
+  // speed 1 is the prior and another speed must be earned by the costs.
+  std::size_t changes_from_one(std::uint16_t state) const {
+    const std::size_t v = speed_of_[state], one = speed_of_[start_];
+    return v > one ? v - one : one - v;
+  }
   std::size_t speed_index(std::uint16_t state) const { return speed_of_[state]; }
   // The moves from `state` (1 to 3 of them), in the order slower, same, faster.
   const Move* moves(std::uint16_t state, std::size_t* count) const {

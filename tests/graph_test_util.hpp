@@ -36,7 +36,9 @@ class TableCosts : public QueryCosts {
     r[j] = value;
   }
   void set_query(std::size_t q) { q_ = q; }
+  std::size_t query() const { return q_; }
   float cost(std::uint32_t t, std::uint32_t j) const override { return table_[q_][t][j]; }
+  float at(std::size_t q, std::uint32_t t, std::uint32_t j) const { return table_[q][t][j]; }
   std::size_t queries() const { return table_.size(); }
   const std::vector<std::uint32_t>& lengths() const { return lengths_; }
 
@@ -46,10 +48,41 @@ class TableCosts : public QueryCosts {
   std::size_t q_ = 0;
 };
 
+// The queries before the table's current one, as the search's QueryHistory.
+class TableHistory : public QueryHistory {
+ public:
+  explicit TableHistory(const TableCosts& table, std::size_t capacity = 64)
+      : table_(table), capacity_(capacity) {}
+  std::size_t depth() const override { return std::min(table_.query(), capacity_); }
+  const QueryCosts& past(std::size_t age) const override {
+    row_.table = &table_;
+    row_.q = table_.query() - age;
+    return row_;
+  }
+
+ private:
+  struct Row : QueryCosts {
+    const TableCosts* table = nullptr;
+    std::size_t q = 0;
+    float cost(std::uint32_t t, std::uint32_t j) const override { return table->at(q, t, j); }
+  };
+  const TableCosts& table_;
+  std::size_t capacity_;
+  mutable Row row_;
+};
+
 // Raw costs, a fixed spread: the constructed worlds' costs are U(0.6, 1) background,
 // 0.4 next to a match, 0.1 on it.
 inline SearchConfig raw_config() {
   SearchConfig c;
+  // The constant-speed model (configs/constant-speed.yaml's), no off-map decision: the
+  // tests of the speed model and the margin set those themselves.
+  c.speeds = {Speed{1, 1}};
+  c.speed_entry_cost = 0.0f;
+  c.contrast_floor = 0.0f;
+  c.background_frames = 0;
+  c.margin_window = 64;
+  c.off_map_margin = 0.0f;
   c.normalisation = CostNormalisation::None;
   c.sigma = 0.1f;
   c.non_match_cost = 0.3f;
@@ -67,16 +100,19 @@ inline SearchConfig raw_config() {
 }
 
 // Runs a lazy search over every query, candidates from the exhaustive scan when asked.
+// With `traced`, candidates are traced back over the queries before (TableHistory).
 inline std::vector<QueryAnswer> run_lazy(TableCosts& costs, LazySearch& search,
                                          const ReferenceLayout& layout,
-                                         std::vector<PathEntry>* final_path = nullptr) {
+                                         std::vector<PathEntry>* final_path = nullptr,
+                                         bool traced = false) {
+  TableHistory history(costs);
   std::vector<QueryAnswer> out;
   for (std::size_t q = 0; q < costs.queries(); ++q) {
     costs.set_query(q);
     std::vector<FrameRef> cands;
     if (search.needs_candidates())
       cands = exhaustive_candidates(costs, layout, search.config().relocalization_candidates);
-    out.push_back(search.step(costs, cands));
+    out.push_back(search.step(costs, cands, traced ? &history : nullptr));
   }
   if (final_path) *final_path = search.finish();
   return out;

@@ -299,6 +299,12 @@ TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedSpeedModelRawCosts) {
   expect_lazy_equals_exact(speed_config(), 13);
 }
 
+TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedSpeedModelWithEntryCost) {
+  SearchConfig cfg = speed_config();
+  cfg.speed_entry_cost = 1.5f;  // a path entering at another speed than 1 pays for it
+  expect_lazy_equals_exact(cfg, 15);
+}
+
 TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedSpeedModelLocalContrast) {
   SearchConfig cfg = speed_config();
   cfg.normalisation = CostNormalisation::LocalContrast;
@@ -425,6 +431,95 @@ TEST(GraphSearch, OffMapMarginAnswersNoMatchOffTheMapAndRealBackOnIt) {
   std::size_t sure = 0;
   for (std::size_t q = 60; q < 110; ++q) sure += !answers[q].real && answers[q].confidence > 0.5f;
   EXPECT_GE(sure, 40u);
+}
+
+// A path at speed 1 for 60 queries, then (a jump) at speed 3/2 from frame 250; every query
+// has strong single-frame decoys that the candidate scan ranks first. A candidate traced
+// back over the queries before it carries its sequence's evidence at its speed: the jump is
+// followed at once, where untraced candidates need queries of their own to overtake.
+TEST(GraphSearch, TracedCandidatesFollowAJumpAtAnotherSpeedSooner) {
+  auto world = [] {
+    TableCosts costs(140, {400}, 41);
+    std::mt19937 rng(9);
+    std::uniform_int_distribution<std::uint32_t> frame(0, 399);
+    for (std::uint32_t q = 0; q < 140; ++q)
+      for (int k = 0; k < 6; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
+    for (std::uint32_t q = 0; q < 60; ++q) costs.plant(q, 0, 10 + q, 0.3f, 0.45f);
+    for (std::uint32_t q = 60; q < 140; ++q) costs.plant(q, 0, 250 + (3 * (q - 60)) / 2, 0.3f, 0.45f);
+    return costs;
+  };
+  auto first_right_after_jump = [](const std::vector<QueryAnswer>& a) {
+    for (std::uint32_t q = 60; q < a.size(); ++q) {
+      bool run = true;  // right from q on for 10 queries
+      for (std::uint32_t k = q; k < std::min<std::uint32_t>(q + 10, a.size()) && run; ++k)
+        run = a[k].real && std::abs(static_cast<long>(a[k].match.frame) -
+                                    static_cast<long>(250 + (3 * (k - 60)) / 2)) <= 1;
+      if (run) return q - 60;
+    }
+    return 1000u;
+  };
+  PlainLayout layout({400});
+  SearchConfig cfg = speed_config();
+  cfg.relocalization_interval = 2;
+  cfg.relocalization_trace = 32;
+  TableCosts a = world(), b = world();
+  LazySearch traced(layout, cfg), plain(layout, cfg);
+  const auto with = test::run_lazy(a, traced, layout, nullptr, true);
+  const auto without = test::run_lazy(b, plain, layout, nullptr, false);
+  const std::uint32_t t_with = first_right_after_jump(with);
+  const std::uint32_t t_without = first_right_after_jump(without);
+  std::printf("queries to follow the jump: traced %u, untraced %u\n", t_with, t_without);
+  // Before the jump the path is followed once it is found (the decoys, stronger than the
+  // path's matches, hold the first ~20 queries).
+  std::size_t right_before = 0;
+  for (std::uint32_t q = 30; q < 60; ++q)
+    right_before += with[q].real && std::abs(static_cast<long>(with[q].match.frame) -
+                                             static_cast<long>(10 + q)) <= 1;
+  EXPECT_EQ(right_before, 30u);
+  EXPECT_LE(t_with, 6u);  // measured 3 (untraced 33)
+  EXPECT_LT(t_with, t_without);
+}
+
+// The histories of past queries the Localizer keeps: the newest `capacity` queries, age 1 =
+// the one before the newest.
+TEST(GraphSearch, QueryHistoriesHoldThePastQueries) {
+  DescriptorMatrix ref = DescriptorMatrix::binary(4, 64);
+  for (std::size_t r = 0; r < 4; ++r) ref.mutable_code(r)[0] = (1ull << (8 * r)) - 1;
+  DescriptorCosts costs({&ref});
+  DescriptorHistory h(costs, 3);
+  DescriptorMatrix q = DescriptorMatrix::binary(5, 64);
+  for (std::size_t r = 0; r < 5; ++r) q.mutable_code(r)[0] = (1ull << (4 * r)) - 1;
+  EXPECT_EQ(h.depth(), 0u);
+  EXPECT_THROW(h.past(1), Error);
+  for (std::size_t r = 0; r < 5; ++r) {
+    h.push(q, r);
+    EXPECT_EQ(h.depth(), std::min<std::size_t>(r, 2));
+    for (std::size_t age = 1; age <= h.depth(); ++age) {
+      DescriptorCosts expect({&ref});
+      expect.set_query(q, r - age);
+      for (std::uint32_t j = 0; j < 4; ++j) EXPECT_EQ(h.past(age).cost(0, j), expect.cost(0, j));
+    }
+  }
+  EXPECT_THROW(h.past(3), Error);
+  h.clear();
+  EXPECT_EQ(h.depth(), 0u);
+
+  std::vector<float> v(6 * 3);
+  for (std::size_t k = 0; k < v.size(); ++k) v[k] = static_cast<float>(k);
+  MatrixCosts m(6, 3, v, MatrixCosts::Values::Cost);
+  MatrixHistory mh(m, 2);
+  mh.set_row(0);
+  EXPECT_EQ(mh.depth(), 0u);
+  mh.set_row(4);
+  EXPECT_EQ(mh.depth(), 2u);
+  float out[3];
+  mh.past(2).costs(0, 0, 3, out);
+  EXPECT_EQ(out[0], 6.0f);  // row 2
+  EXPECT_EQ(mh.past(1).cost(0, 2), 11.0f);
+  mh.restart();  // a new stream from row 5
+  mh.set_row(5);
+  EXPECT_EQ(mh.depth(), 0u);
+  EXPECT_THROW(mh.set_row(6), Error);
 }
 
 TEST(GraphSearch, SpeedsParseAndValidate) {

@@ -84,6 +84,10 @@ TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
   expect(replace("  normalisation: local_contrast\n", "  normalisation: zscore\n"), "zscore");
   expect(replace("  candidate_index: exact\n", "  candidate_index: magic\n"), "magic");
   expect(replace("  max_nodes: 32\n", "  max_nodes: lots\n"), "max_nodes");
+  expect(replace("  relocalization_trace: 0\n", "  relocalization_trace: 1000\n"),
+         "relocalization_trace must be at most 256");
+  expect(replace("  speed_entry_cost: 3.0\n", "  speed_entry_cost: -1\n"), "speed_entry_cost");
+  expect(replace("  speed_entry_cost: 3.0\n", ""), "missing key 'speed_entry_cost'");
   expect(text + "\nextras: {}\n", "unknown section 'extras'");
 }
 
