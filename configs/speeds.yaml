@@ -1,10 +1,10 @@
-# seqloc's speed model (issue 11, work in progress): speeds 1/4 .. 4 in the path's state,
-# the contrast floor from a background sample of map frames. On Nordland (winter vs summer,
-# LDB 256) its exact search holds every speed 0.5 .. 3 at >= 0.96 where the default config
-# scores 0.00, but the lazy search still loses 4-28 points at some speeds, so it is not yet
-# the default (docs/graph-search.md has the numbers). Keys as in
-# configs/default.yaml. Every key is required: a config says what it means.
-# Unknown keys are an error.
+# seqloc's speed model (issue 11, opt-in): speeds 1/4 .. 4 in the path's state, candidates
+# traced back 32 queries, the off-map decision. Measured on Nordland (winter vs summer, LDB
+# 256; docs/graph-search.md): 0.984 at speed 1, 0.956 - 0.981 at speeds 0.5 - 3, 97.6% of
+# the queries right on a map of summer 1-1200 and 97.6% of those beyond it "no match".
+# Not yet the default: Corridor 0.80 (default 0.88), the synthetic matrix 1938 of 2000
+# (default 1805 with 7 of 200 off-map hidden), and 4-5x the default's time. Keys as in
+# configs/default.yaml; every key is required, unknown keys are errors.
 
 descriptor:
   # ldb: binary LDB codes (paper 000, ../shared/docs/descriptors.md), compared by Hamming.
@@ -48,16 +48,17 @@ localizer:
   # "No match" off the map, decided per query. Each path carries a recent cost (node costs
   # and transitions, relocalization edges included, over about margin_window queries). The
   # margin is how much lower (sigma units) the best path's recent cost is than that of the
-  # best established path elsewhere in the map (farther than distinct_radius frames from the head and its
-  # correspondences, not born of a relocalization candidate in the last 8 queries). Off the
+  # best established path elsewhere in the map (farther than distinct_radius frames from
+  # the head and its correspondences, with at least 8 queries of its own evidence). Off the
   # map every path fits noise and the best one elsewhere is about as good; on it the true
   # path is well ahead. Below off_map_margin the query is answered hidden ("no match"; the
-  # search goes on as before). 0 = never. Measured on Nordland (map of summer 1-1200, whole
-  # winter drive): 4 answers 94% of the off-map queries "no match" and keeps 93% of the
-  # on-map ones right (0: 1.5% and 96%); at speed 1 on the whole map 0.953 instead of 0.974.
+  # search goes on as before), once the stream has had a first clear fix (a margin of
+  # twice off_map_margin): before it a low margin means an ambiguous place, not an unmapped
+  # one. 0 = never. Measured on Nordland (map of summer 1-1200, whole winter drive): 5
+  # answers 99% of the off-map queries "no match" and keeps 97.6% of the on-map ones right.
   distinct_radius: 20
-  margin_window: 64
-  off_map_margin: 0.0
+  margin_window: 100
+  off_map_margin: 5.0
   # confidence = 1 / (1 + exp(-confidence_slope * (margin - confidence_center))) that the
   # query is on the map: for a real answer that it is right, for a hidden one 1 minus that.
   confidence_center: 4.0
@@ -70,9 +71,13 @@ localizer:
   # queries at no transition cost (1/2 steps 0, 1, 0, 1; 3/2 steps 1, 2, 1, 2). The query
   # may run at any speed in this range and change it within a drive. [1] alone is the
   # constant-speed model (query and map frames taken at the same spacing).
-  speeds: [1/4, 1/3, 1/2, 2/3, 1, 3/2, 2, 3, 4]
+  speeds: [1/4, 1/3, 1/2, 2/3, 4/5, 1, 5/4, 3/2, 2, 3, 4]
   # Moving to the next slower or faster speed of the list, in sigma units.
   speed_change_cost: 10.0
+  # A path entering (first query, relocalization) at a speed k places from 1 in the list
+  # pays k * speed_entry_cost * sigma: speed 1 is the prior (without it a look-alike frame
+  # starts a path that stands still on it at speed 1/4: Corridor 0.88 -> 0.47).
+  speed_entry_cost: 3.0
   # Steps around the expected step e of the path's speed: e + step_min - 1 ..
   # e + step_max - 1 frames, each charged transition_penalty * sigma * |step - e|.
   step_min: 0
@@ -82,7 +87,7 @@ localizer:
   # costs; or a fixed positive number.
   sigma: 0
   # Accumulated cost: acc = node + transition + decay * acc(parent); 1 = plain sum.
-  decay: 0.99
+  decay: 0.98
   # Nodes within sigma * (1 / expansion_rate - 1) of the best are expanded (1 = greedy).
   expansion_rate: 0.05
   # At most this many nodes per query row; nodes within hypothesis_radius frames of a
@@ -101,6 +106,8 @@ localizer:
   relocalization_candidates: 10
   relocalization_cost: 12.0
   relocalization_interval: 2
+  # Queries back a candidate's path is traced (configs/default.yaml explains it).
+  relocalization_trace: 32
   # Candidate index (hashing/factory.cpp), a FAISS-style string: exact (every frame);
   # lsh:tables=6,key=12,probe=1 (multi-probe LSH, binary codes; key ~ log2(frames) - 4);
   # kdtree:trees=4,checks=256 (randomized kd-trees, float descriptors). Seeded: the same
