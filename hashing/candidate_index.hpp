@@ -11,9 +11,18 @@
 
 #include "features/descriptor_matrix.hpp"
 #include "features/distance.hpp"
+#include "features/error.hpp"
 #include "features/frame_ref.hpp"
 
 namespace seqloc {
+
+// A search an index kept outside the process (a Redis Cluster) could not answer now: its
+// nodes were unreachable, or a fail-over had not finished, for longer than the index's
+// retry budget. The Localizer answers that query without candidates and counts it.
+class IndexUnavailable : public Error {
+ public:
+  using Error::Error;
+};
 
 struct Candidate {
   FrameRef frame;
@@ -38,6 +47,10 @@ class CandidateIndex {
   // Builds what add_sequence left for later (hashed indices build on the first search
   // otherwise); a no-op for indices that build as they add.
   virtual void build() const {}
+  // Checks what the index depends on outside this process, after the sequences are added
+  // (a cluster's published map: reachable, the same map and parameters); throws
+  // seqloc::Error saying what differs. A no-op for in-process indices.
+  virtual void check() const {}
   // Map frames whose distance the last search computed (the whole map for a scan).
   virtual std::size_t last_search_cost() const { return size(); }
 };
@@ -64,8 +77,12 @@ class ExactScanIndex : public CandidateIndex {
 
 // From a short config string in the style of FAISS's index factory (hashing/factory.cpp):
 //   "exact"                                       every frame (binary or float)
-//   "lsh:tables=6,key=12,probe=1,seed=1,scan=2000" multi-probe LSH, binary codes
+//   "lsh:tables=6,key=12,probe=1,seed=1,scan=2000" multi-probe LSH (binary codes; floats
+//                                                 through sign random projections)
 //   "kdtree:trees=4,checks=256,leaf=8,seed=1,scan=2000" randomized kd-trees, float vectors
+//   "redis:nodes=HOST:PORT+HOST:PORT,prefix=seqloc,tables=6,key=12,probe=1,seed=1,scan=2000,
+//    timeout=2000,retry=10000"  the lsh tables kept in a Redis Cluster (hashing/redis/index.hpp;
+//    only in builds with hiredis; nodes required)
 // Parameters may be left out (the values shown are the defaults). Throws seqloc::Error
 // naming the string and the problem.
 std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& spec, FloatMetric metric);

@@ -3,6 +3,9 @@
 #include "hashing/index_spec.hpp"
 #include "hashing/kdtree_index.hpp"
 #include "hashing/lsh_index.hpp"
+#ifdef SEQLOC_HAVE_REDIS
+#include "hashing/redis/index.hpp"
+#endif
 
 namespace seqloc {
 
@@ -20,7 +23,7 @@ std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& text, Fl
     p.probe = static_cast<std::uint32_t>(spec.get("probe", p.probe, 0, 2));
     p.seed = spec.get("seed", p.seed, 0, ~std::uint64_t{0});
     p.scan = spec.get("scan", p.scan, 0, ~std::uint64_t{0});
-    return std::make_unique<LshIndex>(p);
+    return std::make_unique<LshIndex>(p, metric);
   }
   if (spec.name == "kdtree") {
     spec.allow_only({"trees", "checks", "leaf", "seed", "scan"});
@@ -32,8 +35,17 @@ std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& text, Fl
     p.scan = spec.get("scan", p.scan, 0, ~std::uint64_t{0});
     return std::make_unique<KdTreeIndex>(p, metric);
   }
+  if (spec.name == "redis") {
+#ifdef SEQLOC_HAVE_REDIS
+    return std::make_unique<RedisIndex>(parse_redis_index_spec(spec), metric);
+#else
+    throw Error("candidate index '" + text +
+                "': this build has no Redis support (hiredis, Debian's libhiredis-dev, was not "
+                "found when it was configured)");
+#endif
+  }
   throw Error("candidate index '" + text + "': unknown index '" + spec.name +
-              "' (available: exact, lsh, kdtree)");
+              "' (available: exact, lsh, kdtree, redis)");
 }
 
 }  // namespace seqloc

@@ -30,11 +30,11 @@ IndexSpec parse_index_spec(const std::string& text) {
     if (eq == std::string::npos || eq == 0)
       throw spec_error(text, "parameter '" + item + "' is not of the form key=value");
     const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
-    if (value.empty() || value.size() > 18 ||
-        value.find_first_not_of("0123456789") != std::string::npos)
-      throw spec_error(text, "parameter '" + key + "' must be a whole number, got '" + value + "'");
-    if (!s.params.emplace(key, std::stoull(value)).second)
+    if (value.empty()) throw spec_error(text, "parameter '" + key + "' has no value");
+    if (!s.raw.emplace(key, value).second)
       throw spec_error(text, "parameter '" + key + "' given twice");
+    if (value.size() <= 18 && value.find_first_not_of("0123456789") == std::string::npos)
+      s.params.emplace(key, std::stoull(value));
     at = comma + 1;
   }
   return s;
@@ -43,15 +43,26 @@ IndexSpec parse_index_spec(const std::string& text) {
 std::uint64_t IndexSpec::get(const std::string& key, std::uint64_t fallback, std::uint64_t lo,
                              std::uint64_t hi) const {
   const auto it = params.find(key);
-  if (it == params.end()) return fallback;
+  if (it == params.end()) {
+    const auto r = raw.find(key);
+    if (r != raw.end())
+      throw spec_error(text, "parameter '" + key + "' must be a whole number, got '" + r->second +
+                                 "'");
+    return fallback;
+  }
   if (it->second < lo || it->second > hi)
     throw spec_error(text, "parameter '" + key + "' must be in [" + std::to_string(lo) + ", " +
                                std::to_string(hi) + "], got " + std::to_string(it->second));
   return it->second;
 }
 
+std::string IndexSpec::text_of(const std::string& key, const std::string& fallback) const {
+  const auto it = raw.find(key);
+  return it == raw.end() ? fallback : it->second;
+}
+
 void IndexSpec::allow_only(const std::vector<std::string>& known) const {
-  for (const auto& [key, value] : params) {
+  for (const auto& [key, value] : raw) {
     bool ok = false;
     for (const auto& k : known) ok = ok || k == key;
     if (ok) continue;

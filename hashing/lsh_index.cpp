@@ -27,7 +27,8 @@ __attribute__((target_clones("popcnt", "default"))) void rerank(
 
 }  // namespace
 
-LshIndex::LshIndex(LshParams params) : params_(params) {
+LshIndex::LshIndex(LshParams params, FloatMetric metric)
+    : params_(params), metric_(metric), scan_(metric) {
   if (params_.tables == 0 || params_.key == 0 || params_.key > 24 || params_.probe > 2)
     throw Error("lsh index: tables must be >= 1, key in [1, 24], probe 0, 1 or 2");
   first_.push_back(0);
@@ -40,32 +41,14 @@ std::string LshIndex::name() const {
 }
 
 void LshIndex::add_sequence(const DescriptorMatrix& d) {
-  if (!d.is_binary())
-    throw Error("lsh index: it indexes binary codes, the map holds " + to_string(d.kind()) + " " +
-                std::to_string(d.dims()) + " (use exact, kdtree or hnsw for float descriptors)");
   if (sequences_.empty()) {
-    if (d.dims() < params_.key)
-      throw Error("lsh index: key of " + std::to_string(params_.key) + " bits is longer than the " +
-                  std::to_string(d.dims()) + "-bit codes");
+    keys_ = LshKeys(params_, d.kind(), d.dims(), "lsh index");
     bits_ = d.dims();
     words_ = d.words_per_row();
-    // Each table's key: `key` distinct bit positions of a seeded shuffle, so the same seed
-    // and code length give the same tables on every machine (std::shuffle's algorithm is
-    // the library's, so the shuffle is written out).
-    std::mt19937_64 rng(params_.seed);
-    positions_.assign(params_.tables, {});
-    std::vector<std::uint16_t> all(bits_);
-    for (std::size_t t = 0; t < params_.tables; ++t) {
-      std::iota(all.begin(), all.end(), std::uint16_t{0});
-      for (std::size_t i = 0; i < params_.key; ++i) {
-        const std::size_t j = i + static_cast<std::size_t>(rng() % (bits_ - i));
-        std::swap(all[i], all[j]);
-      }
-      positions_[t].assign(all.begin(), all.begin() + params_.key);
-    }
-  } else if (d.dims() != bits_) {
-    throw Error("lsh index: sequence of " + std::to_string(d.dims()) +
-                "-bit codes does not match the index's " + std::to_string(bits_) + " bits");
+  } else if (d.kind() != keys_.kind() || d.dims() != bits_) {
+    throw Error("lsh index: sequence of " + to_string(d.kind()) + " " + std::to_string(d.dims()) +
+                " does not match the index's " + to_string(keys_.kind()) + " " +
+                std::to_string(bits_));
   }
   if (frames_ + d.rows() > 0xFFFFFFFFu) throw Error("lsh index: more than 2^32 frames");
   sequences_.push_back(&d);
@@ -73,14 +56,6 @@ void LshIndex::add_sequence(const DescriptorMatrix& d) {
   first_.push_back(static_cast<std::uint32_t>(frames_));
   scan_.add_sequence(d);
   built_ = false;
-}
-
-std::uint32_t LshIndex::key_of(const std::uint64_t* code, std::size_t table) const {
-  std::uint32_t key = 0;
-  const auto& p = positions_[table];
-  for (std::size_t i = 0; i < p.size(); ++i)
-    key |= static_cast<std::uint32_t>((code[p[i] >> 6] >> (p[i] & 63)) & 1u) << i;
-  return key;
 }
 
 void LshIndex::build() const {
@@ -97,7 +72,7 @@ void LshIndex::build() const {
     std::size_t id = 0;
     for (const DescriptorMatrix* s : sequences_)
       for (std::size_t j = 0; j < s->rows(); ++j, ++id) {
-        keys[id] = key_of(s->code(j), t);
+        keys[id] = keys_.key(*s, j, t);
         ++off[keys[id] + 1];
       }
     std::partial_sum(off.begin(), off.end(), off.begin());
@@ -115,8 +90,7 @@ std::size_t LshIndex::memory_bytes() const {
   std::size_t bytes = seen_.capacity() * sizeof(std::uint32_t);
   for (const auto& o : offsets_) bytes += o.capacity() * sizeof(std::uint32_t);
   for (const auto& i : ids_) bytes += i.capacity() * sizeof(std::uint32_t);
-  for (const auto& p : positions_) bytes += p.capacity() * sizeof(std::uint16_t);
-  return bytes;
+  return bytes + keys_.memory_bytes();
 }
 
 FrameRef LshIndex::frame_of(std::uint32_t id) const {
@@ -126,9 +100,10 @@ FrameRef LshIndex::frame_of(std::uint32_t id) const {
 }
 
 void LshIndex::check_query(const DescriptorMatrix& query) const {
-  if (!query.is_binary() || query.dims() != bits_)
+  if (query.kind() != keys_.kind() || query.dims() != bits_)
     throw Error("lsh index: query is " + to_string(query.kind()) + " " +
-                std::to_string(query.dims()) + ", the map holds binary " + std::to_string(bits_));
+                std::to_string(query.dims()) + ", the map holds " + to_string(keys_.kind()) + " " +
+                std::to_string(bits_));
   if (query.rows() == 0) throw Error("lsh index: the query matrix has no rows");
 }
 
@@ -142,24 +117,17 @@ std::vector<Candidate> LshIndex::search(const DescriptorMatrix& query, std::size
     return scan_.search(query, row, k);
   }
   build();
-  const std::uint64_t* q = query.code(row);
   if (++stamp_ == 0) {  // the stamp wrapped: forget every old mark
     std::fill(seen_.begin(), seen_.end(), 0);
     stamp_ = 1;
   }
   found_.clear();
+  found_float_.clear();
+  const bool binary = keys_.kind() == DescriptorKind::Binary;
   std::vector<const std::uint64_t*> codes;
   std::vector<std::uint32_t> fresh;
   for (std::size_t t = 0; t < params_.tables; ++t) {
-    const std::uint32_t key = key_of(q, t);
-    probes_.assign(1, key);
-    if (params_.probe >= 1)
-      for (std::uint32_t a = 0; a < params_.key; ++a) {
-        probes_.push_back(key ^ (1u << a));
-        if (params_.probe >= 2)
-          for (std::uint32_t b = a + 1; b < params_.key; ++b)
-            probes_.push_back(key ^ (1u << a) ^ (1u << b));
-      }
+    keys_.probes(keys_.key(query, row, t), probes_);
     for (const std::uint32_t p : probes_) {
       const std::uint32_t* ids = ids_[t].data();
       codes.clear();
@@ -169,11 +137,31 @@ std::vector<Candidate> LshIndex::search(const DescriptorMatrix& query, std::size
         if (seen_[id] == stamp_) continue;
         seen_[id] = stamp_;
         const FrameRef f = frame_of(id);
-        codes.push_back(sequences_[f.sequence]->code(f.frame));
-        fresh.push_back(id);
+        if (binary) {
+          codes.push_back(sequences_[f.sequence]->code(f.frame));
+          fresh.push_back(id);
+        } else {
+          found_float_.push_back(
+              {float_distance(query.vec(row), sequences_[f.sequence]->vec(f.frame), bits_, metric_),
+               id});
+        }
       }
-      rerank(q, words_, codes.data(), fresh.data(), fresh.size(), found_);
+      if (binary) rerank(query.code(row), words_, codes.data(), fresh.data(), fresh.size(), found_);
     }
+  }
+  if (!binary) {
+    last_candidates_ = found_float_.size();
+    if (found_float_.size() < k) {
+      last_candidates_ = frames_;
+      return scan_.search(query, row, k);
+    }
+    std::partial_sort(found_float_.begin(), found_float_.begin() + static_cast<std::ptrdiff_t>(k),
+                      found_float_.end());
+    std::vector<Candidate> out;
+    out.reserve(k);
+    for (std::size_t i = 0; i < k; ++i)
+      out.push_back({frame_of(found_float_[i].second), found_float_[i].first});
+    return out;
   }
   last_candidates_ = found_.size();
   if (found_.size() < k) {

@@ -4,7 +4,10 @@
 // looks in its own bucket of every table and, with probe = 1 (2), also in the buckets whose
 // key differs in one bit (one or two bits). The candidates found are re-ranked by their
 // exact Hamming distance, so distances, order and ties (sequence, frame) follow the
-// interface; only *which* frames are looked at is approximate.
+// interface; only *which* frames are looked at is approximate. Float vectors are keyed by
+// sign random projections instead (hashing/lsh_keys.hpp) and re-ranked by the float metric.
+// The keys are shared with the Redis Cluster index (hashing/redis/index.hpp), which gives
+// the same candidates from tables kept in a cluster.
 //
 // Why not FLANN's LshIndex: it draws each table's bits from std::random_device
 // (lsh_table.h), with no way to pass a seed short of re-implementing its tables, so two
@@ -27,20 +30,13 @@
 #include <vector>
 
 #include "hashing/candidate_index.hpp"
+#include "hashing/lsh_keys.hpp"
 
 namespace seqloc {
 
-struct LshParams {
-  std::uint32_t tables = 6;
-  std::uint32_t key = 12;   // bits per key: 2^key buckets per table
-  std::uint32_t probe = 1;  // 0, 1 or 2: Hamming radius of the probed keys
-  std::uint64_t seed = 1;
-  std::uint64_t scan = 2000;  // scan every frame of a map this small
-};
-
 class LshIndex : public CandidateIndex {
  public:
-  explicit LshIndex(LshParams params);
+  explicit LshIndex(LshParams params, FloatMetric metric = FloatMetric::L2);
   void add_sequence(const DescriptorMatrix& descriptors) override;
   std::vector<Candidate> search(const DescriptorMatrix& query, std::size_t row,
                                 std::size_t k) const override;
@@ -52,24 +48,24 @@ class LshIndex : public CandidateIndex {
   std::size_t last_search_cost() const override { return last_candidates_; }
 
  private:
-  std::uint32_t key_of(const std::uint64_t* code, std::size_t table) const;
   void check_query(const DescriptorMatrix& query) const;
   FrameRef frame_of(std::uint32_t id) const;
 
   LshParams params_;
+  FloatMetric metric_;
+  LshKeys keys_;
   std::vector<const DescriptorMatrix*> sequences_;
   std::vector<std::uint32_t> first_;  // global id of each sequence's frame 0, and the total
   std::size_t frames_ = 0;
-  std::size_t bits_ = 0, words_ = 0;
-  // Per table: the key's bit positions; and, built lazily, CSR offsets (2^key + 1) and the
-  // global frame ids sorted by key.
-  std::vector<std::vector<std::uint16_t>> positions_;
+  std::size_t bits_ = 0, words_ = 0;  // bits: code bits or float dimensions
+  // Per table, built lazily: CSR offsets (2^key + 1) and the global frame ids sorted by key.
   mutable bool built_ = false;
   mutable std::vector<std::vector<std::uint32_t>> offsets_, ids_;
   // Search scratch: the stamp of the last search that looked at each frame.
   mutable std::vector<std::uint32_t> seen_;
   mutable std::uint32_t stamp_ = 0;
   mutable std::vector<std::pair<std::uint32_t, std::uint32_t>> found_;  // (distance, id)
+  mutable std::vector<std::pair<float, std::uint32_t>> found_float_;
   mutable std::vector<std::uint32_t> probes_;
   mutable std::size_t last_candidates_ = 0;
   ExactScanIndex scan_;

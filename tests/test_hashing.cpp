@@ -161,12 +161,15 @@ TEST(LshIndex, EdgeCasesGiveClearAnswers) {
   EXPECT_THROW(tiny.search(random_codes(1, 128, 12), 0, 3), Error);
   EXPECT_THROW(tiny.search(DescriptorMatrix::floats(1, 256), 0, 3), Error);
   EXPECT_THROW(tiny.add_sequence(random_codes(2, 64, 13)), Error);
+  // Float maps are keyed by sign random projections (test_hashing_float.cpp); kinds do
+  // not mix.
   LshIndex floats(LshParams{});
+  floats.add_sequence(DescriptorMatrix::floats(4, 512));
   try {
-    floats.add_sequence(DescriptorMatrix::floats(4, 512));
-    FAIL() << "a float map in the LSH index";
+    floats.add_sequence(random_codes(2, 256, 15));
+    FAIL() << "a binary sequence in a float LSH index";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("binary"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("float"), std::string::npos) << e.what();
   }
   LshIndex long_key(LshParams{1, 20, 1, 1, 0});
   EXPECT_THROW(long_key.add_sequence(random_codes(2, 16, 14)), Error);

@@ -7,6 +7,7 @@
 #include "features/error.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/kdtree_index.hpp"
+#include "hashing/lsh_index.hpp"
 
 namespace seqloc {
 namespace {
@@ -90,6 +91,38 @@ TEST(KdTreeIndex, EdgeCasesAndReproducibility) {
     const auto x = one->search(q, r, 10), y = two->search(q, r, 10);
     ASSERT_EQ(x.size(), y.size());
     for (std::size_t i = 0; i < x.size(); ++i) EXPECT_EQ(x[i].frame, y[i].frame);
+  }
+}
+
+// LSH on float vectors: sign random projections as keys, re-ranked by the float metric.
+TEST(LshIndexFloat, SignRandomProjectionsFindThePlantedNeighbourAndAreSeeded) {
+  const DescriptorMatrix a = unit_vectors(20'000, 128, 21);
+  const DescriptorMatrix q = planted(a, 200, 22);
+  for (FloatMetric metric : {FloatMetric::L2, FloatMetric::Cosine}) {
+    LshIndex lsh(LshParams{8, 10, 1, 4, 0}, metric), again(LshParams{8, 10, 1, 4, 0}, metric);
+    LshIndex other(LshParams{8, 10, 1, 5, 0}, metric);
+    ExactScanIndex exact(metric);
+    for (CandidateIndex* i : {static_cast<CandidateIndex*>(&lsh), static_cast<CandidateIndex*>(&again),
+                              static_cast<CandidateIndex*>(&other), static_cast<CandidateIndex*>(&exact)})
+      i->add_sequence(a);
+    std::size_t hit = 0, looked = 0, differ = 0;
+    for (std::size_t r = 0; r < q.rows(); ++r) {
+      const auto got = lsh.search(q, r, 10), want = exact.search(q, r, 10);
+      hit += std::any_of(got.begin(), got.end(), [&](const Candidate& c) { return c.frame == want[0].frame; });
+      looked += lsh.last_search_cost();
+      // Distances are the metric's own: the first candidate found is at the exact distance.
+      if (got[0].frame == want[0].frame) {
+        EXPECT_EQ(got[0].distance, want[0].distance);
+      }
+      const auto same = again.search(q, r, 10);
+      for (std::size_t k = 0; k < got.size(); ++k) EXPECT_EQ(same[k].frame, got[k].frame);
+      const auto o = other.search(q, r, 10);
+      differ += lsh.last_search_cost() != other.last_search_cost();
+      (void)o;
+    }
+    EXPECT_GE(hit, 190u);                  // recall@10 >= 0.95
+    EXPECT_LT(looked, q.rows() * 20'000 / 4);  // a quarter of the map at most, on average
+    EXPECT_GT(differ, 0u);                 // another seed, other tables
   }
 }
 
