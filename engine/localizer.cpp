@@ -70,6 +70,9 @@ Localizer::Localizer(const Map& map, LocalizerConfig config) : config_(std::move
   layout_ = std::make_unique<MapLayout>(map);
   index_ = make_candidate_index(config_.candidate_index, config_.float_metric);
   for (const auto& s : map.sequences()) index_->add_sequence(s.descriptors());
+  // An index kept outside the process (redis:) must hold this map: say so now, not at the
+  // first relocalization.
+  index_->check();
   search_ = std::make_unique<LazySearch>(*layout_, config_.search);
 }
 
@@ -87,13 +90,21 @@ LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* q
                               std::size_t row) {
   std::vector<FrameRef> candidates;
   std::size_t candidate_costs = 0;
+  bool unavailable = false;
   const bool asked = search_->needs_candidates();
   if (asked) {
     const std::size_t k = config_.search.relocalization_candidates;
     const DescriptorMatrix none;
-    for (const Candidate& c : index_->search(query ? *query : none, row, k))
-      candidates.push_back(c.frame);
-    candidate_costs = index_->last_search_cost();
+    try {
+      for (const Candidate& c : index_->search(query ? *query : none, row, k))
+        candidates.push_back(c.frame);
+      candidate_costs = index_->last_search_cost();
+    } catch (const IndexUnavailable&) {
+      // The cluster is failing over: this query goes on without candidates (the search
+      // asks again at the next one) and says so.
+      unavailable = true;
+      ++index_unavailable_;
+    }
   }
   const QueryAnswer a = search_->step(costs, candidates);
   if (record_explored_) search_->explored(explored_);
@@ -108,6 +119,7 @@ LocalizeResult Localizer::run(const QueryCosts& costs, const DescriptorMatrix* q
   r.candidates_searched = asked;
   r.evaluations = a.evaluations + candidate_costs;
   r.candidate_evaluations = candidate_costs;
+  r.index_unavailable = unavailable;
   return r;
 }
 

@@ -47,6 +47,9 @@ struct LocalizeResult {
   bool candidates_searched = false;  // the candidate index was asked for this query
   std::size_t evaluations = 0;            // all cost evaluations for this query ...
   std::size_t candidate_evaluations = 0;  // ... of which the candidate index's search
+  // The candidate index was asked but could not answer (a cluster failing over): the
+  // query went on without candidates.
+  bool index_unavailable = false;
 };
 
 class Localizer {
@@ -77,6 +80,8 @@ class Localizer {
   std::size_t queries() const { return search_->queries(); }
   // The search's k best hypotheses after the last query, best first (the answer first).
   void ranked(std::size_t k, std::vector<Hypothesis>& out) const { search_->ranked(k, out); }
+  // Queries whose candidate search found the index unavailable, so far.
+  std::size_t index_unavailable() const { return index_unavailable_; }
   std::size_t matrix_rows() const { return matrix_ ? matrix_->rows() : 0; }
   // Frames the search made nodes of for the last query (for pictures of the explored
   // graph); recorded only after record_explored(true).
@@ -99,6 +104,7 @@ class Localizer {
   std::vector<FrameRef> explored_;
   bool record_explored_ = false;
   bool external_ = false;
+  std::size_t index_unavailable_ = 0;
 };
 
 }  // namespace seqloc

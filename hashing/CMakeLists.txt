@@ -1,5 +1,25 @@
 # hashing/: candidate indices over a whole map for relocalization, behind one interface
-# (exact scan now; hashed indices come with the relocalization issue).
+# (exact scan, multi-probe LSH, kd-trees; and, when hiredis is found, the LSH tables in a
+# Redis Cluster: hashing/redis/).
 file(GLOB SEQLOC_HASHING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(seqloc_hashing ${SEQLOC_HASHING_SOURCES})
 target_link_libraries(seqloc_hashing PUBLIC seqloc_features PRIVATE seqloc_warnings)
+
+# The Redis parts are optional: without Debian's libhiredis-dev the core builds as before
+# and the factory refuses "redis:" saying why.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(HIREDIS QUIET IMPORTED_TARGET hiredis)
+endif()
+if(HIREDIS_FOUND)
+  message(STATUS "seqloc: hiredis ${HIREDIS_VERSION} found, building the Redis Cluster index")
+  # The small cluster client on hiredis (slots, redirects, fail-over).
+  add_library(seqloc_redis redis/cluster.cpp)
+  target_link_libraries(seqloc_redis PUBLIC seqloc_features PkgConfig::HIREDIS
+                                     PRIVATE seqloc_warnings)
+  target_sources(seqloc_hashing PRIVATE redis/index.cpp redis/publish.cpp)
+  target_link_libraries(seqloc_hashing PUBLIC seqloc_redis)
+  target_compile_definitions(seqloc_hashing PUBLIC SEQLOC_HAVE_REDIS=1)
+else()
+  message(STATUS "seqloc: hiredis not found (libhiredis-dev): no Redis Cluster index")
+endif()

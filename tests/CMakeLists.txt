@@ -20,8 +20,13 @@ foreach(src ${SEQLOC_TEST_SOURCES})
     SEQLOC_FIXTURE_DIR="${SEQLOC_FIXTURE_DIR}"
     SEQLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SEQLOC_BINARY="$<TARGET_FILE:seqloc>")
+  # The Redis Cluster tests start clusters of their own on free ports: one at a time.
+  set(lock "")
+  if(name STREQUAL "test_redis_cluster")
+    set(lock RESOURCE_LOCK redis_cluster)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES FIXTURES_REQUIRED seqloc_fixtures)
+                       PROPERTIES FIXTURES_REQUIRED seqloc_fixtures ${lock})
 endforeach()
 
 # Fixture files (e.g. .npy written by NumPy) made once before the tests run.
