@@ -196,6 +196,9 @@ void run_localize(const LocalizeArgs& a) {
   if (n == 0) throw Error("the query stream had no frames");
   std::printf("%zu queries: %zu matched, %zu hidden, %zu relocalizations\n", n, matched,
               n - matched, relocalizations);
+  if (loc->index_unavailable() > 0)
+    std::printf("%zu queries found the candidate index unavailable (answered without candidates)\n",
+                loc->index_unavailable());
   std::printf(
       "time per query (describe + search, image decoding excluded): median %.1f us, p95 %.1f us, "
       "p99 %.1f us; "

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "apps/command_registry.hpp"
+#include "apps/map_publish.hpp"
 #include "apps/progress.hpp"
 #include "features/descriptor_config.hpp"
 #include "features/error.hpp"
@@ -238,6 +239,7 @@ struct AddArgs {
   CommonArgs common;
   DriveOptions drives;
   bool no_verify = false;
+  PublishArgs publish;
 };
 
 void run_add(const CLI::App* cmd, AddArgs& a) {
@@ -272,6 +274,8 @@ void run_add(const CLI::App* cmd, AddArgs& a) {
               map.correspondence_count() - pairs_before);
   print_sequences(map, before);
   print_places(map);
+  // A published map: the cluster gets the new sequences only.
+  if (!a.publish.redis.empty()) publish_map(map, a.map, a.publish);
 }
 
 struct InfoArgs {
@@ -322,6 +326,7 @@ const RegisterCommand map_command("map", 21, [](CLI::App& app) {
   add_drive_options(add_cmd, add->drives);
   add_cmd->add_flag("--no-verify", add->no_verify,
                     "Skip the checksums when loading (sizes are always checked)");
+  add_publish_options(add_cmd, add->publish, false);
   add_cmd->footer(
       "Example:\n  seqloc map add maps/town --config configs/default.yaml \\\n"
       "    --drive fog=synth/fog --poses synth/fog/poses.csv --condition fog");

@@ -10,6 +10,7 @@ PACKAGES=(
   build-essential cmake pkg-config
   libopencv-dev libeigen3-dev libflann-dev liblz4-dev zlib1g-dev libboost-graph-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libspdlog-dev
+  libhiredis-dev redis-server redis-tools
   python3 python3-numpy
 )
 

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <fstream>
 #include <random>
 
 #include "features/error.hpp"
@@ -335,6 +336,54 @@ TEST(RedisIndex, MasterKilledDuringAStreamOfQueries) {
   EXPECT_NE(role.out.find("master_link_status:up"), std::string::npos) << role.out;
   for (std::size_t j = 0; j < q.rows(); ++j) expect_same(index.search(q, j, 10), want[j], "after rejoin");
   EXPECT_EQ(index.unavailable(), unavailable);
+}
+
+// The command line: build-map, map publish, map add --redis (only the new sequence),
+// localize through the cluster, and localize of another map refused.
+TEST(RedisIndex, CommandLinePublishAddAndLocalize) {
+  START_CLUSTER(cluster);
+  test::TempDir dir;
+  const DescriptorMatrix a = random_codes(5'000, 256, 31), b = random_codes(3'000, 256, 32);
+  write_npy(dir.file("a.npy"), a);
+  write_npy(dir.file("b.npy"), b);
+  DescriptorMatrix q = DescriptorMatrix::binary(200, 256);
+  for (std::size_t i = 0; i < q.rows(); ++i)
+    for (std::size_t w = 0; w < 4; ++w) q.mutable_code(i)[w] = a.code(2000 + i)[w] ^ 0x0101010101010101ull;
+  write_npy(dir.file("q.npy"), q);
+  const std::string def = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
+  std::string config = test::slurp(def);
+  const auto at = config.find("candidate_index: exact");
+  ASSERT_NE(at, std::string::npos);
+  config.replace(at, 22, "candidate_index: redis:nodes=" + cluster.plus_nodes() + ",tables=6,key=9,scan=0");
+  {
+    std::ofstream(dir.file("redis.yaml")) << config;
+  }
+  auto run = [&](const std::string& args) { return test::run_seqloc(args, dir); };
+  auto r = run("build-map --external --config '" + def + "' --drive a=a.npy --correspondences none --out m");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("localize --map m --query q.npy --config redis.yaml --out r.csv");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("no published map"), std::string::npos) << r.out;
+  r = run("map publish m --redis " + cluster.nodes() + " --index lsh:tables=6,key=9");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("sequences 0-0, 30000 records"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("replicas in sync: 3 of 3"), std::string::npos) << r.out;
+  r = run("map add m --config '" + def + "' --drive b=b.npy --correspondences none --redis " +
+          cluster.nodes() + " --index lsh:tables=6,key=9");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("sequences 1-1, 18000 records"), std::string::npos) << r.out;
+  r = run("localize --map m --query q.npy --config redis.yaml --out r.csv");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("200 queries: 200 matched"), std::string::npos) << r.out;
+  EXPECT_NE(test::slurp(dir.file("r.csv")).find("\n0,a,2000,real"), std::string::npos);
+  r = run("build-map --external --config '" + def + "' --drive b=b.npy --correspondences none --out other");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("localize --map other --query q.npy --config redis.yaml --out r.csv");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("the cluster holds another map ('m')"), std::string::npos) << r.out;
+  r = run("map publish other --redis " + cluster.nodes() + " --index lsh:tables=6,key=9");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("--replace"), std::string::npos) << r.out;
 }
 
 #endif
