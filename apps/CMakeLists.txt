@@ -4,4 +4,5 @@ add_executable(seqloc ${SEQLOC_APP_SOURCES})
 target_link_libraries(seqloc PRIVATE seqloc_engine seqloc_features CLI11::CLI11
                                      benchmark::benchmark yaml-cpp seqloc_warnings)
 # `seqloc bench` states the build type of the binary it measures.
-target_compile_definitions(seqloc PRIVATE SEQLOC_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+target_compile_definitions(seqloc PRIVATE SEQLOC_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
+                                         SEQLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
