@@ -190,6 +190,7 @@ void redis_case(benchmark::State& state, std::size_t frames, const RedisBenchOpt
     // Upload (the cluster emptied first), memory before and after.
     redis::ClusterOptions co;
     co.seeds = node_list;
+    co.timeout_ms = 300'000;  // FLUSHALL of 10^7 frames' buckets takes a while
     redis::Cluster admin(co);
     for (const auto& r : admin.run_on_masters({"FLUSHALL"}))
       if (r.is_error()) throw Error("bench redis: FLUSHALL: " + r.str);
@@ -198,6 +199,7 @@ void redis_case(benchmark::State& state, std::size_t frames, const RedisBenchOpt
     po.nodes = node_list;
     po.lsh = lp;
     po.map_name = "bench " + size_name(frames);
+    po.timeout_ms = 60'000;
     const PublishReport pub = publish_index({&map}, po);
     const double mem1 = used_memory(admin);
 

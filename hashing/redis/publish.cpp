@@ -147,8 +147,8 @@ PublishReport publish_index(const std::vector<const DescriptorMatrix*>& seqs,
     expect_ok(cluster.run({"DEL", publishing_key}), where);
     ++report.sequences_published;
   }
-  // Every master's replica has the writes (1 replica, up to 10 s).
-  for (const redis::Reply& r : cluster.run_on_masters({"WAIT", "1", "10000"})) {
+  // Every master's replica has the writes (1 replica, up to 5 s; the read timeout is longer).
+  for (const redis::Reply& r : cluster.run_on_masters({"WAIT", "1", "5000"})) {
     ++report.masters;
     if (r.type == redis::Reply::Type::Integer && r.integer >= 1) ++report.replicas_acked;
   }
