@@ -44,6 +44,7 @@ struct RedisBenchOptions {
   std::string clients = "1,8,32";
   std::string redis;  // empty: start a local cluster
   std::size_t queries = 4000;  // per client count, split over the clients (at least 100 each)
+  bool failover = true;
 };
 
 std::vector<std::size_t> parse_list(const std::string& text) {
@@ -116,6 +117,15 @@ class BenchCluster {
     std::filesystem::remove_all(dir_, ec);
   }
   const std::string& nodes() const { return nodes_; }
+  bool own() const { return !dir_.empty(); }
+  // kill, restart, wait (scripts/redis-cluster.sh) on the cluster the suite started.
+  void drill(const std::string& what) const {
+    int code = 0;
+    const std::string out = shell(script() + " " + what.substr(0, what.find(' ')) + " '" + dir_ +
+                                      "'" + (what.find(' ') == std::string::npos ? "" : what.substr(what.find(' '))),
+                                  &code);
+    if (code != 0) throw Error("bench redis: redis-cluster.sh " + what + ": " + out);
+  }
 
  private:
   static std::string script() { return std::string("'") + SEQLOC_SOURCE_DIR + "/scripts/redis-cluster.sh'"; }
@@ -295,6 +305,92 @@ void redis_case(benchmark::State& state, std::size_t frames, const RedisBenchOpt
   }
 }
 
+// A master killed with kill -9 while one client streams queries (100k frames): with the
+// default retry budget (10 s) every query is answered, the ones during the fail-over late;
+// the outage window is the time from the kill to the first answer that needed the
+// promoted replica... measured as the longest query and the span of slow queries. Then
+// again with retry=200 ms, counting the queries answered "unavailable". The killed node is
+// restarted and rejoins between the two drills and after them.
+void failover_case(benchmark::State& state) {
+  const std::shared_ptr<BenchCluster> cluster = bench_cluster();
+  if (!cluster->own()) {
+    state.SkipWithError("--redis given: the fail-over drill needs the suite's own cluster");
+    return;
+  }
+  const std::vector<std::string> node_list = redis::parse_node_list(cluster->nodes(), "--redis");
+  for (auto _ : state) {
+    std::mt19937_64 rng(9);
+    const std::size_t frames = 100'000, nq = 500;
+    DescriptorMatrix map = DescriptorMatrix::binary(frames, 256);
+    fill_random_codes(map, rng);
+    DescriptorMatrix queries = DescriptorMatrix::binary(nq, 256);
+    for (std::size_t q = 0; q < nq; ++q) flip_bits(map.code(rng() % frames), queries.mutable_code(q), 4, 4, rng);
+    LshParams lp = params_for(frames);
+    LshIndex lsh(lp);
+    lsh.add_sequence(map);
+    std::vector<std::vector<Candidate>> want(nq);
+    for (std::size_t q = 0; q < nq; ++q) want[q] = lsh.search(queries, q, 10);
+    PublishOptions po;
+    po.nodes = node_list;
+    po.lsh = lp;
+    po.replace = true;
+    po.map_name = "failover drill";
+    publish_index({&map}, po);
+    for (const int retry : {10000, 200}) {
+      RedisIndexParams rp;
+      rp.lsh = lp;
+      rp.nodes = node_list;
+      rp.retry_ms = retry;
+      rp.timeout_ms = 1000;
+      RedisIndex index(rp, FloatMetric::L2);
+      index.add_sequence(map);
+      index.check();
+      const std::string victim = index.masters().at(0);
+      std::size_t answered = 0, wrong = 0, unavailable = 0, after = 0, i = 0;
+      double longest_ms = 0;
+      Clock::time_point kill_at, last_bad;
+      bool killed = false, bad_seen = false;
+      for (; i < 1'000'000 && after < 500; ++i) {
+        if (i == 200) {
+          cluster->drill("kill " + victim.substr(victim.rfind(':') + 1));
+          kill_at = Clock::now();
+          killed = true;
+        }
+        const std::size_t q = i % nq;
+        const auto t0 = Clock::now();
+        try {
+          const auto got = index.search(queries, q, 10);
+          const double ms = us_since(t0) / 1e3;
+          bool same = got.size() == want[q].size();
+          for (std::size_t r = 0; same && r < got.size(); ++r) same = got[r].frame == want[q][r].frame;
+          wrong += !same;
+          ++answered;
+          if (killed && ms > 50) bad_seen = true, last_bad = Clock::now();
+          longest_ms = std::max(longest_ms, killed ? ms : 0.0);
+          const auto m = index.masters();
+          if (killed && std::find(m.begin(), m.end(), victim) == m.end()) ++after;
+        } catch (const IndexUnavailable&) {
+          ++unavailable;
+          bad_seen = true;
+          last_bad = Clock::now();
+        }
+      }
+      const std::string k = retry == 10000 ? "retry10s_" : "retry200ms_";
+      state.counters[k + "queries"] = static_cast<double>(i);
+      state.counters[k + "answered"] = static_cast<double>(answered);
+      state.counters[k + "wrong"] = static_cast<double>(wrong);
+      state.counters[k + "unavailable"] = static_cast<double>(unavailable);
+      state.counters[k + "longest_ms"] = longest_ms;
+      state.counters[k + "outage_ms"] =
+          bad_seen ? std::chrono::duration<double, std::milli>(last_bad - kill_at).count() : 0.0;
+      state.counters[k + "retried_batches"] = static_cast<double>(index.cluster_stats().retried_batches);
+      cluster->drill("restart " + victim.substr(victim.rfind(':') + 1));
+      cluster->drill("wait");
+    }
+    state.SetIterationTime(1e-6);
+  }
+}
+
 void redis_summary(const RedisBenchOptions& opt, const Results& r, std::ostream& os) {
   const auto sizes = parse_list(opt.frames);
   const auto clients = parse_list(opt.clients);
@@ -333,6 +429,23 @@ void redis_summary(const RedisBenchOptions& opt, const Results& r, std::ostream&
       os << line;
     }
   }
+  if (const Measurement* m = r.find("redis_failover")) {
+    auto v = [&](const std::string& k) {
+      const auto it = m->counters.find(k);
+      return it == m->counters.end() ? 0.0 : it->second;
+    };
+    for (const char* k : {"retry10s_", "retry200ms_"}) {
+      std::snprintf(line, sizeof line,
+                    "  fail-over drill (100k frames, a master killed -9, retry %s): %.0f queries, "
+                    "%.0f answered (%.0f wrong), %.0f unavailable; outage %.0f ms after the kill, "
+                    "longest query %.0f ms, %.0f batches retried\n",
+                    std::string(k) == "retry10s_" ? "10 s" : "200 ms", v(std::string(k) + "queries"),
+                    v(std::string(k) + "answered"), v(std::string(k) + "wrong"),
+                    v(std::string(k) + "unavailable"), v(std::string(k) + "outage_ms"),
+                    v(std::string(k) + "longest_ms"), v(std::string(k) + "retried_batches"));
+      os << line;
+    }
+  }
   os << "  (QPS of the in-process rows: 1 / p50 of one client. differ: answers not identical to "
         "the in-process lsh index's. R@10: the exact nearest among the first 10.)\n";
 }
@@ -351,12 +464,18 @@ BenchSuite make_redis_suite() {
                    "An existing cluster's nodes HOST:PORT[,...] (default: start one with "
                    "scripts/redis-cluster.sh); it is emptied (FLUSHALL)");
     sub.add_option("--queries", opts->queries, "Queries per client count (default 4000)");
+    sub.add_flag("!--no-failover", opts->failover, "Skip the fail-over drill (kill -9 of a master)");
   };
   s.register_benchmarks = [opts] {
     bench_cluster() = std::make_shared<BenchCluster>(opts->redis);
     for (const std::size_t n : parse_list(opts->frames))
       benchmark::RegisterBenchmark(("redis_" + size_name(n)).c_str(),
                                    [n, opts](benchmark::State& st) { redis_case(st, n, *opts); })
+          ->Iterations(1)
+          ->UseManualTime()
+          ->Unit(benchmark::kMicrosecond);
+    if (opts->failover)
+      benchmark::RegisterBenchmark("redis_failover", failover_case)
           ->Iterations(1)
           ->UseManualTime()
           ->Unit(benchmark::kMicrosecond);
@@ -371,6 +490,9 @@ BenchSuite make_redis_suite() {
       {"redis recall@10 at 10M frames, 8 clients", K::AtLeast, "redis_10M", "c8_recall10", 0.95, ""},
       {"redis answers differing from in-process lsh, 10M, 8 clients", K::AtMost, "redis_10M",
        "c8_mismatches", 0.0, ""},
+      {"fail-over: wrong answers (retry 10 s)", K::AtMost, "redis_failover", "retry10s_wrong", 0.0, ""},
+      {"fail-over: queries unavailable (retry 10 s)", K::AtMost, "redis_failover", "retry10s_unavailable", 0.0, ""},
+      {"fail-over: wrong answers (retry 200 ms)", K::AtMost, "redis_failover", "retry200ms_wrong", 0.0, ""},
       {"redis p99 at 1M frames, 8 clients", K::AtMost, "redis_1M", "c8_p99_us", 5000.0, "us"},
       {"redis recall@10 at 1M frames, 1 client", K::AtLeast, "redis_1M", "c1_recall10", 0.95, ""},
       {"redis answers differing from in-process lsh, 1M, 1 client", K::AtMost, "redis_1M",
