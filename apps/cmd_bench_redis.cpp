@@ -153,6 +153,23 @@ double used_memory(redis::Cluster& c) {
   return total;
 }
 
+// FLUSHALL ASYNC on every master, then until the background frees are done: a blocking
+// FLUSHALL of 10^7 frames' buckets takes longer than the node timeout, and the replica
+// would be promoted with the old data.
+void flush_cluster(redis::Cluster& c) {
+  for (const auto& r : c.run_on_masters({"FLUSHALL", "ASYNC"}))
+    if (r.is_error()) throw Error("bench redis: FLUSHALL ASYNC: " + r.str);
+  for (int i = 0; i < 6000; ++i) {
+    bool done = true;
+    for (const redis::Reply& r : c.run_on_masters({"INFO", "memory"}))
+      done = done && r.str.find("lazyfree_pending_objects:0\r") != std::string::npos;
+    for (const redis::Reply& r : c.run_on_masters({"DBSIZE"})) done = done && r.integer == 0;
+    if (done) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  throw Error("bench redis: the cluster still frees memory after 5 minutes");
+}
+
 void redis_case(benchmark::State& state, std::size_t frames, const RedisBenchOptions& opt) {
   const std::vector<std::size_t> clients = parse_list(opt.clients);
   const std::string nodes = bench_cluster()->nodes();
@@ -202,8 +219,7 @@ void redis_case(benchmark::State& state, std::size_t frames, const RedisBenchOpt
     co.seeds = node_list;
     co.timeout_ms = 300'000;  // FLUSHALL of 10^7 frames' buckets takes a while
     redis::Cluster admin(co);
-    for (const auto& r : admin.run_on_masters({"FLUSHALL"}))
-      if (r.is_error()) throw Error("bench redis: FLUSHALL: " + r.str);
+    flush_cluster(admin);
     const double mem0 = used_memory(admin);
     PublishOptions po;
     po.nodes = node_list;
@@ -301,7 +317,7 @@ void redis_case(benchmark::State& state, std::size_t frames, const RedisBenchOpt
     state.counters["replicas_acked"] = static_cast<double>(pub.replicas_acked);
     state.SetLabel("tables=" + std::to_string(lp.tables) + ",key=" + std::to_string(lp.key));
     // Empty the cluster for the next size (and the machine's memory).
-    for (const auto& r : admin.run_on_masters({"FLUSHALL"})) (void)r;
+    flush_cluster(admin);
   }
 }
 

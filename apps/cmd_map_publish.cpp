@@ -26,7 +26,7 @@ void add_publish_options(CLI::App* cmd, PublishArgs& a, bool required) {
   cmd->add_option("--prefix", a.prefix, "Key prefix in the cluster (default seqloc)");
   cmd->add_option("--batch", a.batch, "Records per batch (default 200000)");
   cmd->add_flag("--replace", a.replace,
-                "Empty the cluster first (FLUSHALL on every master): it held another map");
+                "Empty the cluster first (FLUSHALL ASYNC on every master): it held another map");
 }
 
 #ifdef SEQLOC_HAVE_REDIS

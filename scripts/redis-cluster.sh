@@ -9,6 +9,8 @@
 #   scripts/redis-cluster.sh wait DIR       until every node agrees the cluster is ok and
 #                                           every replica is in sync
 #   scripts/redis-cluster.sh status DIR     CLUSTER NODES of the first node that answers
+# REDIS_NODE_TIMEOUT (ms, default 1000) is cluster-node-timeout: how long a silent master
+# waits before its replica takes over.
 # Exit code 77 when redis-server or redis-cli is not installed (Debian: redis-server,
 # redis-tools), so tests can skip saying why.
 set -euo pipefail
@@ -16,7 +18,7 @@ set -euo pipefail
 cmd=${1:-}
 dir=${2:-}
 if [ -z "$cmd" ] || [ -z "$dir" ]; then
-  sed -n '2,13p' "$0" >&2
+  sed -n '2,15p' "$0" >&2
   exit 2
 fi
 for tool in redis-server redis-cli; do
@@ -98,7 +100,7 @@ pidfile $dir/$p/redis.pid
 logfile $dir/$p/redis.log
 cluster-enabled yes
 cluster-config-file nodes.conf
-cluster-node-timeout 1000
+cluster-node-timeout ${REDIS_NODE_TIMEOUT:-1000}
 cluster-replica-validity-factor 0
 cluster-require-full-coverage no
 appendonly no

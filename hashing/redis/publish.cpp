@@ -47,8 +47,11 @@ PublishReport publish_index(const std::vector<const DescriptorMatrix*>& seqs,
   co.retry_ms = o.retry_ms;
   redis::Cluster cluster(co);
   const std::string where = cluster.describe() + " (prefix '" + o.prefix + "')";
+  // ASYNC: a blocking FLUSHALL of a big map outlasts the node timeout, and the replica would
+  // be promoted with the old data.
   if (o.replace)
-    for (const redis::Reply& r : cluster.run_on_masters({"FLUSHALL"})) expect_ok(r, where + ": FLUSHALL");
+    for (const redis::Reply& r : cluster.run_on_masters({"FLUSHALL", "ASYNC"}))
+      expect_ok(r, where + ": FLUSHALL");
 
   const LshKeys keys(o.lsh, seqs[0]->kind(), seqs[0]->dims(), "map publish");
   const IndexIdentity mine = make_identity(o.lsh, seqs, o.map_name);

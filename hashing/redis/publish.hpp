@@ -34,7 +34,7 @@ struct PublishOptions {
   LshParams lsh;  // tables, key, seed (probe and scan are the clients')
   std::string map_name;
   std::size_t batch_records = 200'000;
-  bool replace = false;  // FLUSHALL every master first: the cluster holds only this map
+  bool replace = false;  // FLUSHALL ASYNC every master first: the cluster holds only this map
   int timeout_ms = 10'000, retry_ms = 30'000;
   // Called after every batch; an exception from it stops the upload (as a crash would),
   // and a re-run resumes it.
