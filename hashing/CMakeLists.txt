@@ -7,8 +7,9 @@ target_link_libraries(seqloc_hashing PUBLIC seqloc_features PRIVATE seqloc_warni
 
 # The Redis parts are optional: without Debian's libhiredis-dev the core builds as before
 # and the factory refuses "redis:" saying why.
+option(SEQLOC_WITH_REDIS "Build the Redis Cluster index when hiredis is found" ON)
 find_package(PkgConfig QUIET)
-if(PkgConfig_FOUND)
+if(PkgConfig_FOUND AND SEQLOC_WITH_REDIS)
   pkg_check_modules(HIREDIS QUIET IMPORTED_TARGET hiredis)
 endif()
 if(HIREDIS_FOUND)
@@ -21,5 +22,5 @@ if(HIREDIS_FOUND)
   target_link_libraries(seqloc_hashing PUBLIC seqloc_redis)
   target_compile_definitions(seqloc_hashing PUBLIC SEQLOC_HAVE_REDIS=1)
 else()
-  message(STATUS "seqloc: hiredis not found (libhiredis-dev): no Redis Cluster index")
+  message(STATUS "seqloc: hiredis not found (libhiredis-dev) or SEQLOC_WITH_REDIS off: no Redis Cluster index")
 endif()

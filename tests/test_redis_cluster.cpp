@@ -9,6 +9,7 @@
 #include <fstream>
 #include <random>
 
+#include "engine/localizer.hpp"
 #include "features/error.hpp"
 #include "features/npy.hpp"
 #include "hashing/candidate_index.hpp"
@@ -24,6 +25,46 @@ namespace seqloc {
 namespace {
 
 using test::random_codes;
+
+TEST(RedisIndex, WithoutACluster) {
+#ifndef SEQLOC_HAVE_REDIS
+  EXPECT_THROW(make_candidate_index("redis:nodes=127.0.0.1:1", FloatMetric::L2), Error);
+  GTEST_SKIP() << "built without hiredis: the factory refuses redis: (checked)";
+#else
+  // The factory string: nodes are required and checked; numbers as for lsh.
+  EXPECT_NE(test::error_message([] { make_candidate_index("redis", FloatMetric::L2); }).find("nodes="),
+            std::string::npos);
+  EXPECT_NE(test::error_message([] { make_candidate_index("redis:nodes=localhost", FloatMetric::L2); })
+                .find("HOST:PORT"),
+            std::string::npos);
+  EXPECT_NE(test::error_message([] { make_candidate_index("redis:nodes=a:1,key=x", FloatMetric::L2); })
+                .find("whole number"),
+            std::string::npos);
+  EXPECT_NE(test::error_message([] { make_candidate_index("redis:nodes=a:1,prefix=a{b}", FloatMetric::L2); })
+                .find("prefix"),
+            std::string::npos);
+  EXPECT_EQ(make_candidate_index("redis:nodes=127.0.0.1:7000+127.0.0.1:7001,key=16", FloatMetric::L2)->name(),
+            "redis:nodes=127.0.0.1:7000+127.0.0.1:7001,prefix=seqloc,tables=6,key=16,probe=1,seed=1,scan=2000");
+  // The cluster routing of the spec: CRC16 XModem ("123456789" -> 0x31C3), hash tags.
+  EXPECT_EQ(redis::Cluster::crc16("123456789"), 0x31C3);
+  EXPECT_EQ(redis::Cluster::slot_of("foo"), 12182);  // CLUSTER KEYSLOT foo
+  EXPECT_EQ(redis::Cluster::slot_of("{user1000}.following"), redis::Cluster::slot_of("user1000"));
+  EXPECT_EQ(redis::Cluster::slot_of("foo{}{bar}"), redis::Cluster::slot_of("foo{}{bar}"));
+  EXPECT_NE(redis::Cluster::slot_of("foo{}{bar}"), redis::Cluster::slot_of("bar"));
+  // Nothing listens on port 1: the check says which nodes it tried.
+  const DescriptorMatrix a = random_codes(100, 256, 1);
+  auto index = make_candidate_index("redis:nodes=127.0.0.1:1,timeout=200,retry=0", FloatMetric::L2);
+  index->add_sequence(a);
+  try {
+    index->check();
+    FAIL() << "an unreachable cluster was accepted";
+  } catch (const IndexUnavailable& e) {
+    EXPECT_NE(std::string(e.what()).find("127.0.0.1:1"), std::string::npos) << e.what();
+  }
+#endif
+}
+
+#ifdef SEQLOC_HAVE_REDIS
 
 // Output and exit code of a shell command.
 test::CommandRun shell(const std::string& cmd) {
@@ -116,46 +157,6 @@ void expect_same(const std::vector<Candidate>& got, const std::vector<Candidate>
     EXPECT_EQ(got[i].distance, want[i].distance) << what << " rank " << i;
   }
 }
-
-TEST(RedisIndex, WithoutACluster) {
-#ifndef SEQLOC_HAVE_REDIS
-  EXPECT_THROW(make_candidate_index("redis:nodes=127.0.0.1:1", FloatMetric::L2), Error);
-  GTEST_SKIP() << "built without hiredis: the factory refuses redis: (checked)";
-#else
-  // The factory string: nodes are required and checked; numbers as for lsh.
-  EXPECT_NE(test::error_message([] { make_candidate_index("redis", FloatMetric::L2); }).find("nodes="),
-            std::string::npos);
-  EXPECT_NE(test::error_message([] { make_candidate_index("redis:nodes=localhost", FloatMetric::L2); })
-                .find("HOST:PORT"),
-            std::string::npos);
-  EXPECT_NE(test::error_message([] { make_candidate_index("redis:nodes=a:1,key=x", FloatMetric::L2); })
-                .find("whole number"),
-            std::string::npos);
-  EXPECT_NE(test::error_message([] { make_candidate_index("redis:nodes=a:1,prefix=a{b}", FloatMetric::L2); })
-                .find("prefix"),
-            std::string::npos);
-  EXPECT_EQ(make_candidate_index("redis:nodes=127.0.0.1:7000+127.0.0.1:7001,key=16", FloatMetric::L2)->name(),
-            "redis:nodes=127.0.0.1:7000+127.0.0.1:7001,prefix=seqloc,tables=6,key=16,probe=1,seed=1,scan=2000");
-  // The cluster routing of the spec: CRC16 XModem ("123456789" -> 0x31C3), hash tags.
-  EXPECT_EQ(redis::Cluster::crc16("123456789"), 0x31C3);
-  EXPECT_EQ(redis::Cluster::slot_of("foo"), 12182);  // CLUSTER KEYSLOT foo
-  EXPECT_EQ(redis::Cluster::slot_of("{user1000}.following"), redis::Cluster::slot_of("user1000"));
-  EXPECT_EQ(redis::Cluster::slot_of("foo{}{bar}"), redis::Cluster::slot_of("foo{}{bar}"));
-  EXPECT_NE(redis::Cluster::slot_of("foo{}{bar}"), redis::Cluster::slot_of("bar"));
-  // Nothing listens on port 1: the check says which nodes it tried.
-  const DescriptorMatrix a = random_codes(100, 256, 1);
-  auto index = make_candidate_index("redis:nodes=127.0.0.1:1,timeout=200,retry=0", FloatMetric::L2);
-  index->add_sequence(a);
-  try {
-    index->check();
-    FAIL() << "an unreachable cluster was accepted";
-  } catch (const IndexUnavailable& e) {
-    EXPECT_NE(std::string(e.what()).find("127.0.0.1:1"), std::string::npos) << e.what();
-  }
-#endif
-}
-
-#ifdef SEQLOC_HAVE_REDIS
 
 TEST(RedisIndex, PublishedMapGivesTheInProcessCandidates) {
   START_CLUSTER(cluster);
@@ -384,6 +385,52 @@ TEST(RedisIndex, CommandLinePublishAddAndLocalize) {
   r = run("map publish other --redis " + cluster.nodes() + " --index lsh:tables=6,key=9");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("--replace"), std::string::npos) << r.out;
+}
+
+// The Localizer through the cluster: right answers; with the whole cluster gone, queries
+// that ask for candidates are answered without them and counted, never an exception, and
+// the tracking goes on.
+TEST(RedisIndex, LocalizerGoesOnWithoutCandidatesWhileTheClusterIsDown) {
+  START_CLUSTER(cluster);
+  Map map(Describer(DescriptorConfig{}).spec());
+  {
+    SequenceParts parts;
+    parts.name = "drive";
+    parts.descriptors = random_codes(20'000, 256, 41);
+    map.add_sequence(Sequence(std::move(parts)));
+  }
+  const DescriptorMatrix& drive = map.sequence(0).descriptors();
+  PublishOptions po;
+  po.nodes = redis::parse_node_list(cluster.nodes(), "test");
+  po.lsh = LshParams{6, 12, 1, 1, 0};
+  publish_index({&drive}, po);
+  LocalizerConfig config;
+  config.candidate_index = "redis:nodes=" + cluster.plus_nodes() + ",tables=6,key=12,retry=100,timeout=200";
+  config.search.relocalization_interval = 1;  // candidates asked at every query
+  config.search.non_match_cost = -1.0f;
+  DescriptorMatrix q = DescriptorMatrix::binary(80, 256);
+  std::mt19937_64 rng(42);
+  for (std::size_t i = 0; i < q.rows(); ++i)
+    for (int w = 0; w < 4; ++w)
+      q.mutable_code(i)[w] = drive.code(7000 + i)[w] ^ (rng() & rng() & rng() & rng());
+  Localizer loc(map, config);
+  std::size_t right = 0, flagged = 0, asked = 0;
+  for (std::size_t i = 0; i < q.rows(); ++i) {
+    if (i == 40) {
+      ASSERT_EQ(cluster.script("stop '" + cluster.dir() + "'").code, 0);
+    }
+    const LocalizeResult r = loc.localize(q, i);
+    right += r.matched && r.match.frame == 7000 + i;
+    flagged += r.index_unavailable;
+    asked += i >= 40 && r.candidates_searched;
+    if (i < 40) {
+      EXPECT_FALSE(r.index_unavailable) << i;
+    }
+  }
+  EXPECT_GT(asked, 0u);
+  EXPECT_EQ(flagged, asked);  // every search after the stop, and none before
+  EXPECT_EQ(loc.index_unavailable(), flagged);
+  EXPECT_GE(right, 75u);  // tracking needs no candidates once it has the place
 }
 
 #endif

@@ -52,7 +52,7 @@ struct ClusterOptions {
 struct ClusterStats {
   std::size_t batches = 0, commands = 0;
   std::size_t moved = 0, ask = 0;           // redirects followed
-  std::size_t reconnects = 0;               // connections dropped and opened again
+  std::size_t reconnects = 0;               // connections opened (the first ones too)
   std::size_t retried_batches = 0;          // batches that needed a second round
   std::size_t slot_refreshes = 0;           // CLUSTER SLOTS read again
 };
