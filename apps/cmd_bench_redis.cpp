@@ -26,6 +26,7 @@
 #include "apps/bench_worlds.hpp"
 #include "features/error.hpp"
 #include "hashing/candidate_index.hpp"
+#include "hashing/index_spec.hpp"
 #include "hashing/lsh_index.hpp"
 #include "hashing/redis/cluster.hpp"
 #include "hashing/redis/index.hpp"
@@ -45,6 +46,7 @@ struct RedisBenchOptions {
   std::string redis;  // empty: start a local cluster
   std::size_t queries = 4000;  // per client count, split over the clients (at least 100 each)
   bool failover = true;
+  std::string params;  // "tables=T,key=K,probe=P" for every size instead of params_for()
 };
 
 std::vector<std::size_t> parse_list(const std::string& text) {
@@ -174,7 +176,15 @@ void redis_case(benchmark::State& state, std::size_t frames, const RedisBenchOpt
   const std::vector<std::size_t> clients = parse_list(opt.clients);
   const std::string nodes = bench_cluster()->nodes();
   const std::vector<std::string> node_list = redis::parse_node_list(nodes, "--redis");
-  const LshParams lp = params_for(frames);
+  LshParams lp = params_for(frames);
+  if (!opt.params.empty()) {
+    const IndexSpec spec = parse_index_spec("lsh:" + opt.params);
+    spec.allow_only({"tables", "key", "probe", "seed"});
+    lp.tables = static_cast<std::uint32_t>(spec.get("tables", lp.tables, 1, 64));
+    lp.key = static_cast<std::uint32_t>(spec.get("key", lp.key, 1, 24));
+    lp.probe = static_cast<std::uint32_t>(spec.get("probe", lp.probe, 0, 2));
+    lp.seed = spec.get("seed", lp.seed, 0, ~std::uint64_t{0});
+  }
   for (auto _ : state) {
     // The map and planted queries of `bench hashing`: about 16 of 256 bits flipped.
     std::mt19937_64 rng(7);
@@ -315,7 +325,8 @@ void redis_case(benchmark::State& state, std::size_t frames, const RedisBenchOpt
     state.counters["redis_bytes_per_frame"] = (mem1 - mem0) / static_cast<double>(frames);
     state.counters["record_bytes_per_frame"] = pub.bytes / static_cast<double>(frames);
     state.counters["replicas_acked"] = static_cast<double>(pub.replicas_acked);
-    state.SetLabel("tables=" + std::to_string(lp.tables) + ",key=" + std::to_string(lp.key));
+    state.SetLabel("tables=" + std::to_string(lp.tables) + ",key=" + std::to_string(lp.key) +
+                   ",probe=" + std::to_string(lp.probe));
     // Empty the cluster for the next size (and the machine's memory).
     flush_cluster(admin);
   }
@@ -480,6 +491,9 @@ BenchSuite make_redis_suite() {
                    "An existing cluster's nodes HOST:PORT[,...] (default: start one with "
                    "scripts/redis-cluster.sh); it is emptied (FLUSHALL)");
     sub.add_option("--queries", opts->queries, "Queries per client count (default 4000)");
+    sub.add_option("--params", opts->params,
+                   "LSH parameters for every size, e.g. tables=12,key=16,probe=0 (default: "
+                   "tables=8,key=20,probe=1 at 1M, tables=6,key=20,probe=1 at 10M)");
     sub.add_flag("!--no-failover", opts->failover, "Skip the fail-over drill (kill -9 of a master)");
   };
   s.register_benchmarks = [opts] {
