@@ -107,7 +107,9 @@ localizer:
   relocalization_trace: 0
   # Candidate index (hashing/factory.cpp), a FAISS-style string: exact (every frame);
   # lsh:tables=6,key=12,probe=1 (multi-probe LSH, binary codes; key ~ log2(frames) - 4);
-  # kdtree:trees=4,checks=256 (randomized kd-trees, float descriptors). Seeded: the same
+  # kdtree:trees=4,checks=256 (randomized kd-trees, float descriptors);
+  # redis:nodes=HOST:PORT+HOST:PORT,... (the LSH tables in a Redis Cluster, published by
+  # `seqloc map publish`; README "Redis"). Seeded: the same
   # map and string give the same candidates in every run. Hashed indices build on load.
   candidate_index: exact
   # Rows kept before the oldest answer is made final even if hypotheses disagree.
