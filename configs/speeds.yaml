@@ -1,9 +1,9 @@
 # seqloc's speed model (issue 11, opt-in): speeds 1/4 .. 4 in the path's state, candidates
 # traced back 32 queries, the off-map decision. Measured on Nordland (winter vs summer, LDB
 # 256; docs/graph-search.md): 0.984 at speed 1, 0.956 - 0.981 at speeds 0.5 - 3, 97.6% of
-# the queries right on a map of summer 1-1200 and 97.6% of those beyond it "no match".
+# the queries right on a map of summer 1-1200 and 97.1% of those beyond it "no match".
 # Not yet the default: Corridor 0.80 (default 0.88), the synthetic matrix 1938 of 2000
-# (default 1805 with 7 of 200 off-map hidden), and 4-5x the default's time. Keys as in
+# (default 1797 with 5 of 200 off-map hidden), and 4.1x the default's time. Keys as in
 # configs/default.yaml; every key is required, unknown keys are errors.
 
 descriptor:

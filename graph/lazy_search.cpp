@@ -294,9 +294,13 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     // and at speed 1:
     // a candidate at every speed every few queries gives false paths nine chances each
     // (measured on Nordland: 0.98 -> 0.89 at speed 1).
+    // Traced candidates come at every speed (a wrong speed's trace is weak) unless the head
+    // is sure (a margin of twice the confidence centre): then, as untraced ones, at speed 1,
+    // the head's speed and its neighbours, and one more speed in turn (half the tracing).
+    const bool sure = prev != nullptr && prev->margin >= 2 * config_.confidence_center;
     const bool any_speed =
         prev == nullptr || lost || since_lost_ < static_cast<std::size_t>(config_.lost_window) ||
-        (traced && history->depth() > 0);
+        (traced && history->depth() > 0 && !sure);
     std::vector<std::uint16_t>& entry_states = entry_scratch_;
     if (any_speed) {
       entry_states = states_.entries();

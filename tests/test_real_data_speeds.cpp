@@ -98,7 +98,7 @@ TEST(RealData, SpeedModelHoldsEverySpeedAndAnswersNoMatchOffTheMap) {
     EXPECT_GE(acc, bar) << "speed " << s;
   }
 
-  // Off the map: measured on-map right 0.976, off-map answered "no match" 0.976.
+  // Off the map: measured on-map right 0.976, off-map answered "no match" 0.971.
   const auto r = test::run_seqloc("localize --map map1200 --query '" + base +
                                       "/winter' --config '" + kConfig + "' --out off.csv",
                                   dir);
