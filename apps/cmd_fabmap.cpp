@@ -4,9 +4,11 @@
 // harness's metrics; optionally the -log p cost matrix for `seqloc localize --matrix`.
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "apps/command_registry.hpp"
+#include "apps/map_lock_cli.hpp"
 #include "apps/progress.hpp"
 #include "engine/eval_fabmap.hpp"
 #include "engine/eval_metrics.hpp"
@@ -68,7 +70,16 @@ void run_train(const TrainArgs& a) {
               model.words(), model.tree.training_bags, model.samples.size());
   std::printf("  word density of the training bags: %.4f\n",
               fabmap::mean_density(model.samples, model.words()));
-  model.save(a.out);
+  {
+    // A model saved into a map's folder is part of that map's next version: written under
+    // the map's writer lock, so that a `map add` saving meanwhile does not drop it.
+    const std::filesystem::path folder = std::filesystem::path(a.out).parent_path();
+    std::error_code ec;
+    MapWriteLock lock;
+    if (!folder.empty() && std::filesystem::is_regular_file(folder / "manifest.yaml", ec))
+      lock = lock_map(folder.string(), false);
+    model.save(a.out);
+  }
   std::printf("trained in %.1f s; wrote %s\n", secs, a.out.c_str());
 }
 

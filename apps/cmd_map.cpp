@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "apps/command_registry.hpp"
+#include "apps/map_lock_cli.hpp"
 #include "apps/progress.hpp"
 #include "features/descriptor_config.hpp"
 #include "features/error.hpp"
@@ -238,6 +239,7 @@ struct AddArgs {
   CommonArgs common;
   DriveOptions drives;
   bool no_verify = false;
+  bool no_wait = false;
 };
 
 void run_add(const CLI::App* cmd, AddArgs& a) {
@@ -246,6 +248,9 @@ void run_add(const CLI::App* cmd, AddArgs& a) {
   LoadMapOptions lo;
   lo.verify_checksums = !a.no_verify;
   std::unique_ptr<Describer> describer;
+  // One writer at a time, from before the load to after the save, so that two `map add`s at
+  // once both land (the second waits and appends to the first one's result).
+  const MapWriteLock lock = lock_map(a.map, a.no_wait);
   // A map of external descriptors takes only .npy drives; its config's descriptor section
   // is not about it.
   Map map = load_map(a.map, lo);
@@ -266,7 +271,10 @@ void run_add(const CLI::App* cmd, AddArgs& a) {
   else
     append_drives(map, *describer, drives, opt);
   progress.finish();
-  save_map(map, a.map, {true});
+  SaveMapOptions so;
+  so.replace = true;
+  so.lock = &lock;
+  save_map(map, a.map, so);
   std::printf("appended %zu drive(s) to %s (now %zu sequences, %zu frames; %zu new pairs)\n",
               map.sequence_count() - before, a.map.c_str(), map.sequence_count(), map.frame_count(),
               map.correspondence_count() - pairs_before);
@@ -322,6 +330,8 @@ const RegisterCommand map_command("map", 21, [](CLI::App& app) {
   add_drive_options(add_cmd, add->drives);
   add_cmd->add_flag("--no-verify", add->no_verify,
                     "Skip the checksums when loading (sizes are always checked)");
+  add_cmd->add_flag("--no-wait", add->no_wait,
+                    "Fail at once when another process is writing the map (default: wait)");
   add_cmd->footer(
       "Example:\n  seqloc map add maps/town --config configs/default.yaml \\\n"
       "    --drive fog=synth/fog --poses synth/fog/poses.csv --condition fog");

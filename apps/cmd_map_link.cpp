@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "apps/command_registry.hpp"
+#include "apps/map_lock_cli.hpp"
 #include "apps/progress.hpp"
 #include "engine/link.hpp"
 #include "features/error.hpp"
@@ -14,10 +15,13 @@ namespace {
 struct LinkArgs {
   std::string map, config;
   bool dry_run = false;
+  bool no_wait = false;
 };
 
 void run_link(const LinkArgs& a) {
   const LocalizerConfig cfg = load_localizer_config(a.config);
+  MapWriteLock lock;
+  if (!a.dry_run) lock = lock_map(a.map, a.no_wait);  // held from the load to the save
   Map map = load_map(a.map);
   const std::size_t before = map.correspondence_count();
   Progress progress("sequence pairs linked");
@@ -37,6 +41,7 @@ void run_link(const LinkArgs& a) {
   }
   SaveMapOptions opt;
   opt.replace = true;
+  opt.lock = &lock;
   save_map(map, a.map, opt);
   std::printf("saved %s\n", a.map.c_str());
 }
@@ -51,6 +56,8 @@ const RegisterCommand link_command("map-link", 22, [](CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_flag("--dry-run", a->dry_run, "Report what would be linked, change nothing");
+  cmd->add_flag("--no-wait", a->no_wait,
+                "Fail at once when another process is writing the map (default: wait)");
   cmd->callback([a] { run_link(*a); });
 });
 

@@ -23,6 +23,7 @@
 #include "features/npy.hpp"
 #include "maps/csv.hpp"
 #include "maps/manifest.hpp"
+#include "maps/map_lock.hpp"
 
 namespace fs = std::filesystem;
 
@@ -350,7 +351,31 @@ void save_map(const Map& map, const std::string& dir, const SaveMapOptions& opti
     }
   }
 
+  // One writer at a time: the caller's lock (taken before it loaded the map it changes) or
+  // ours for the save. A new map's temporary folder holds a lock of its own, so that
+  // another save does not take it for a leftover.
+  MapWriteLock own_lock, tmp_lock;
+  const MapWriteLock* lock = options.lock;
+  const bool replacing = exists && is_map_dir(target);
+  if (replacing) {
+    if (!lock) {
+      own_lock = MapWriteLock::acquire(target.string());
+      lock = &own_lock;
+    } else if (!lock->is((target / kMapLockFile).string())) {
+      throw make_error(target.string(), "the writer lock given is not this map's");
+    }
+  } else {
+    lock = nullptr;
+  }
+  remove_stale_temporaries(parent.string(), target.filename().string(), lock);
   TempDir tmp(parent, target.filename().string());
+  if (lock) {
+    if (::link(lock->path().c_str(), (tmp.path() / kMapLockFile).c_str()) != 0)
+      throw make_error(target.string(), std::string("cannot link the lock file into the new "
+                                                    "version: ") + std::strerror(errno));
+  } else {
+    tmp_lock = MapWriteLock::acquire_file((tmp.path() / kMapLockFile).string(), target.string());
+  }
   std::vector<ManifestFile> desc_files, frame_files;
   for (const auto& s : map.sequences()) {
     const std::string dname = s.name() + ".descriptors.npy";
@@ -418,8 +443,8 @@ void run_tasks(std::size_t n, const std::function<void(std::size_t)>& fn) {
     if (e) std::rethrow_exception(e);
 }
 
-Sequence load_sequence(const fs::path& root, const ManifestSequence& ms, const DescriptorSpec& spec,
-                       const LoadMapOptions& options) {
+Sequence load_sequence(const fs::path& root, const fs::path& shown, const ManifestSequence& ms,
+                       const DescriptorSpec& spec, const LoadMapOptions& options) {
   SequenceParts parts;
   parts.name = ms.name;
   parts.condition = ms.condition;
@@ -494,8 +519,10 @@ Sequence load_sequence(const fs::path& root, const ManifestSequence& ms, const D
     throw make_error(fpath, "has " + std::to_string(seq.known_positions()) +
                                 " known positions, the manifest says " +
                                 std::to_string(ms.positions));
-  seq.set_storage({{dpath, ms.descriptors.bytes, ms.descriptors.crc32},
-                   {fpath, ms.frames_file.bytes, ms.frames_file.crc32}});
+  seq.set_storage({{(shown / ms.descriptors.name).string(), ms.descriptors.bytes,
+                    ms.descriptors.crc32},
+                   {(shown / ms.frames_file.name).string(), ms.frames_file.bytes,
+                    ms.frames_file.crc32}});
   return seq;
 }
 
@@ -549,9 +576,11 @@ std::vector<Correspondence> load_correspondences(const fs::path& root, const Man
 
 }  // namespace
 
-Map load_map(const std::string& dir, const LoadMapOptions& options) {
-  const Manifest m = read_manifest(dir);
-  const fs::path root(dir);
+// The map in `dir`, read through `io_dir` (the same folder, or a handle of it); storage
+// paths name `dir`.
+Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadMapOptions& options) {
+  const Manifest m = read_manifest(io_dir);
+  const fs::path root(io_dir);
   const std::string mpath = (root / kManifest).string();
   const DescriptorSpec spec = spec_from_fields(m.descriptor, mpath + ": descriptor");
   if (options.expected_spec) {
@@ -596,7 +625,7 @@ Map load_map(const std::string& dir, const LoadMapOptions& options) {
     if (i == 0)
       pairs = load_correspondences(root, m);
     else
-      sequences[i - 1] = load_sequence(root, m.sequences[i - 1], spec, options);
+      sequences[i - 1] = load_sequence(root, fs::path(dir), m.sequences[i - 1], spec, options);
   });
 
   Map map(spec, m.positions);
@@ -608,6 +637,49 @@ Map load_map(const std::string& dir, const LoadMapOptions& options) {
                      "has " + std::to_string(m.pairs) + " pairs but only " +
                          std::to_string(map.correspondence_count()) + " distinct ones");
   return map;
+}
+
+namespace {
+
+void replace_all(std::string& s, const std::string& from, const std::string& to) {
+  for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
+    s.replace(p, from.size(), to);
+}
+
+bool same_inode(int fd, const std::string& path) {
+  struct stat a {}, b {};
+  return ::fstat(fd, &a) == 0 && ::stat(path.c_str(), &b) == 0 && a.st_dev == b.st_dev &&
+         a.st_ino == b.st_ino;
+}
+
+}  // namespace
+
+Map load_map(const std::string& dir, const LoadMapOptions& options) {
+  // Every file is read through one handle of the folder (/proc/self/fd/N), so a save that
+  // swaps a new version in meanwhile cannot mix two versions; when the folder read was
+  // replaced (and its files removed) under the load, it starts again on the new folder.
+  for (int attempt = 0;; ++attempt) {
+    const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    const std::string handle = "/proc/self/fd/" + std::to_string(fd);
+    std::error_code ec;
+    if (fd < 0 || !fs::is_directory(handle, ec)) {
+      if (fd >= 0) ::close(fd);
+      return load_map_from(dir, dir, options);  // no handle: by name (errors as before)
+    }
+    try {
+      Map map = load_map_from(handle, dir, options);
+      ::close(fd);
+      return map;
+    } catch (const Error& e) {
+      const bool replaced = !same_inode(fd, dir);
+      ::close(fd);
+      if (replaced && attempt < 50) continue;
+      std::string what = e.what();
+      replace_all(what, handle + "/", (fs::path(dir) / "").string());
+      replace_all(what, handle, dir);
+      throw Error(what);
+    }
+  }
 }
 
 }  // namespace seqloc

@@ -24,6 +24,12 @@
 // instead of rewritten (files are never changed in place, so sharing them is safe), which
 // makes `map add` cost the new drive, not the whole map.
 //
+// Only one process writes a map at a time (maps/map_lock.hpp); a save first removes the
+// temporary folders of earlier interrupted saves of the same map that no live process holds.
+// A load reads every file through one open handle of the folder, so a save swapping in a new
+// version meanwhile cannot give it a mix of two versions: when the folder it read was
+// replaced and removed under it, the load starts again on the new one.
+//
 // Loading checks, in order: the manifest (format, version - another version is refused -,
 // every key present, no unknown key), the descriptor spec against the one the caller asks
 // for (the message names the differing field), every data file's size (always) and CRC32
@@ -35,6 +41,7 @@
 #include <vector>
 
 #include "maps/map.hpp"
+#include "maps/map_lock.hpp"
 
 namespace seqloc {
 
@@ -53,6 +60,10 @@ struct SaveMapOptions {
   // Replace an existing map at `dir` (a directory that is not a seqloc map is never
   // replaced). Without it, an existing `dir` is an error.
   bool replace = false;
+  // The writer lock of `dir` (maps/map_lock.hpp) when the caller took it before loading
+  // the map it changes (read-modify-write, e.g. `map add`); without it save_map takes the
+  // lock itself for the save (waiting for another writer).
+  const MapWriteLock* lock = nullptr;
 };
 
 // Saving over an existing map keeps the files with kAttachmentExtension in its folder (a

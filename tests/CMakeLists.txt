@@ -29,3 +29,9 @@ add_test(NAME make_fixtures
          COMMAND ${SEQLOC_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/fixtures/make_fixtures.py
                  ${SEQLOC_FIXTURE_DIR})
 set_tests_properties(make_fixtures PROPERTIES FIXTURES_SETUP seqloc_fixtures)
+
+# Concurrent `map add` pairs and loads during a write loop, through the command line (a short
+# run; `scripts/map_concurrency.sh 100 1000` is the full one).
+add_test(NAME map_concurrency_cli
+         COMMAND ${CMAKE_COMMAND} -E env SEQLOC=$<TARGET_FILE:seqloc>
+                 ${PROJECT_SOURCE_DIR}/scripts/map_concurrency.sh 3 30)
