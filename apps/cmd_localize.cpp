@@ -4,14 +4,16 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
+#include <opencv2/core.hpp>
 
 #include "apps/command_registry.hpp"
 #include "engine/localizer.hpp"
+#include "engine/online_run.hpp"
+#include "engine/run_picture.hpp"
 #include "engine/query_stream.hpp"
 #include "engine/results.hpp"
 #include "features/error.hpp"
@@ -21,11 +23,14 @@
 namespace seqloc::app {
 namespace {
 
+namespace fs = std::filesystem;
+
 struct LocalizeArgs {
   std::string map, query, config, out, final_path, matrix, picture, truth, matrix_kind = "cost";
   double truth_radius = 10.0;
   std::size_t every = 1;
   bool no_verify = false;
+  bool strict = false;
 };
 
 std::string default_final(const std::string& out) {
@@ -34,81 +39,53 @@ std::string default_final(const std::string& out) {
          ".final.csv";
 }
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5));
-  return v[k];
-}
-
 // Ground truth from the query's poses: a map frame within `radius` metres is the place;
-// a query with no map frame that near has no match (then only "hidden" is right).
+// a query with no map frame that near has no match (then only "hidden" is right). Poses are
+// kept sorted by frame (memory of the file's rows, whatever frame numbers it names).
 struct Truth {
-  std::vector<Position> query;
+  std::vector<std::pair<std::size_t, Position>> query;  // (stream index, position), sorted
   double radius;
+  const Position* find(std::size_t q) const {
+    const auto it = std::lower_bound(query.begin(), query.end(), q,
+                                     [](const auto& e, std::size_t k) { return e.first < k; });
+    return it != query.end() && it->first == q ? &it->second : nullptr;
+  }
   bool correct(const Map& map, std::size_t q, const LocalizeResult& r) const {
-    if (q >= query.size() || !query[q].known()) return false;
+    const Position* at = find(q);
+    if (!at || !at->known()) return false;
     double nearest = std::numeric_limits<double>::infinity();
     for (std::size_t t = 0; t < map.sequence_count(); ++t)
       for (std::size_t j = 0; j < map.sequence(t).size(); ++j) {
         const Position p = map.sequence(t).position(j);
-        if (p.known()) nearest = std::min(nearest, std::hypot(p.x - query[q].x, p.y - query[q].y));
+        if (p.known()) nearest = std::min(nearest, std::hypot(p.x - at->x, p.y - at->y));
       }
     if (nearest > radius) return !r.matched;
     if (!r.matched) return false;
     const Position p = map.sequence(r.match.sequence).position(r.match.frame);
-    return p.known() && std::hypot(p.x - query[q].x, p.y - query[q].y) <= radius;
+    return p.known() && std::hypot(p.x - at->x, p.y - at->y) <= radius;
   }
 };
 
-// One picture row per query: the costs of sequence 0's frames (columns sampled down to at
-// most kPictureCols), dark = alike, each row stretched to its own range.
-constexpr std::size_t kPictureCols = 1000;
-std::vector<unsigned char> cost_row(const QueryCosts& costs, std::uint32_t length) {
-  const std::size_t w = std::min<std::size_t>(length, kPictureCols);
-  std::vector<float> v(w);
-  for (std::size_t x = 0; x < w; ++x)
-    v[x] = costs.cost(0, static_cast<std::uint32_t>(x * length / w));
-  const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
-  std::vector<unsigned char> out(w);
-  for (std::size_t x = 0; x < w; ++x)
-    out[x] = static_cast<unsigned char>(*hi > *lo ? 255.0 * (v[x] - *lo) / (*hi - *lo) : 255.0);
-  return out;
-}
-
-void draw_picture(const std::string& path, std::size_t rows, std::size_t cols,
-                  const std::vector<std::vector<unsigned char>>& cost_rows,
-                  const std::vector<std::vector<FrameRef>>& explored,
-                  const std::vector<PathEntry>& final_path) {
-  const int w = static_cast<int>(std::min<std::size_t>(cols, kPictureCols));
-  const int h = static_cast<int>(std::min<std::size_t>(rows, 2000));
-  cv::Mat img(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
-  for (std::size_t q = 0; q < cost_rows.size(); ++q) {
-    const int y = static_cast<int>(q * static_cast<std::size_t>(h) / rows);
-    for (int x = 0; x < w && x < static_cast<int>(cost_rows[q].size()); ++x) {
-      const unsigned char g = static_cast<unsigned char>(128 + cost_rows[q][x] / 2);
-      img.at<cv::Vec3b>(y, x) = {g, g, g};
-    }
-  }
-  auto put = [&](std::size_t q, std::size_t j, cv::Vec3b c) {
-    const int y = static_cast<int>(q * static_cast<std::size_t>(h) / rows);
-    const int x = static_cast<int>(j * static_cast<std::size_t>(w) / cols);
-    if (y < h && x < w) img.at<cv::Vec3b>(y, x) = c;
-  };
-  // Sequence 0's columns only: other sequences have frame numbers of their own.
-  for (std::size_t q = 0; q < explored.size(); ++q)
-    for (const FrameRef& f : explored[q])
-      if (f.sequence == 0) put(q, f.frame, {230, 190, 60});
-  for (const PathEntry& e : final_path)
-    if (e.match.sequence == 0)
-      put(e.query, e.match.frame, e.real ? cv::Vec3b(0, 0, 220) : cv::Vec3b(220, 120, 0));
-  // Small matrices are scaled up so that a person can see the cells.
-  const int scale = std::max(1, 600 / std::max(w, h));
-  if (scale > 1) cv::resize(img, img, cv::Size(w * scale, h * scale), 0, 0, cv::INTER_NEAREST);
-  if (!cv::imwrite(path, img)) throw make_error(path, "cannot write picture");
+bool same_output(const std::string& a, const std::string& b) {
+  if (a == b) return true;
+  if (a == "-" || b == "-") return false;
+  std::error_code ec;
+  return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
 }
 
 void run_localize(const LocalizeArgs& a) {
+  // Everything that can be checked before the run is checked before it.
+  if (!(a.truth_radius >= 0) || !std::isfinite(a.truth_radius))
+    throw Error("--truth-radius " + std::to_string(a.truth_radius) +
+                ": expected a finite number of metres >= 0");
+  const std::string final_file = a.final_path.empty() ? default_final(a.out) : a.final_path;
+  if (same_output(a.out, final_file))
+    throw Error("--final " + final_file + " is the --out file; the final path needs a file of its own");
+  if (!a.picture.empty()) {
+    check_picture_path(a.picture);
+    if (same_output(a.picture, a.out) || same_output(a.picture, final_file))
+      throw Error("--picture " + a.picture + " is one of the results files");
+  }
   const LocalizerConfig cfg = load_localizer_config(a.config);
   std::unique_ptr<Map> map;
   std::unique_ptr<Localizer> loc;
@@ -134,87 +111,112 @@ void run_localize(const LocalizeArgs& a) {
     std::printf("localizing %s against %s (%zu sequences, %zu frames)\n", a.query.c_str(),
                 a.map.c_str(), map->sequence_count(), map->frame_count());
   }
+  std::fflush(stdout);
   Truth truth{{}, a.truth_radius};
   if (!a.truth.empty()) {
     if (!map) throw Error("--truth-poses needs a map with positions");
     const PoseTable table = read_pose_table(a.truth);
-    for (const PoseRow& r : table.rows) {
-      const std::size_t idx = table.has_frame ? r.frame : truth.query.size();
-      if (truth.query.size() <= idx) truth.query.resize(idx + 1);
-      truth.query[idx] = r.value;
-    }
+    for (const PoseRow& r : table.rows)
+      truth.query.emplace_back(table.has_frame ? r.frame : truth.query.size(), r.value);
+    std::stable_sort(truth.query.begin(), truth.query.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
   }
-  ResultsWriter out(a.out, names);
-  const std::string final_file = a.final_path.empty() ? default_final(a.out) : a.final_path;
-  std::vector<PathEntry> final_path;
-  std::vector<std::vector<FrameRef>> explored;
-  std::vector<std::vector<unsigned char>> cost_rows;
-  if (!a.picture.empty()) loc->record_explored(true);
-  std::vector<double> micros;
-  std::size_t matched = 0, correct = 0, relocalizations = 0, evaluations = 0;
+  OnlineRun run(a.out, final_file, names);
+  std::unique_ptr<RunPicture> picture;
+  if (!a.picture.empty()) {
+    loc->record_explored(true);
+    picture = std::make_unique<RunPicture>(loc->layout().sequence_length(0));
+  }
+  std::size_t correct = 0;
   auto account = [&](const LocalizeResult& r, double us) {
-    out.write(r);
-    micros.push_back(us);
-    matched += r.matched;
-    relocalizations += r.relocalized;
-    evaluations += r.evaluations;
-    if (!a.truth.empty()) correct += truth.correct(*map, r.query, r);
-    if (!a.picture.empty()) {
-      explored.push_back(loc->last_explored());
-      if (cost_rows.size() < 2000)
-        cost_rows.push_back(cost_row(loc->last_costs(), loc->layout().sequence_length(0)));
+    std::vector<PathEntry> committed = loc->take_final_path();
+    const std::size_t q = run.answered(r, us, committed);
+    if (!a.truth.empty()) correct += truth.correct(*map, q, r);
+    if (picture) {
+      picture->add_query(q, loc->last_costs(), loc->last_explored());
+      for (const PathEntry& e : committed) picture->add_path(e);
     }
-    for (auto& e : loc->take_final_path()) final_path.push_back(e);
+  };
+  auto fail = [&](const std::string& why) {
+    const std::size_t q = run.failed();
+    std::fprintf(stderr, "warning: query %zu not answered (hidden): %s\n", q, why.c_str());
+  };
+  using Clock = std::chrono::steady_clock;
+  auto micros = [](Clock::time_point t0) {
+    return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
   };
   if (stream) {
     QueryFrame f;
-    while (stream->next(f)) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const LocalizeResult r =
-          f.descriptors ? loc->localize(*f.descriptors, f.row) : loc->localize(f.image);
-      account(
-          r,
-          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    while (true) {
+      try {
+        if (!stream->next(f)) break;
+      } catch (const FrameError& e) {
+        if (a.strict) throw;
+        fail(e.what());
+        continue;
+      }
+      const auto t0 = Clock::now();
+      LocalizeResult r;
+      if (f.descriptors) {
+        r = loc->localize(*f.descriptors, f.row);
+      } else {
+        // A frame the describer cannot take (empty, an unsupported depth or channel count)
+        // is one bad frame, not the end of the drive.
+        try {
+          r = loc->localize(f.image);
+        } catch (const Error& e) {
+          if (a.strict) throw make_error(f.name, e.what());
+          fail(f.name + ": " + e.what());
+          continue;
+        } catch (const cv::Exception& e) {
+          if (a.strict) throw make_error(f.name, std::string("cannot describe: ") + e.err);
+          fail(f.name + ": cannot describe: " + e.err);
+          continue;
+        }
+      }
+      account(r, micros(t0));
     }
   } else {
     for (std::size_t q = 0; q < loc->matrix_rows(); ++q) {
-      const auto t0 = std::chrono::steady_clock::now();
+      const auto t0 = Clock::now();
       const LocalizeResult r = loc->localize_next_row();
-      account(
-          r,
-          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      account(r, micros(t0));
     }
   }
-  out.close();
-  for (auto& e : loc->finish()) final_path.push_back(e);
-  {
-    ResultsWriter fin(final_file, names);
-    for (const auto& e : final_path) fin.write(e);
-    fin.close();
-  }
-  const std::size_t n = micros.size();
+  std::vector<PathEntry> rest = loc->finish();
+  run.finish(rest);
+  if (picture)
+    for (const PathEntry& e : rest) picture->add_path(e);
+  const std::size_t n = run.frames();
   if (n == 0) throw Error("the query stream had no frames");
-  std::printf("%zu queries: %zu matched, %zu hidden, %zu relocalizations\n", n, matched,
-              n - matched, relocalizations);
+  const std::size_t hidden = n - run.matched();
+  std::printf("%zu queries: %zu matched, %zu hidden, %zu relocalizations\n", n, run.matched(),
+              hidden, run.relocalizations());
+  if (run.failures() > 0)
+    std::printf("%zu frame(s) could not be read or described: answered hidden (warnings above)\n",
+                run.failures());
+  const std::size_t answered = n - run.failures();
   std::printf(
       "time per query (describe + search, image decoding excluded): median %.1f us, p95 %.1f us, "
       "p99 %.1f us; "
       "%.1f cost evaluations a query\n",
-      percentile(micros, 0.5), percentile(micros, 0.95), percentile(micros, 0.99),
-      static_cast<double>(evaluations) / static_cast<double>(n));
+      run.micros().median(), run.micros().p95(), run.micros().p99(),
+      answered ? static_cast<double>(run.evaluations()) / static_cast<double>(answered) : 0.0);
   if (!a.truth.empty())
     std::printf(
         "accuracy online (a match within %.0f m, or no match where the map has no frame "
         "that near): %.4f\n",
         a.truth_radius, static_cast<double>(correct) / static_cast<double>(n));
   std::printf("wrote %s (online answers) and %s (final path)\n", a.out.c_str(), final_file.c_str());
-  if (!a.picture.empty()) {
-    const std::size_t cols = loc->layout().sequence_length(0);
-    draw_picture(a.picture, n, cols, cost_rows, explored, final_path);
+  if (picture) {
+    picture->write(a.picture);
     std::printf(
         "wrote %s: sequence 0's cost matrix (dark = alike), explored nodes blue, "
-        "final path red (orange = hidden)\n",
-        a.picture.c_str());
+        "final path red (orange = hidden)%s\n",
+        a.picture.c_str(),
+        picture->queries_per_row() > 1
+            ? (", " + std::to_string(picture->queries_per_row()) + " queries a row").c_str()
+            : "");
   }
 }
 
@@ -241,6 +243,9 @@ const RegisterCommand localize_command("localize", 40, [](CLI::App& app) {
   cmd->add_option("--every", a->every, "Keep every k-th frame of a video or camera")
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--no-verify", a->no_verify, "Skip the map's full checksums (sizes still checked)");
+  cmd->add_flag("--strict", a->strict,
+                "Stop at the first frame that cannot be read or described (default: answer it "
+                "hidden, warn on stderr, go on)");
   cmd->callback([a] { run_localize(*a); });
 });
 

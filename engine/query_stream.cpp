@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <filesystem>
+#include <thread>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -17,9 +19,20 @@ namespace seqloc {
 
 namespace {
 
-cv::Mat read_image(const std::string& path) {
-  cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (img.empty()) throw make_error(path, "cannot read image (missing, corrupt or not an image)");
+cv::Mat read_image(std::size_t index, const std::string& path) {
+  std::error_code ec;
+  const auto st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) throw FrameError(index, path + ": no such file");
+  if (!fs::is_regular_file(st)) throw FrameError(index, path + ": not a regular file");
+  cv::Mat img;
+  try {
+    img = cv::imread(path, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    // OpenCV refuses images over its size limit (CV_IO_MAX_IMAGE_PIXELS) by throwing.
+    throw FrameError(index, path + ": cannot decode the image (" + std::string(e.err) + ")");
+  }
+  if (img.empty())
+    throw FrameError(index, path + ": cannot read image (empty, corrupt or not an image)");
   return img;
 }
 
@@ -31,8 +44,8 @@ class ImageListStream : public QueryStream {
     f = QueryFrame{};
     f.index = pos_;
     f.name = paths_[pos_];
-    f.image = read_image(paths_[pos_]);
     ++pos_;
+    f.image = read_image(f.index, f.name);
     return true;
   }
   std::size_t size_hint() const override { return paths_.size(); }
@@ -53,7 +66,7 @@ class StdinStream : public QueryStream {
       f = QueryFrame{};
       f.index = pos_++;
       f.name = line;
-      f.image = read_image(line);
+      f.image = read_image(f.index, line);
       return true;
     }
     return false;
@@ -66,12 +79,22 @@ class StdinStream : public QueryStream {
 
 class CaptureStream : public QueryStream {
  public:
-  CaptureStream(cv::VideoCapture cap, std::string name, std::size_t every)
-      : cap_(std::move(cap)), name_(std::move(name)), every_(std::max<std::size_t>(every, 1)) {}
+  CaptureStream(cv::VideoCapture cap, std::string name, std::size_t every, bool device)
+      : cap_(std::move(cap)),
+        name_(std::move(name)),
+        every_(std::max<std::size_t>(every, 1)),
+        device_(device) {}
   bool next(QueryFrame& f) override {
     cv::Mat img;
+    int misses = 0;
     while (true) {
-      if (!cap_.read(img) || img.empty()) return false;
+      if (!cap_.read(img) || img.empty()) {
+        // A video file ends at its first empty read; a camera may drop frames for a while.
+        if (!device_ || ++misses >= kCameraPatience) return false;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        continue;
+      }
+      misses = 0;
       const std::size_t source = source_++;
       if (source % every_ != 0) continue;
       f = QueryFrame{};
@@ -86,6 +109,7 @@ class CaptureStream : public QueryStream {
   cv::VideoCapture cap_;
   std::string name_;
   std::size_t every_;
+  bool device_;
   std::size_t source_ = 0, pos_ = 0;
 };
 
@@ -129,18 +153,21 @@ std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::ist
       throw make_error(spec, "expected camera:N with N a device number");
     cv::VideoCapture cap(std::stoi(num));
     if (!cap.isOpened()) throw make_error(spec, "cannot open capture device " + num);
-    return std::make_unique<CaptureStream>(std::move(cap), spec, every);
+    return std::make_unique<CaptureStream>(std::move(cap), spec, every, true);
   }
   std::error_code ec;
   if (fs::is_directory(spec, ec)) return std::make_unique<ImageListStream>(list_images(spec));
   if (!fs::exists(spec, ec)) throw make_error(spec, "no such folder or file");
+  if (!fs::is_regular_file(spec, ec))
+    throw make_error(spec, "not a regular file (a FIFO or device is not a query stream; use - "
+                           "for paths on standard input)");
   const std::string ext = lower_extension(spec);
   if (ext == ".npy") return std::make_unique<DescriptorStream>(read_npy_descriptors(spec), spec);
   static const char* kVideo[] = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".mpg", ".mpeg", ".m4v"};
   if (std::any_of(std::begin(kVideo), std::end(kVideo), [&](const char* e) { return ext == e; })) {
     cv::VideoCapture cap(spec);
     if (!cap.isOpened()) throw make_error(spec, "cannot open video (unsupported or corrupt)");
-    return std::make_unique<CaptureStream>(std::move(cap), spec, every);
+    return std::make_unique<CaptureStream>(std::move(cap), spec, every, false);
   }
   return std::make_unique<ImageListStream>(read_image_list(spec));
 }

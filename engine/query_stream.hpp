@@ -13,6 +13,7 @@
 
 #include "features/describer.hpp"
 #include "features/descriptor_matrix.hpp"
+#include "features/error.hpp"
 
 namespace seqloc {
 
@@ -24,16 +25,31 @@ struct QueryFrame {
   std::size_t row = 0;                            // ... and the row
 };
 
+// A frame of the stream that cannot be read (missing, empty, corrupt, too large): the stream
+// has moved past it, so the next call to next() gives the frame after it.
+class FrameError : public Error {
+ public:
+  FrameError(std::size_t index, const std::string& what) : Error(what), index_(index) {}
+  std::size_t index() const { return index_; }
+
+ private:
+  std::size_t index_;
+};
+
 class QueryStream {
  public:
   virtual ~QueryStream() = default;
-  // The next frame; false at the end. Throws seqloc::Error on an unreadable frame,
-  // naming it.
+  // The next frame; false at the end. Throws FrameError on an unreadable frame, naming it
+  // (the stream goes on after it). A capture device that gives no frame is retried for a
+  // while (kCameraPatience) before the stream ends.
   virtual bool next(QueryFrame& frame) = 0;
   // Frames in the stream when known ahead (0 = unknown: video, camera, standard input).
   virtual std::size_t size_hint() const { return 0; }
   virtual bool is_descriptors() const { return false; }
 };
+
+// Consecutive empty reads of a capture device (camera:N) before its stream ends, 10 ms apart.
+inline constexpr int kCameraPatience = 500;
 
 // `every` keeps every k-th frame of a video or camera (1 = all). `in` is read for "-".
 std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::istream& in,

@@ -58,6 +58,11 @@ void ResultsWriter::write(const PathEntry& e) {
   if (std::fflush(file_) != 0) throw make_error(path_, "write failed (disk full?)");
 }
 
+void ResultsWriter::write_failed(std::size_t query) {
+  std::fprintf(file_, "%zu,,,hidden,,,,,\n", query);
+  if (std::fflush(file_) != 0) throw make_error(path_, "write failed (disk full?)");
+}
+
 std::vector<ResultRow> read_results(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw make_error(path, "cannot open results file");
@@ -80,7 +85,9 @@ std::vector<ResultRow> read_results(const std::string& path) {
       r.frame = f[2].empty() ? -1 : std::stoll(f[2]);
       if (f[3] != "real" && f[3] != "hidden") throw std::invalid_argument("state");
       r.real = f[3] == "real";
-      r.cost = std::stod(f[4]);
+      r.failed = f[4].empty();
+      if (r.failed && r.real) throw std::invalid_argument("cost");
+      r.cost = r.failed ? 0.0 : std::stod(f[4]);
       r.confidence = f[8].empty() ? -1.0 : std::stod(f[8]);
       rows.push_back(r);
     } catch (const std::exception&) {

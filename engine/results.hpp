@@ -7,7 +7,9 @@
 // (after the configured normalisation); lost, relocalized: 0 | 1; evaluations: cost
 // evaluations for this query; confidence: in [0, 1], how sure the answer (the match, or
 // "no match" when hidden) is right, calibrated over a drive. The final-path file has the same columns; there lost,
-// relocalized and evaluations are empty (they belong to the online answer).
+// relocalized and evaluations are empty (they belong to the online answer). A frame that
+// could not be read or described is a hidden row with cost, lost, relocalized,
+// evaluations and confidence empty, in both files.
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -27,6 +29,8 @@ class ResultsWriter {
 
   void write(const LocalizeResult& r);
   void write(const PathEntry& e);
+  // Query `query` could not be answered (an unreadable frame): a hidden row of empty values.
+  void write_failed(std::size_t query);
   void close();
 
  private:
@@ -46,6 +50,7 @@ struct ResultRow {
   bool real = false;
   double cost = 0;
   double confidence = -1;  // -1 when empty
+  bool failed = false;     // a frame that could not be answered (cost empty)
 };
 std::vector<ResultRow> read_results(const std::string& path);
 
