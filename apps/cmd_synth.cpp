@@ -26,6 +26,7 @@ struct SynthArgs {
   std::string traversals = "day,dusk,night";
   std::size_t frames = 0;
   double route_length = 0;
+  bool frames_given = false, length_given = false;
   std::string size = "160x120";
   double spacing = 0;
   std::vector<std::string> sets;
@@ -156,6 +157,11 @@ void run(const SynthArgs& a) {
     }
     t->detours.push_back(det);
   }
+  // Given but unusable values are errors, not a silent fall back to the default route.
+  if (a.frames_given && a.frames == 0) throw seqloc::Error("--frames 0: expected at least 1 frame");
+  if (a.length_given && !(a.route_length > 0 && std::isfinite(a.route_length)))
+    throw seqloc::Error("--route-length " + std::to_string(a.route_length) +
+                ": expected a finite length in metres > 0");
   if (a.frames > 0) {
     // Frames per full traversal: a route just long enough (spacing jitter aside), and
     // a cap, so that a full traversal has exactly N frames and covers about all of it.
@@ -314,7 +320,9 @@ seqloc::app::RegisterCommand reg("synth", 20, [](CLI::App& app) {
   mx->add_option("--neighbours", margs->neighbours, "Cells beside the path MEAN:SIGMA")
       ->capture_default_str();
   mx->callback([margs] { run_matrix(*margs); });
-  sub->callback([args, mx] {
+  sub->callback([args, mx, frames, length] {
+    args->frames_given = frames->count() > 0;
+    args->length_given = length->count() > 0;
     if (!mx->parsed()) run(*args);
   });
 });

@@ -100,6 +100,11 @@ MethodRun run_ablem(const Map& map, const DescriptorMatrix& queries, std::size_t
   check_queries(map, queries, "ablem");
   if (!queries.is_binary()) throw Error("ablem: ABLE-M needs binary descriptors");
   if (length == 0) throw Error("ablem: sequence length must be > 0");
+  // The streams keep `length` rows of sums per map frame: a length beyond the drive can
+  // never fill and would only allocate (10^6 on 100 queries: 7 GB).
+  if (length > queries.rows())
+    throw Error("ablem: sequence length " + std::to_string(length) + " is longer than the " +
+                std::to_string(queries.rows()) + " queries");
   const auto cols = map_columns(map);
   std::vector<SequenceDistanceStream> streams;
   for (const auto& s : map.sequences()) streams.emplace_back(s.descriptors(), length);

@@ -1,12 +1,14 @@
 #include "engine/eval_truth.hpp"
 
 #include <algorithm>
+#include <filesystem>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 
 #include "features/error.hpp"
+#include "features/file_input.hpp"
 #include "maps/positions.hpp"
 #include "maps/topology.hpp"
 
@@ -71,6 +73,7 @@ void sort_unique(std::vector<FrameRef>& v) {
 
 GroundTruth truth_from_csv(const std::string& path, std::uint32_t sequence,
                            std::uint32_t sequence_length, std::size_t queries) {
+  require_regular_file(path);
   std::ifstream in(path);
   if (!in) throw make_error(path, "cannot open ground-truth file");
   std::string line;
@@ -91,6 +94,11 @@ GroundTruth truth_from_csv(const std::string& path, std::uint32_t sequence,
     if (queries != 0 && q >= queries)
       throw make_error(where, "query_index " + std::to_string(q) + " beyond the " +
                                   std::to_string(queries) + " queries");
+    // Without a query count the largest index sizes the table: bounded before allocating.
+    constexpr std::size_t kMaxQueries = 10'000'000;
+    if (queries == 0 && q >= kMaxQueries)
+      throw make_error(where, "query_index " + std::to_string(q) + " is over the limit of " +
+                                  std::to_string(kMaxQueries) + " queries");
     if (gt.matches.size() <= q) {
       gt.matches.resize(q + 1);
       seen.resize(q + 1, false);
@@ -216,6 +224,7 @@ GroundTruth load_ground_truth(const TruthSpec& a, const Map& map, std::size_t qu
     gt = truth_by_positions(pos, map, a.radius);
     gt.rule = "positions from query image names (@utm): " + gt.rule;
   } else {
+    if (std::filesystem::exists(a.source)) require_regular_file(a.source);
     std::ifstream in(a.source);
     if (!in) throw make_error(a.source, "cannot open ground truth (or give align:T)");
     std::string header;

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "features/error.hpp"
+#include "features/file_input.hpp"
 
 namespace seqloc {
 
@@ -64,6 +65,7 @@ void ResultsWriter::write_failed(std::size_t query) {
 }
 
 std::vector<ResultRow> read_results(const std::string& path) {
+  require_regular_file(path);
   std::ifstream in(path);
   if (!in) throw make_error(path, "cannot open results file");
   std::string line;

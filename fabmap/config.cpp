@@ -18,6 +18,7 @@ void FabMapConfig::validate(const std::string& where) const {
     f.threshold = channels[i].threshold;
     f.validate(w);
     if (channels[i].words < 2) throw make_error(w + ".words", "must be at least 2");
+    if (channels[i].words > 1'000'000) throw make_error(w + ".words", "must be at most 1000000");
     for (std::size_t j = 0; j < i; ++j)
       if (channels[j].channel == channels[i].channel)
         throw make_error(w + ".channel", "channel " + channels[i].channel.name() + " listed twice");
@@ -29,6 +30,12 @@ void FabMapConfig::validate(const std::string& where) const {
   if (!(new_place_prior >= 0 && new_place_prior < 1))
     throw make_error(where + ".new_place.prior", "must be in [0, 1)");
   if (tree.candidates < 1) throw make_error(where + ".tree.candidates", "must be at least 1");
+  if (tree.candidates > 100'000)
+    throw make_error(where + ".tree.candidates", "must be at most 100000");
+  if (new_place_samples > 10'000'000)
+    throw make_error(where + ".new_place.samples", "must be at most 10000000");
+  if (grouping.size > 10'000) throw make_error(where + ".grouping.size", "must be at most 10000");
+  if (motion_window > 1'000'000) throw make_error(where + ".motion.window", "must be at most 1000000");
   if (!(tree.smoothing > 0)) throw make_error(where + ".tree.smoothing", "must be positive");
   if (grouping.size < 1) throw make_error(where + ".grouping.size", "must be at least 1");
   if (grouping.min_count < 1) throw make_error(where + ".grouping.min_count", "must be at least 1");

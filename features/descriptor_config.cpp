@@ -6,6 +6,7 @@
 #include <set>
 
 #include "features/error.hpp"
+#include "features/file_input.hpp"
 #include "features/npy.hpp"
 #include "features/yaml_fields.hpp"
 
@@ -40,6 +41,7 @@ DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::stri
   }
   c.group = scalar<int>(node, "group", where, "a whole number >= 1");
   if (c.group < 1) throw make_error(where + ".group", "must be at least 1");
+  if (c.group > 10000) throw make_error(where + ".group", "must be at most 10000");
   if (c.method == "ldb") {
     const std::string bits =
         scalar<std::string>(node, "ldb_bits", where, "even256, full, or a selection file");
@@ -69,20 +71,49 @@ DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::stri
     c.thumbnail.unit_norm = scalar<bool>(t, "unit_norm", tw, "true or false");
     if (c.thumbnail.width < 1 || c.thumbnail.height < 1 || c.thumbnail.patch < 1)
       throw make_error(tw, "width, height and patch must be at least 1");
+    // A thumbnail is a few hundred pixels (SeqSLAM: 64x32); the bound keeps a typo from
+    // allocating gigabytes per image.
+    if (c.thumbnail.width > 4096 || c.thumbnail.height > 4096 || c.thumbnail.patch > 4096)
+      throw make_error(tw, "width, height and patch must be at most 4096");
   } else if (node["thumbnail"]) {
     throw make_error(where + ".thumbnail", "only meaningful with method thumbnail");
   }
   return c;
 }
 
+void check_unique_keys(const YAML::Node& node, const std::string& where) {
+  if (node.IsMap()) {
+    std::set<std::string> seen;
+    for (const auto& kv : node) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
+      if (kv.first.IsScalar() && !seen.insert(key).second) {
+        const auto mark = kv.first.Mark();
+        throw make_error(where, "line " + std::to_string(mark.line + 1) + ": key '" + key +
+                                    "' appears twice (only one can count)");
+      }
+      check_unique_keys(kv.second, where);
+    }
+  } else if (node.IsSequence()) {
+    for (const auto& v : node) check_unique_keys(v, where);
+  }
+}
+
 YAML::Node load_yaml_file(const std::string& path, const std::string& what) {
+  const std::string text = [&] {
+    try {
+      return read_regular_file(path, what, std::size_t{16} << 20);
+    } catch (const Error& e) {
+      throw Error(std::string(e.what()) + " (cannot open " + what + ")");
+    }
+  }();
+  YAML::Node root;
   try {
-    return YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw make_error(path, "cannot open " + what);
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw make_error(path, std::string("not valid YAML: ") + e.what());
   }
+  check_unique_keys(root, path);
+  return root;
 }
 
 DescriptorConfig load_descriptor_config(const std::string& path) {

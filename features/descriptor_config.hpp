@@ -27,5 +27,8 @@ void write_ldb_selection(const std::string& path, const LdbSelection& selection)
 // A YAML file's root; throws seqloc::Error naming the file when it cannot be opened or
 // is not valid YAML. `what` says what the file is ("config file", "LDB selection file").
 YAML::Node load_yaml_file(const std::string& path, const std::string& what);
+// Throws "<where>: line N: key 'K' appears twice" for a mapping anywhere in `node` with a
+// repeated key (yaml-cpp keeps both and a lookup sees only the first).
+void check_unique_keys(const YAML::Node& node, const std::string& where);
 
 }  // namespace seqloc

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "features/error.hpp"
+#include "features/file_input.hpp"
 
 namespace fs = std::filesystem;
 
@@ -69,6 +70,7 @@ std::vector<std::string> list_images(const std::string& folder) {
 }
 
 std::vector<std::string> read_image_list(const std::string& list_file) {
+  require_regular_file(list_file);
   std::ifstream in(list_file);
   if (!in) throw make_error(list_file, "cannot open image list");
   const fs::path base = fs::path(list_file).parent_path();

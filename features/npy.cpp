@@ -48,7 +48,8 @@ std::string shape_text(const std::vector<std::size_t>& shape) {
 class InputFile {
  public:
   explicit InputFile(const std::string& path) : path_(path) {
-    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    // Non-blocking, so that a FIFO is refused below instead of hanging the open.
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd_ < 0) throw make_error(path, "cannot open: " + errno_text(errno));
     struct stat st {};
     if (::fstat(fd_, &st) != 0) {
@@ -732,6 +733,13 @@ AtomicFileWriter::AtomicFileWriter(std::string path) : path_(std::move(path)) {
   const std::string base = slash == std::string::npos ? path_ : path_.substr(slash + 1);
   if (base.empty() || base == "." || base == "..")
     throw make_error(path_, "not a file name to write to");
+  // A device, FIFO or socket at the target is never replaced by a regular file.
+  struct stat target {};
+  // (A folder there makes the rename fail, as any rename over a folder.)
+  if (::stat(path_.c_str(), &target) == 0 && !S_ISREG(target.st_mode) && !S_ISDIR(target.st_mode))
+    throw make_error(path_,
+                     "exists and is not a regular file (a device, FIFO or socket); refusing to "
+                     "replace it");
   const std::string prefix = (slash == std::string::npos ? "" : path_.substr(0, slash + 1)) + "." +
                              base + ".tmp-" + std::to_string(::getpid()) + "-";
   static std::atomic<unsigned> counter{0};

@@ -13,6 +13,7 @@
 #include <opencv2/flann.hpp>
 
 #include "features/error.hpp"
+#include "features/file_input.hpp"
 #include "features/npy.hpp"
 
 namespace seqloc {
@@ -36,6 +37,7 @@ void save_fs_document(const std::string& path, const std::string& format, int ve
 }
 
 cv::FileStorage open_fs_document(const std::string& path, const std::string& format, int version) {
+  require_regular_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw make_error(path, "cannot open " + format + " file");
   std::stringstream ss;

@@ -42,10 +42,17 @@ char detect_separator(std::string_view line) {
 }  // namespace
 
 CsvReader::CsvReader(const std::string& path) : path_(path) {
-  const int fd = ::open(path.c_str(), O_RDONLY);
+  // Regular files only (checked on the open descriptor; opened non-blocking so that a FIFO
+  // does not hang the open).
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) throw make_error(path, "cannot open the file");
   struct stat st {};
-  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size >= (1 << 20)) {
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw make_error(path, "not a regular file");
+  }
+  ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+  if (st.st_size >= (1 << 20)) {
     size_ = static_cast<std::size_t>(st.st_size);
     void* p = ::mmap(nullptr, size_, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
     if (p != MAP_FAILED) {
@@ -55,7 +62,7 @@ CsvReader::CsvReader(const std::string& path) : path_(path) {
       return;
     }
   }
-  // Not mappable (a pipe, an empty file): read it.
+  // Small or not mappable: read it.
   std::string text;
   char buf[1 << 16];
   while (true) {

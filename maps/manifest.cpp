@@ -7,7 +7,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "features/descriptor_config.hpp"
 #include "features/error.hpp"
+#include "features/file_input.hpp"
 #include "features/yaml_fields.hpp"
 #include "maps/csv.hpp"
 #include "maps/map_io.hpp"
@@ -67,10 +69,11 @@ Manifest read_manifest(const std::string& dir) {
   if (!fs::exists(path, ec)) throw make_error(dir, "not a seqloc map: no manifest.yaml in it");
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
+    root = YAML::Load(read_regular_file(path, "map manifest"));
   } catch (const YAML::Exception& e) {
     throw make_error(path, std::string("not valid YAML: ") + e.what());
   }
+  check_unique_keys(root, path);
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   // Format and version first, so that a newer map is refused with the right reason
   // rather than with a complaint about a key this version does not know.

@@ -62,7 +62,7 @@ void LocalProjection::to_latlon(const Position& p, double& lat, double& lon) con
 
 PoseTable read_pose_table(const std::string& path) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw make_error(path, "no such pose file");
+  if (!std::filesystem::exists(path, ec)) throw make_error(path, "no such pose file");
   CsvReader csv(path);
   std::vector<std::string_view> f;
   if (!csv.next(f)) throw make_error(path, "empty pose file: expected a header line");

@@ -144,6 +144,44 @@ TEST_F(LocalizeRobust, ThePictureOfAStreamLongerThanItsRowsIsDownsampled) {
   EXPECT_EQ(read_results(dir_->file("l.final.csv")).size(), 2400u);
 }
 
+// A PNG header claiming 100000 x 100000 pixels as a query frame: one hidden row (OpenCV's
+// size limit refuses it), not an "internal error".
+TEST_F(LocalizeRobust, AHugePngHeaderIsOneBadFrame) {
+  auto be32 = [](std::string& s, std::uint32_t v) {
+    for (int k = 3; k >= 0; --k) s.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
+  };
+  std::string ihdr = "IHDR";
+  be32(ihdr, 100000);
+  be32(ihdr, 100000);
+  ihdr += std::string("\x08\x02\x00\x00\x00", 5);
+  std::string png = "\x89PNG\r\n\x1a\n";
+  be32(png, 13);
+  png += ihdr;
+  be32(png, 0);  // CRC (wrong; decoders refuse either way)
+  std::ofstream(dir_->file("huge.png"), std::ios::binary) << png;
+  std::ofstream(dir_->file("huge.txt")) << "drives/rain/frame_000000.png\nhuge.png\n"
+                                        << "drives/rain/frame_000001.png\n";
+  const CommandRun r = test::run_seqloc(
+      "localize --map map --query huge.txt --config '" + kConfig + "' --out h.csv", *dir_);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("warning: query 1 not answered (hidden): huge.png"), std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("internal error"), std::string::npos) << r.out;
+  const auto rows = read_results(dir_->file("h.csv"));
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_TRUE(rows[1].failed);
+}
+
+TEST_F(LocalizeRobust, SynthRefusesUnusableRouteSizes) {
+  CommandRun r = test::run_seqloc("synth --out z --frames 0", *dir_);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("--frames 0: expected at least 1 frame"), std::string::npos) << r.out;
+  r = test::run_seqloc("synth --out z --route-length nan", *dir_);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("--route-length"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir_->file("z")));
+}
+
 TEST(StreamingQuantiles, ExactForShortRunsCloseForLongOnes) {
   StreamingQuantiles few;
   for (double v : {5.0, 1.0, 3.0, 2.0, 4.0}) few.add(v);

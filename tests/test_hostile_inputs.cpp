@@ -1,0 +1,145 @@
+// Hostile inputs (issue 13): FIFOs and devices where files are expected, sizes and config
+// values that would allocate or scan without bound, duplicate YAML keys. Each gives a clear
+// seqloc::Error naming the file or field - never a hang, an "internal error" or a replaced
+// device.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "engine/eval_baselines.hpp"
+#include "engine/eval_truth.hpp"
+#include "engine/localizer_config.hpp"
+#include "engine/query_stream.hpp"
+#include "features/descriptor_config.hpp"
+#include "features/npy.hpp"
+#include "features/text_descriptors.hpp"
+#include "maps/map_io.hpp"
+#include "maps/positions.hpp"
+#include "test_util.hpp"
+
+namespace seqloc {
+namespace {
+
+namespace fs = std::filesystem;
+using test::error_message;
+using test::TempDir;
+
+const std::string kDefault = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
+
+std::string fifo(const TempDir& dir, const std::string& name) {
+  const std::string p = dir.file(name);
+  EXPECT_EQ(::mkfifo(p.c_str(), 0600), 0);
+  return p;
+}
+
+// The default config with `key: value` in place of the key's line.
+std::string config_with(const TempDir& dir, const std::string& key, const std::string& value) {
+  std::string text = test::slurp(kDefault);
+  text = std::regex_replace(text, std::regex("\n(  " + key + "): [^\n]*"), "\n$1: " + value);
+  const std::string p = dir.file("c.yaml");
+  std::ofstream(p) << text;
+  return p;
+}
+
+TEST(HostileInputs, FifosAsInputsAreRefusedWithoutHanging) {
+  TempDir dir;
+  const std::string f = fifo(dir, "pipe.npy");
+  EXPECT_NE(error_message([&] { read_npy_descriptors(f); }).find(f + ": not a regular file"),
+            std::string::npos);
+  EXPECT_NE(error_message([&] { load_localizer_config(f); }).find("not a regular file"),
+            std::string::npos);
+  EXPECT_NE(error_message([&] { read_pose_table(f); }).find("not a regular file"),
+            std::string::npos);
+  EXPECT_NE(error_message([&] { read_text_matrix(f); }).find("not a regular file"),
+            std::string::npos);
+  EXPECT_NE(error_message([&] { truth_from_csv(f, 0, 10); }).find("not a regular file"),
+            std::string::npos);
+  std::istringstream none;
+  EXPECT_NE(error_message([&] { open_query_stream(f, none); }).find("not a regular file"),
+            std::string::npos);
+  // A FIFO as a map's manifest.
+  fs::create_directory(dir.file("map"));
+  ASSERT_EQ(::mkfifo(dir.file("map/manifest.yaml").c_str(), 0600), 0);
+  EXPECT_NE(error_message([&] { load_map(dir.file("map")); }).find("not a regular file"),
+            std::string::npos);
+}
+
+TEST(HostileInputs, OutputsNeverReplaceADeviceOrFifo) {
+  TempDir dir;
+  const std::string f = fifo(dir, "out.npy");
+  const DescriptorMatrix m = test::random_codes(2, 64, 1);
+  EXPECT_NE(error_message([&] { write_npy(f, m); }).find(f + ": exists and is not a regular file"),
+            std::string::npos);
+  struct stat st {};
+  ASSERT_EQ(::stat(f.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode));
+  EXPECT_NE(error_message([&] { write_npy("/dev/null", m); }).find("refusing to replace it"),
+            std::string::npos);
+  ASSERT_EQ(::stat("/dev/null", &st), 0);
+  EXPECT_TRUE(S_ISCHR(st.st_mode));
+}
+
+TEST(HostileInputs, DuplicateYamlKeysAreAnError) {
+  TempDir dir;
+  std::string text = test::slurp(kDefault);
+  text += "map:\n  correspondence_radius_m: 5\n";
+  std::ofstream(dir.file("dup.yaml")) << text;
+  const std::string msg = error_message([&] { load_localizer_config(dir.file("dup.yaml")); });
+  EXPECT_NE(msg.find("key 'map' appears twice"), std::string::npos) << msg;
+  std::ofstream(dir.file("dup2.yaml")) << std::regex_replace(
+      test::slurp(kDefault), std::regex("\n  max_nodes: "), "\n  max_nodes: 8\n  max_nodes: ");
+  EXPECT_NE(error_message([&] { load_localizer_config(dir.file("dup2.yaml")); })
+                .find("key 'max_nodes' appears twice"),
+            std::string::npos);
+  // The shipped configs have none.
+  for (const char* c : {"default.yaml", "speeds.yaml", "fabmap.yaml", "fabmap-stack.yaml"})
+    EXPECT_NO_THROW(load_yaml_file(std::string(SEQLOC_SOURCE_DIR) + "/configs/" + c, "config"));
+}
+
+TEST(HostileInputs, ConfigValuesOutOfRangeNameTheField) {
+  TempDir dir;
+  const struct {
+    const char* key;
+    const char* value;
+  } cases[] = {{"max_nodes", "1000000000000"},
+               {"relocalization_candidates", "1000000000"},
+               {"normalisation_window", "1000000000"}};
+  for (const auto& c : cases) {
+    const std::string msg = error_message([&] { load_localizer_config(config_with(dir, c.key, c.value)); });
+    EXPECT_NE(msg.find(std::string("localizer.") + c.key), std::string::npos) << msg;
+    EXPECT_NE(msg.find("over the limit"), std::string::npos) << msg;
+  }
+  const std::string msg =
+      error_message([&] { load_descriptor_config(config_with(dir, "ldb_bits", "/etc")); });
+  EXPECT_NE(msg.find("descriptor.ldb_bits"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("/etc: is a folder"), std::string::npos) << msg;
+}
+
+TEST(HostileInputs, SizesFromInputAreBoundedBeforeAllocating) {
+  TempDir dir;
+  std::ofstream(dir.file("t.csv")) << "query_index,matching_ref_indices\n1000000000000,1\n";
+  EXPECT_NE(error_message([&] { truth_from_csv(dir.file("t.csv"), 0, 10); }).find("over the limit"),
+            std::string::npos);
+  // ABLE-M's sequence length beyond the drive: refused, not 7 GB of streams.
+  Map map = [] {
+    DescriptorSpec s;
+    s.kind = DescriptorKind::Binary;
+    s.dims = 64;
+    s.method = "external";
+    Map m(s, PositionFrame{});
+    SequenceParts p;
+    p.name = "a";
+    p.descriptors = test::random_codes(20, 64, 2);
+    m.add_sequence(Sequence(std::move(p)));
+    return m;
+  }();
+  const DescriptorMatrix q = test::random_codes(10, 64, 3);
+  EXPECT_NE(error_message([&] { run_ablem(map, q, 1000000); }).find("longer than the 10 queries"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace seqloc
