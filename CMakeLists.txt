@@ -12,6 +12,22 @@ endif()
 option(SEQLOC_BUILD_TESTS "Build the unit tests" ON)
 option(SEQLOC_WERROR "Treat warnings in seqloc code as errors" OFF)
 
+# Sanitizer and fuzzing builds (scripts/sanitize.sh, scripts/fuzz.sh; clang 14): every target
+# instrumented, e.g. -DSEQLOC_SANITIZE=address,undefined or thread; -DSEQLOC_FUZZ=ON adds the
+# libFuzzer targets of fuzz/ (and coverage instrumentation of the libraries).
+set(SEQLOC_SANITIZE "" CACHE STRING "Sanitizers for every target (address,undefined | thread)")
+option(SEQLOC_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
+if(SEQLOC_SANITIZE)
+  add_compile_options(-fsanitize=${SEQLOC_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${SEQLOC_SANITIZE})
+  if(SEQLOC_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+endif()
+if(SEQLOC_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # Warnings apply to our targets only (third-party headers are included as SYSTEM).
 add_library(seqloc_warnings INTERFACE)
 target_compile_options(seqloc_warnings INTERFACE -Wall -Wextra -Wpedantic)
@@ -37,6 +53,9 @@ add_subdirectory(hashing)
 add_subdirectory(graph)
 add_subdirectory(engine)
 add_subdirectory(apps)
+if(SEQLOC_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 if(SEQLOC_BUILD_TESTS)
   enable_testing()

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <functional>
 #include <initializer_list>
+#include <memory>
 #include <optional>
 #include <thread>
 #include <unordered_map>
@@ -227,16 +228,19 @@ bool is_map_dir(const fs::path& p) {
 std::uint32_t file_crc32(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY);
   if (fd < 0) throw make_error(path, "cannot open the file");
-  std::vector<unsigned char> buf(4 << 20);
+  // Not zero-filled: only what read() wrote is used (a zeroed 4 MB buffer per file made
+  // a load of a small map cost megabytes of memset).
+  constexpr std::size_t kBuffer = 1 << 20;
+  const std::unique_ptr<unsigned char[]> buf(new unsigned char[kBuffer]);
   std::uint32_t crc = 0;
   while (true) {
-    const ssize_t n = ::read(fd, buf.data(), buf.size());
+    const ssize_t n = ::read(fd, buf.get(), kBuffer);
     if (n < 0) {
       ::close(fd);
       throw make_error(path, "cannot read the file");
     }
     if (n == 0) break;
-    crc = crc_update(crc, buf.data(), static_cast<std::size_t>(n));
+    crc = crc_update(crc, buf.get(), static_cast<std::size_t>(n));
   }
   ::close(fd);
   return crc;

@@ -13,7 +13,13 @@ file(GLOB SEQLOC_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test
 foreach(src ${SEQLOC_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE seqloc_engine seqloc_features GTest::gtest_main
+  # The maps/ tests need maps/ only (a sanitizer build of them compiles two modules).
+  if(name MATCHES "^test_map_(io|build|model|concurrency)$")
+    set(modules seqloc_maps)
+  else()
+    set(modules seqloc_engine)
+  endif()
+  target_link_libraries(${name} PRIVATE ${modules} seqloc_features GTest::gtest_main
                                         GTest::gmock seqloc_warnings)
   target_compile_definitions(${name} PRIVATE
     SEQLOC_SHARED_DIR="${SEQLOC_SHARED_DIR}"

@@ -1,0 +1,11 @@
+// The lazy-graph tools' one-text-file-per-image descriptors (features/text_descriptors.hpp).
+#include "features/text_descriptors.hpp"
+#include "fuzz_util.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace seqloc;
+  const std::string path = fuzz::write_input("descriptor.txt", data, size);
+  fuzz::expect_only_seqloc_errors([&] { read_text_descriptor(path); });
+  fuzz::expect_only_seqloc_errors([&] { read_text_descriptors({path, path}); });
+  return 0;
+}
