@@ -1,5 +1,7 @@
 #include "engine/run_picture.hpp"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 
 #include <opencv2/imgcodecs.hpp>
@@ -88,6 +90,9 @@ void check_picture_path(const std::string& path) {
   if (dot != std::string::npos && path.find('/', dot) == std::string::npos) ext = path.substr(dot);
   if (ext.empty() || !cv::haveImageWriter(path))
     throw make_error(path, "cannot write a picture of this type (use .png, .jpg, .bmp or .tif)");
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+    throw make_error(path, "exists and is not a regular file; refusing to write the picture there");
 }
 
 }  // namespace seqloc

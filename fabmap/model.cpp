@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "features/error.hpp"
+#include "features/file_input.hpp"
 
 namespace seqloc::fabmap {
 
@@ -59,6 +60,7 @@ void parallel_indices(std::size_t n, unsigned threads, const std::function<void(
 }
 
 cv::Mat read_image(const std::string& path) {
+  require_regular_file(path);  // a FIFO would hang the decoder
   cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
   if (image.empty()) throw make_error(path, "cannot read the image");
   return image;

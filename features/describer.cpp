@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <mutex>
 #include <sstream>
 
@@ -200,8 +201,16 @@ DescribedImages describe_images(const Describer& describer, const std::vector<st
     for (int i = range.start; i < range.end; ++i) {
       const auto idx = static_cast<std::size_t>(i);
       try {
-        cv::Mat img = cv::imread(paths[idx], cv::IMREAD_UNCHANGED);
-        if (img.empty()) {
+        std::error_code ec;
+        const auto st = std::filesystem::status(paths[idx], ec);
+        // A FIFO or device in an image list would hang the decoder: not opened at all.
+        cv::Mat img;
+        if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+          problems[idx] = "not a regular file";
+        else
+          img = cv::imread(paths[idx], cv::IMREAD_UNCHANGED);
+        if (!problems[idx].empty()) {
+        } else if (img.empty()) {
           problems[idx] = "cannot read image (missing, corrupt or not an image)";
         } else {
           describer.describe(img, all, idx);

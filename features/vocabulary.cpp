@@ -52,17 +52,23 @@ cv::FileStorage open_fs_document(const std::string& path, const std::string& for
                      "not a readable " + format + " document (corrupt or truncated): " + e.err);
   }
   if (!fs.isOpened()) throw make_error(path, "not a readable " + format + " document");
-  const cv::FileNode f = fs["format"];
-  if (!f.isString() || static_cast<std::string>(f) != format)
-    throw make_error(path, "not a " + format + " file (format field missing or different)");
-  const cv::FileNode v = fs["format_version"];
-  if (!v.isInt()) throw make_error(path, "missing format_version");
-  if (static_cast<int>(v) != version)
-    throw make_error(path, "format_version " + std::to_string(static_cast<int>(v)) +
-                               ", this build reads version " + std::to_string(version));
-  const cv::FileNode end = fs["end"];
-  if (!end.isInt() || static_cast<int>(end) != 1)
-    throw make_error(path, "end marker missing: the file is truncated or corrupt");
+  // Lookups on a document that is not a mapping throw cv::Exception (found by fuzzing).
+  if (!fs.root().isMap()) throw make_error(path, "not a " + format + " file (not a mapping)");
+  try {
+    const cv::FileNode f = fs["format"];
+    if (!f.isString() || static_cast<std::string>(f) != format)
+      throw make_error(path, "not a " + format + " file (format field missing or different)");
+    const cv::FileNode v = fs["format_version"];
+    if (!v.isInt()) throw make_error(path, "missing format_version");
+    if (static_cast<int>(v) != version)
+      throw make_error(path, "format_version " + std::to_string(static_cast<int>(v)) +
+                                 ", this build reads version " + std::to_string(version));
+    const cv::FileNode end = fs["end"];
+    if (!end.isInt() || static_cast<int>(end) != 1)
+      throw make_error(path, "end marker missing: the file is truncated or corrupt");
+  } catch (const cv::Exception& e) {
+    throw make_error(path, "not a readable " + format + " document: " + e.err);
+  }
   return fs;
 }
 

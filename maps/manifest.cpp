@@ -61,7 +61,23 @@ SourceKind parse_source(const std::string& s, const std::string& where) {
 
 }  // namespace
 
+namespace {
+Manifest read_manifest_fields(const std::string& dir);
+}  // namespace
+
 Manifest read_manifest(const std::string& dir) {
+  // yaml-cpp's own conversions (a list where a string belongs...) throw YAML exceptions:
+  // they are this file's problem, named as such (found by fuzzing).
+  try {
+    return read_manifest_fields(dir);
+  } catch (const YAML::Exception& e) {
+    throw make_error((fs::path(dir) / kManifest).string(),
+                     std::string("not a valid manifest: ") + e.what());
+  }
+}
+
+namespace {
+Manifest read_manifest_fields(const std::string& dir) {
   const std::string path = (fs::path(dir) / kManifest).string();
   std::error_code ec;
   if (!fs::exists(dir, ec)) throw make_error(dir, "no such map folder");
@@ -171,7 +187,6 @@ Manifest read_manifest(const std::string& dir) {
   return m;
 }
 
-namespace {
 
 void emit_file(YAML::Emitter& out, const char* key, const ManifestFile& f) {
   out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap;

@@ -13,7 +13,9 @@
 #include "engine/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
 #include "engine/query_stream.hpp"
+#include "fabmap/model.hpp"
 #include "features/descriptor_config.hpp"
+#include "features/describer.hpp"
 #include "features/npy.hpp"
 #include "features/text_descriptors.hpp"
 #include "maps/map_io.hpp"
@@ -65,6 +67,14 @@ TEST(HostileInputs, FifosAsInputsAreRefusedWithoutHanging) {
   ASSERT_EQ(::mkfifo(dir.file("map/manifest.yaml").c_str(), 0600), 0);
   EXPECT_NE(error_message([&] { load_map(dir.file("map")); }).find("not a regular file"),
             std::string::npos);
+}
+
+TEST(HostileInputs, AFifoInAnImageListIsAnUnreadableImage) {
+  TempDir dir;
+  const std::string f = fifo(dir, "frame.png");
+  const Describer d{DescriptorConfig{}};
+  const std::string msg = error_message([&] { describe_images(d, {f}); });
+  EXPECT_NE(msg.find(f + ": not a regular file"), std::string::npos) << msg;
 }
 
 TEST(HostileInputs, OutputsNeverReplaceADeviceOrFifo) {
@@ -139,6 +149,25 @@ TEST(HostileInputs, SizesFromInputAreBoundedBeforeAllocating) {
   const DescriptorMatrix q = test::random_codes(10, 64, 3);
   EXPECT_NE(error_message([&] { run_ablem(map, q, 1000000); }).find("longer than the 10 queries"),
             std::string::npos);
+}
+
+// Inputs the fuzz targets found (tests/fuzz_regressions/): a clear seqloc::Error, where
+// they once escaped as another exception ("internal error").
+const std::string kRegressions = std::string(SEQLOC_SOURCE_DIR) + "/tests/fuzz_regressions/";
+
+TEST(FuzzRegressions, AFabMapModelWhoseRootIsNotAMapping) {
+  const std::string f = kRegressions + "fabmap_model/root-not-a-mapping.fabmap";
+  const std::string msg = error_message([&] { fabmap::FabMapModel::load(f); });
+  EXPECT_NE(msg.find(f + ": not a"), std::string::npos) << msg;
+}
+
+TEST(FuzzRegressions, AManifestValueYamlCannotConvert) {
+  TempDir dir;
+  fs::create_directory(dir.file("map"));
+  fs::copy_file(kRegressions + "map_manifest/metadata-bad-conversion.yaml",
+                dir.file("map/manifest.yaml"));
+  const std::string msg = error_message([&] { load_map(dir.file("map")); });
+  EXPECT_EQ(msg.rfind(dir.file("map/manifest.yaml") + ": ", 0), 0u) << msg;
 }
 
 }  // namespace
