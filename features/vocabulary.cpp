@@ -50,6 +50,9 @@ cv::FileStorage open_fs_document(const std::string& path, const std::string& for
   } catch (const cv::Exception& e) {
     throw make_error(path,
                      "not a readable " + format + " document (corrupt or truncated): " + e.err);
+  } catch (const std::length_error&) {
+    // OpenCV's parser sizes strings from the text it reads (found by fuzzing).
+    throw make_error(path, "not a readable " + format + " document (corrupt or truncated)");
   }
   if (!fs.isOpened()) throw make_error(path, "not a readable " + format + " document");
   // Lookups on a document that is not a mapping throw cv::Exception (found by fuzzing).

@@ -16,6 +16,10 @@ inline void check_keys(const YAML::Node& node, const std::string& where,
                        const std::vector<std::string>& known) {
   if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
   for (const auto& kv : node) {
+    // A key that is itself a list or mapping ("? a: b") is no name (found by fuzzing).
+    if (!kv.first.IsScalar())
+      throw make_error(where, "line " + std::to_string(kv.first.Mark().line + 1) +
+                                  ": a key must be a plain name");
     const std::string key = kv.first.as<std::string>();
     bool ok = false;
     for (const auto& k : known) ok = ok || key == k;

@@ -161,6 +161,19 @@ TEST(FuzzRegressions, AFabMapModelWhoseRootIsNotAMapping) {
   EXPECT_NE(msg.find(f + ": not a"), std::string::npos) << msg;
 }
 
+TEST(FuzzRegressions, AFabMapModelOpenCvsParserCannotSize) {
+  const std::string f = kRegressions + "fabmap_model/length-error.fabmap";
+  const std::string msg = error_message([&] { fabmap::FabMapModel::load(f); });
+  EXPECT_EQ(msg.rfind(f + ": ", 0), 0u) << msg;
+}
+
+TEST(FuzzRegressions, AConfigKeyThatIsAMapping) {
+  const std::string f = kRegressions + "config/complex-key.yaml";
+  const std::string msg = error_message([&] { load_descriptor_config(f); });
+  EXPECT_NE(msg.find("a key must be a plain name"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(f), std::string::npos) << msg;
+}
+
 TEST(FuzzRegressions, AManifestValueYamlCannotConvert) {
   TempDir dir;
   fs::create_directory(dir.file("map"));
