@@ -140,6 +140,8 @@ LocalizerConfig load_localizer_config(const std::string& path) {
   const YAML::Node root = load_yaml_file(path, "config file");
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   for (const auto& kv : root) {
+    // A section name that is a list or mapping is no name (found by fuzzing).
+    if (!kv.first.IsScalar()) throw make_error(path, "a section name must be a plain name");
     const std::string key = kv.first.as<std::string>();
     if (key != "descriptor" && key != "localizer" && key != "map")
       throw make_error(path, "unknown section '" + key + "' (known: descriptor, localizer, map)");

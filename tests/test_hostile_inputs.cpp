@@ -174,6 +174,12 @@ TEST(FuzzRegressions, AConfigKeyThatIsAMapping) {
   EXPECT_NE(msg.find(f), std::string::npos) << msg;
 }
 
+TEST(FuzzRegressions, AConfigSectionNameThatIsAMapping) {
+  const std::string f = kRegressions + "config/complex-section-name.yaml";
+  const std::string msg = error_message([&] { load_localizer_config(f); });
+  EXPECT_EQ(msg.rfind(f + ": ", 0), 0u) << msg;
+}
+
 TEST(FuzzRegressions, AManifestValueYamlCannotConvert) {
   TempDir dir;
   fs::create_directory(dir.file("map"));
