@@ -13,6 +13,7 @@
 #include <opencv2/flann.hpp>
 
 #include "features/error.hpp"
+#include "features/file_input.hpp"
 #include "features/npy.hpp"
 
 namespace seqloc {
@@ -36,6 +37,7 @@ void save_fs_document(const std::string& path, const std::string& format, int ve
 }
 
 cv::FileStorage open_fs_document(const std::string& path, const std::string& format, int version) {
+  require_regular_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw make_error(path, "cannot open " + format + " file");
   std::stringstream ss;
@@ -48,19 +50,28 @@ cv::FileStorage open_fs_document(const std::string& path, const std::string& for
   } catch (const cv::Exception& e) {
     throw make_error(path,
                      "not a readable " + format + " document (corrupt or truncated): " + e.err);
+  } catch (const std::length_error&) {
+    // OpenCV's parser sizes strings from the text it reads (found by fuzzing).
+    throw make_error(path, "not a readable " + format + " document (corrupt or truncated)");
   }
   if (!fs.isOpened()) throw make_error(path, "not a readable " + format + " document");
-  const cv::FileNode f = fs["format"];
-  if (!f.isString() || static_cast<std::string>(f) != format)
-    throw make_error(path, "not a " + format + " file (format field missing or different)");
-  const cv::FileNode v = fs["format_version"];
-  if (!v.isInt()) throw make_error(path, "missing format_version");
-  if (static_cast<int>(v) != version)
-    throw make_error(path, "format_version " + std::to_string(static_cast<int>(v)) +
-                               ", this build reads version " + std::to_string(version));
-  const cv::FileNode end = fs["end"];
-  if (!end.isInt() || static_cast<int>(end) != 1)
-    throw make_error(path, "end marker missing: the file is truncated or corrupt");
+  // Lookups on a document that is not a mapping throw cv::Exception (found by fuzzing).
+  if (!fs.root().isMap()) throw make_error(path, "not a " + format + " file (not a mapping)");
+  try {
+    const cv::FileNode f = fs["format"];
+    if (!f.isString() || static_cast<std::string>(f) != format)
+      throw make_error(path, "not a " + format + " file (format field missing or different)");
+    const cv::FileNode v = fs["format_version"];
+    if (!v.isInt()) throw make_error(path, "missing format_version");
+    if (static_cast<int>(v) != version)
+      throw make_error(path, "format_version " + std::to_string(static_cast<int>(v)) +
+                                 ", this build reads version " + std::to_string(version));
+    const cv::FileNode end = fs["end"];
+    if (!end.isInt() || static_cast<int>(end) != 1)
+      throw make_error(path, "end marker missing: the file is truncated or corrupt");
+  } catch (const cv::Exception& e) {
+    throw make_error(path, "not a readable " + format + " document: " + e.err);
+  }
   return fs;
 }
 

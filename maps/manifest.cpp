@@ -7,7 +7,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "features/descriptor_config.hpp"
 #include "features/error.hpp"
+#include "features/file_input.hpp"
 #include "features/yaml_fields.hpp"
 #include "maps/csv.hpp"
 #include "maps/map_io.hpp"
@@ -59,7 +61,23 @@ SourceKind parse_source(const std::string& s, const std::string& where) {
 
 }  // namespace
 
+namespace {
+Manifest read_manifest_fields(const std::string& dir);
+}  // namespace
+
 Manifest read_manifest(const std::string& dir) {
+  // yaml-cpp's own conversions (a list where a string belongs...) throw YAML exceptions:
+  // they are this file's problem, named as such (found by fuzzing).
+  try {
+    return read_manifest_fields(dir);
+  } catch (const YAML::Exception& e) {
+    throw make_error((fs::path(dir) / kManifest).string(),
+                     std::string("not a valid manifest: ") + e.what());
+  }
+}
+
+namespace {
+Manifest read_manifest_fields(const std::string& dir) {
   const std::string path = (fs::path(dir) / kManifest).string();
   std::error_code ec;
   if (!fs::exists(dir, ec)) throw make_error(dir, "no such map folder");
@@ -67,10 +85,11 @@ Manifest read_manifest(const std::string& dir) {
   if (!fs::exists(path, ec)) throw make_error(dir, "not a seqloc map: no manifest.yaml in it");
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
+    root = YAML::Load(read_regular_file(path, "map manifest"));
   } catch (const YAML::Exception& e) {
     throw make_error(path, std::string("not valid YAML: ") + e.what());
   }
+  check_unique_keys(root, path);
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   // Format and version first, so that a newer map is refused with the right reason
   // rather than with a complaint about a key this version does not know.
@@ -168,7 +187,6 @@ Manifest read_manifest(const std::string& dir) {
   return m;
 }
 
-namespace {
 
 void emit_file(YAML::Emitter& out, const char* key, const ManifestFile& f) {
   out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap;

@@ -10,6 +10,9 @@ namespace seqloc {
 MapConfig parse_map_config(const YAML::Node& node, const std::string& where) {
   if (!node.IsMap()) throw make_error(where, "expected a mapping of keys");
   for (const auto& kv : node) {
+    // A key that is a list or a mapping ('? [a]: 1'): an error naming it, not yaml-cpp's
+    // conversion exception (found by the config fuzzer).
+    if (!kv.first.IsScalar()) throw make_error(where, "a key must be a plain name");
     const std::string key = kv.first.as<std::string>();
     if (key != "correspondence_radius_m")
       throw make_error(where, "unknown key '" + key + "' (known keys: correspondence_radius_m)");

@@ -12,6 +12,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libspdlog-dev
   libhiredis-dev redis-server redis-tools
   python3 python3-numpy
+  clang-14 libclang-rt-14-dev ccache
 )
 
 missing=()

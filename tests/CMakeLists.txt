@@ -13,7 +13,13 @@ file(GLOB SEQLOC_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test
 foreach(src ${SEQLOC_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE seqloc_engine seqloc_features GTest::gtest_main
+  # The maps/ tests need maps/ only (a sanitizer build of them compiles two modules).
+  if(name MATCHES "^test_map_(io|build|model|concurrency)$")
+    set(modules seqloc_maps)
+  else()
+    set(modules seqloc_engine)
+  endif()
+  target_link_libraries(${name} PRIVATE ${modules} seqloc_features GTest::gtest_main
                                         GTest::gmock seqloc_warnings)
   target_compile_definitions(${name} PRIVATE
     SEQLOC_SHARED_DIR="${SEQLOC_SHARED_DIR}"
@@ -34,3 +40,9 @@ add_test(NAME make_fixtures
          COMMAND ${SEQLOC_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/fixtures/make_fixtures.py
                  ${SEQLOC_FIXTURE_DIR})
 set_tests_properties(make_fixtures PROPERTIES FIXTURES_SETUP seqloc_fixtures)
+
+# Concurrent `map add` pairs and loads during a write loop, through the command line (a short
+# run; `scripts/map_concurrency.sh 100 1000` is the full one).
+add_test(NAME map_concurrency_cli
+         COMMAND ${CMAKE_COMMAND} -E env SEQLOC=$<TARGET_FILE:seqloc>
+                 ${PROJECT_SOURCE_DIR}/scripts/map_concurrency.sh 3 30)

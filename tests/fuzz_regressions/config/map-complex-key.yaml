@@ -1,0 +1,3 @@
+map:
+  ? [correspondence_radius_m]
+  : 25
