@@ -10,6 +10,7 @@
 #include "hashing/candidate_index.hpp"
 #include "hashing/lsh_index.hpp"
 #include "test_util.hpp"
+#include "hashing_test_util.hpp"
 
 namespace seqloc {
 namespace {
@@ -38,14 +39,7 @@ Planted planted(const DescriptorMatrix& seq, std::size_t n, std::size_t flips, s
   return p;
 }
 
-void expect_same(const std::vector<Candidate>& got, const std::vector<Candidate>& want,
-                 const std::string& what) {
-  ASSERT_EQ(got.size(), want.size()) << what;
-  for (std::size_t i = 0; i < got.size(); ++i) {
-    EXPECT_EQ(got[i].frame, want[i].frame) << what << " rank " << i;
-    EXPECT_EQ(got[i].distance, want[i].distance) << what << " rank " << i;
-  }
-}
+using test::expect_same;
 
 TEST(IndexSpec, ErrorsNameTheStringAndTheProblem) {
   auto message = [](const std::string& spec) {

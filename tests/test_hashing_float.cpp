@@ -8,21 +8,12 @@
 #include "hashing/candidate_index.hpp"
 #include "hashing/kdtree_index.hpp"
 #include "hashing/lsh_index.hpp"
+#include "test_util.hpp"
 
 namespace seqloc {
 namespace {
 
-DescriptorMatrix unit_vectors(std::size_t rows, std::size_t dims, std::uint64_t seed) {
-  DescriptorMatrix m = DescriptorMatrix::floats(rows, dims);
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<float> g(0, 1);
-  for (std::size_t r = 0; r < rows; ++r) {
-    float s = 0;
-    for (std::size_t d = 0; d < dims; ++d) s += (m.mutable_vec(r)[d] = g(rng)) * m.vec(r)[d];
-    for (std::size_t d = 0; d < dims; ++d) m.mutable_vec(r)[d] /= std::sqrt(s);
-  }
-  return m;
-}
+using test::unit_vectors;
 
 // Map vectors plus Gaussian noise of norm about 0.5: a true near neighbour exists.
 DescriptorMatrix planted(const DescriptorMatrix& map, std::size_t n, std::uint64_t seed) {

@@ -46,15 +46,7 @@ Map version(std::size_t v) {
   return map;
 }
 
-std::vector<std::string> leftovers(const fs::path& parent) {
-  std::vector<std::string> out;
-  for (const auto& e : fs::directory_iterator(parent)) {
-    const std::string n = e.path().filename().string();
-    if (n.find(".tmp-") != std::string::npos || n.find(".old-") != std::string::npos)
-      out.push_back(n);
-  }
-  return out;
-}
+std::vector<std::string> leftovers(const fs::path& parent) { return test::save_leftovers(parent); }
 
 TEST(MapLock, SecondWriterFailsFastWithNoWait) {
   TempDir dir;

@@ -153,15 +153,7 @@ void edit_manifest(const fs::path& dir, const std::function<void(YAML::Node&)>& 
   std::ofstream((dir / "manifest.yaml").string()) << YAML::Dump(root) << "\n";
 }
 
-std::vector<std::string> leftovers(const fs::path& parent) {
-  std::vector<std::string> out;
-  for (const auto& e : fs::directory_iterator(parent)) {
-    const std::string n = e.path().filename().string();
-    if (n.find(".tmp-") != std::string::npos || n.find(".old-") != std::string::npos)
-      out.push_back(n);
-  }
-  return out;
-}
+std::vector<std::string> leftovers(const fs::path& parent) { return test::save_leftovers(parent); }
 
 TEST(CsvReader, QuotesCommentsBlankLinesAndLineNumbers) {
   TempDir tmp;

@@ -15,6 +15,7 @@
 #include "hashing/candidate_index.hpp"
 #include "hashing/lsh_index.hpp"
 #include "test_util.hpp"
+#include "hashing_test_util.hpp"
 #ifdef SEQLOC_HAVE_REDIS
 #include "hashing/redis/cluster.hpp"
 #include "hashing/redis/index.hpp"
@@ -137,26 +138,9 @@ DescriptorMatrix planted(const DescriptorMatrix& seq, std::size_t n, std::size_t
   return q;
 }
 
-DescriptorMatrix unit_vectors(std::size_t rows, std::size_t dims, std::uint64_t seed) {
-  DescriptorMatrix m = DescriptorMatrix::floats(rows, dims);
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<float> g(0, 1);
-  for (std::size_t r = 0; r < rows; ++r) {
-    float s = 0;
-    for (std::size_t d = 0; d < dims; ++d) s += (m.mutable_vec(r)[d] = g(rng)) * m.vec(r)[d];
-    for (std::size_t d = 0; d < dims; ++d) m.mutable_vec(r)[d] /= std::sqrt(s);
-  }
-  return m;
-}
+using test::unit_vectors;
 
-void expect_same(const std::vector<Candidate>& got, const std::vector<Candidate>& want,
-                 const std::string& what) {
-  ASSERT_EQ(got.size(), want.size()) << what;
-  for (std::size_t i = 0; i < got.size(); ++i) {
-    EXPECT_EQ(got[i].frame, want[i].frame) << what << " rank " << i;
-    EXPECT_EQ(got[i].distance, want[i].distance) << what << " rank " << i;
-  }
-}
+using test::expect_same;
 
 TEST(RedisIndex, PublishedMapGivesTheInProcessCandidates) {
   START_CLUSTER(cluster);

@@ -3,6 +3,7 @@
 // seeded random image.
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -93,6 +95,30 @@ inline CommandRun run_seqloc(const std::string& args, const TempDir& dir) {
                           "' " + args + " > '" + log + "' 2>&1 < /dev/null";
   const int status = std::system(cmd.c_str());
   return {WEXITSTATUS(status), slurp(log)};
+}
+
+// Rows of unit-length Gaussian vectors (float descriptors of the index tests).
+inline DescriptorMatrix unit_vectors(std::size_t rows, std::size_t dims, std::uint64_t seed) {
+  DescriptorMatrix m = DescriptorMatrix::floats(rows, dims);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> g(0, 1);
+  for (std::size_t r = 0; r < rows; ++r) {
+    float s = 0;
+    for (std::size_t d = 0; d < dims; ++d) s += (m.mutable_vec(r)[d] = g(rng)) * m.vec(r)[d];
+    for (std::size_t d = 0; d < dims; ++d) m.mutable_vec(r)[d] /= std::sqrt(s);
+  }
+  return m;
+}
+
+// Names of the temporary (.tmp-*) and replaced (.old-*) save folders left in `parent`.
+inline std::vector<std::string> save_leftovers(const std::filesystem::path& parent) {
+  std::vector<std::string> out;
+  for (const auto& e : std::filesystem::directory_iterator(parent)) {
+    const std::string n = e.path().filename().string();
+    if (n.find(".tmp-") != std::string::npos || n.find(".old-") != std::string::npos)
+      out.push_back(n);
+  }
+  return out;
 }
 
 }  // namespace seqloc::test
