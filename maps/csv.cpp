@@ -80,6 +80,12 @@ CsvReader::CsvReader(const std::string& path) : path_(path) {
   size_ = text_.size();
 }
 
+CsvReader::CsvReader(const std::string& name, std::string text, InMemory)
+    : path_(name), text_(std::move(text)) {
+  data_ = text_.data();
+  size_ = text_.size();
+}
+
 CsvReader::~CsvReader() {
   if (mapped_) ::munmap(const_cast<char*>(data_), size_);
 }

@@ -24,6 +24,10 @@ class CsvReader {
   // and scanning it takes 60 ms, reading it into fresh memory 300 ms - the page faults of
   // the copy dominate); smaller ones are read. Fields stay valid while the reader lives.
   explicit CsvReader(const std::string& path);
+  // Reads `text` (held by the reader) as if it were the file `name`: for bytes already in
+  // memory (the fuzz targets give the parsers their input this way).
+  struct InMemory {};
+  CsvReader(const std::string& name, std::string text, InMemory);
   ~CsvReader();
   CsvReader(const CsvReader&) = delete;
   CsvReader& operator=(const CsvReader&) = delete;

@@ -62,30 +62,33 @@ SourceKind parse_source(const std::string& s, const std::string& where) {
 }  // namespace
 
 namespace {
-Manifest read_manifest_fields(const std::string& dir);
+Manifest parse_manifest_fields(const std::string& text, const std::string& path);
 }  // namespace
 
 Manifest read_manifest(const std::string& dir) {
-  // yaml-cpp's own conversions (a list where a string belongs...) throw YAML exceptions:
-  // they are this file's problem, named as such (found by fuzzing).
-  try {
-    return read_manifest_fields(dir);
-  } catch (const YAML::Exception& e) {
-    throw make_error((fs::path(dir) / kManifest).string(),
-                     std::string("not a valid manifest: ") + e.what());
-  }
-}
-
-namespace {
-Manifest read_manifest_fields(const std::string& dir) {
   const std::string path = (fs::path(dir) / kManifest).string();
   std::error_code ec;
   if (!fs::exists(dir, ec)) throw make_error(dir, "no such map folder");
   if (!fs::is_directory(dir, ec)) throw make_error(dir, "not a map folder (a map is a directory)");
   if (!fs::exists(path, ec)) throw make_error(dir, "not a seqloc map: no manifest.yaml in it");
+  return parse_manifest(read_regular_file(path, "map manifest"), path);
+}
+
+Manifest parse_manifest(const std::string& text, const std::string& path) {
+  // yaml-cpp's own conversions (a list where a string belongs...) throw YAML exceptions:
+  // they are this file's problem, named as such (found by fuzzing).
+  try {
+    return parse_manifest_fields(text, path);
+  } catch (const YAML::Exception& e) {
+    throw make_error(path, std::string("not a valid manifest: ") + e.what());
+  }
+}
+
+namespace {
+Manifest parse_manifest_fields(const std::string& text, const std::string& path) {
   YAML::Node root;
   try {
-    root = YAML::Load(read_regular_file(path, "map manifest"));
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw make_error(path, std::string("not valid YAML: ") + e.what());
   }

@@ -46,6 +46,8 @@ struct Manifest {
 
 // Reads MAP/manifest.yaml; throws seqloc::Error naming the file and key.
 Manifest read_manifest(const std::string& dir);
+// The manifest in `text`; `path` names it in messages.
+Manifest parse_manifest(const std::string& text, const std::string& path);
 
 // The manifest as YAML text; `where` names the map in messages.
 std::string manifest_text(const Manifest& manifest, const std::string& where);

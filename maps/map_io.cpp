@@ -23,6 +23,7 @@
 #include "features/error.hpp"
 #include "features/npy.hpp"
 #include "maps/csv.hpp"
+#include "maps/map_parse.hpp"
 #include "maps/manifest.hpp"
 #include "maps/map_lock.hpp"
 
@@ -223,29 +224,6 @@ bool is_map_dir(const fs::path& p) {
 
 }  // namespace
 
-// --- public -------------------------------------------------------------------------------
-
-std::uint32_t file_crc32(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) throw make_error(path, "cannot open the file");
-  // Not zero-filled: only what read() wrote is used (a zeroed 4 MB buffer per file made
-  // a load of a small map cost megabytes of memset).
-  constexpr std::size_t kBuffer = 1 << 20;
-  const std::unique_ptr<unsigned char[]> buf(new unsigned char[kBuffer]);
-  std::uint32_t crc = 0;
-  while (true) {
-    const ssize_t n = ::read(fd, buf.get(), kBuffer);
-    if (n < 0) {
-      ::close(fd);
-      throw make_error(path, "cannot read the file");
-    }
-    if (n == 0) break;
-    crc = crc_update(crc, buf.get(), static_cast<std::size_t>(n));
-  }
-  ::close(fd);
-  return crc;
-}
-
 DescriptorSpec spec_from_fields(const std::vector<std::pair<std::string, std::string>>& fields,
                                 const std::string& where) {
   std::map<std::string, std::string> f(fields.begin(), fields.end());
@@ -301,6 +279,127 @@ DescriptorSpec spec_from_fields(const std::vector<std::pair<std::string, std::st
   if (!f.empty()) throw make_error(where, "unknown key '" + f.begin()->first + "'");
   return s;
 }
+
+namespace map_parse {
+
+
+void parse_frames(CsvReader& csv, const manifest::ManifestSequence& ms, SequenceParts& parts) {
+  std::vector<std::string_view> f;
+  if (!csv.next(f) || f.size() != 5 || f[0] != "index" || f[1] != "timestamp" || f[2] != "source" ||
+      f[3] != "x" || f[4] != "y")
+    throw make_error(csv.path(), std::string("expected the header ") + kFramesHeader);
+  parts.indices.reserve(ms.frames);
+  parts.timestamps.reserve(ms.frames);
+  parts.positions.reserve(ms.frames);
+  std::vector<std::string_view> sources;
+  if (ms.source == SourceKind::Images) sources.reserve(ms.frames);
+  while (csv.next(f)) {
+    if (parts.indices.size() == ms.frames)
+      throw make_error(csv.where(), "more rows than the " + std::to_string(ms.frames) +
+                                        " frames the manifest says");
+    if (f.size() != 5)
+      throw make_error(csv.where(), std::to_string(f.size()) + " fields, expected 5");
+    std::size_t index = 0;
+    if (!parse_size(f[0], index))
+      throw make_error(csv.where(), "index '" + std::string(f[0]) + "' is not a whole number");
+    parts.indices.push_back(index);
+    double t = std::nan("");
+    if (!f[1].empty() && !parse_double(f[1], t))
+      throw make_error(csv.where(), "timestamp '" + std::string(f[1]) + "' is not a number");
+    parts.timestamps.push_back(t);
+    if (ms.source == SourceKind::Images) {
+      if (f[2].empty()) throw make_error(csv.where(), "empty source path for an image frame");
+      sources.push_back(f[2]);
+    } else if (!f[2].empty()) {
+      throw make_error(csv.where(), "a source path in a sequence of " + to_string(ms.source));
+    }
+    Position p;
+    if (!f[3].empty() || !f[4].empty()) {
+      if (!parse_double(f[3], p.x) || !parse_double(f[4], p.y))
+        throw make_error(csv.where(), "position '" + std::string(f[3]) + "," + std::string(f[4]) +
+                                          "' is not two numbers");
+    }
+    parts.positions.push_back(p);
+  }
+  if (parts.indices.size() != ms.frames)
+    throw make_error(csv.path(), "has " + std::to_string(parts.indices.size()) +
+                                " frames, the manifest says " + std::to_string(ms.frames));
+  if (ms.source == SourceKind::Images) parts.sources = PathPool::build(sources);
+}
+
+std::vector<Correspondence> parse_correspondences(CsvReader& csv, const manifest::Manifest& m) {
+  std::vector<std::string_view> f;
+  if (!csv.next(f) || f.size() != 4 || f[0] != "sequence" || f[1] != "frame" ||
+      f[2] != "other_sequence" || f[3] != "other_frame")
+    throw make_error(csv.path(), std::string("expected the header ") + kCorrHeader);
+  std::unordered_map<std::string_view, std::uint32_t> ids;
+  for (std::size_t t = 0; t < m.sequences.size(); ++t)
+    ids.emplace(m.sequences[t].name, static_cast<std::uint32_t>(t));
+  std::vector<Correspondence> pairs;
+  pairs.reserve(m.pairs);
+  // Rows name the same few sequences over and over: the last two lookups are remembered.
+  std::string_view last_name[2];
+  std::uint32_t last_id[2] = {0, 0};
+  while (csv.next(f)) {
+    if (f.size() != 4)
+      throw make_error(csv.where(), std::to_string(f.size()) + " fields, expected 4");
+    FrameRef r[2];
+    for (int k = 0; k < 2; ++k) {
+      const std::string_view name = f[2 * k];
+      std::uint32_t id;
+      if (!last_name[k].empty() && name == last_name[k]) {
+        id = last_id[k];
+      } else {
+        const auto it = ids.find(name);
+        if (it == ids.end())
+          throw make_error(csv.where(), "no sequence '" + std::string(name) + "' in the map");
+        id = it->second;
+        last_name[k] = it->first;
+        last_id[k] = id;
+      }
+      std::size_t row = 0;
+      if (!parse_size(f[2 * k + 1], row) || row >= m.sequences[id].frames)
+        throw make_error(csv.where(), "frame '" + std::string(f[2 * k + 1]) +
+                                          "' is not a frame of '" + std::string(name) + "'");
+      r[k] = {id, static_cast<std::uint32_t>(row)};
+    }
+    if (r[0].sequence == r[1].sequence)
+      throw make_error(csv.where(), "a correspondence within one sequence");
+    pairs.push_back({r[0], r[1]});
+  }
+  if (pairs.size() != m.pairs)
+    throw make_error(csv.path(), "has " + std::to_string(pairs.size()) + " pairs, the manifest says " +
+                                std::to_string(m.pairs));
+  return pairs;
+}
+
+
+}  // namespace map_parse
+
+
+// --- public -------------------------------------------------------------------------------
+
+std::uint32_t file_crc32(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) throw make_error(path, "cannot open the file");
+  // Not zero-filled: only what read() wrote is used (a zeroed 4 MB buffer per file made
+  // a load of a small map cost megabytes of memset).
+  constexpr std::size_t kBuffer = 1 << 20;
+  const std::unique_ptr<unsigned char[]> buf(new unsigned char[kBuffer]);
+  std::uint32_t crc = 0;
+  while (true) {
+    const ssize_t n = ::read(fd, buf.get(), kBuffer);
+    if (n < 0) {
+      ::close(fd);
+      throw make_error(path, "cannot read the file");
+    }
+    if (n == 0) break;
+    crc = crc_update(crc, buf.get(), static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  return crc;
+}
+
 
 std::vector<MapFile> map_files(const std::string& dir) {
   const Manifest m = read_manifest(dir);
@@ -470,48 +569,10 @@ Sequence load_sequence(const fs::path& root, const fs::path& shown, const Manife
                                 " frames");
 
   const std::string fpath = (root / ms.frames_file.name).string();
-  CsvReader csv(fpath);
-  std::vector<std::string_view> f;
-  if (!csv.next(f) || f.size() != 5 || f[0] != "index" || f[1] != "timestamp" || f[2] != "source" ||
-      f[3] != "x" || f[4] != "y")
-    throw make_error(fpath, std::string("expected the header ") + kFramesHeader);
-  parts.indices.reserve(ms.frames);
-  parts.timestamps.reserve(ms.frames);
-  parts.positions.reserve(ms.frames);
-  std::vector<std::string_view> sources;
-  if (ms.source == SourceKind::Images) sources.reserve(ms.frames);
-  while (csv.next(f)) {
-    if (parts.indices.size() == ms.frames)
-      throw make_error(csv.where(), "more rows than the " + std::to_string(ms.frames) +
-                                        " frames the manifest says");
-    if (f.size() != 5)
-      throw make_error(csv.where(), std::to_string(f.size()) + " fields, expected 5");
-    std::size_t index = 0;
-    if (!parse_size(f[0], index))
-      throw make_error(csv.where(), "index '" + std::string(f[0]) + "' is not a whole number");
-    parts.indices.push_back(index);
-    double t = std::nan("");
-    if (!f[1].empty() && !parse_double(f[1], t))
-      throw make_error(csv.where(), "timestamp '" + std::string(f[1]) + "' is not a number");
-    parts.timestamps.push_back(t);
-    if (ms.source == SourceKind::Images) {
-      if (f[2].empty()) throw make_error(csv.where(), "empty source path for an image frame");
-      sources.push_back(f[2]);
-    } else if (!f[2].empty()) {
-      throw make_error(csv.where(), "a source path in a sequence of " + to_string(ms.source));
-    }
-    Position p;
-    if (!f[3].empty() || !f[4].empty()) {
-      if (!parse_double(f[3], p.x) || !parse_double(f[4], p.y))
-        throw make_error(csv.where(), "position '" + std::string(f[3]) + "," + std::string(f[4]) +
-                                          "' is not two numbers");
-    }
-    parts.positions.push_back(p);
+  {
+    CsvReader csv(fpath);
+    map_parse::parse_frames(csv, ms, parts);
   }
-  if (parts.indices.size() != ms.frames)
-    throw make_error(fpath, "has " + std::to_string(parts.indices.size()) +
-                                " frames, the manifest says " + std::to_string(ms.frames));
-  if (ms.source == SourceKind::Images) parts.sources = PathPool::build(sources);
   Sequence seq = [&] {
     try {
       return Sequence(std::move(parts));
@@ -531,51 +592,8 @@ Sequence load_sequence(const fs::path& root, const fs::path& shown, const Manife
 }
 
 std::vector<Correspondence> load_correspondences(const fs::path& root, const Manifest& m) {
-  const std::string cpath = (root / m.correspondences.name).string();
-  CsvReader csv(cpath);
-  std::vector<std::string_view> f;
-  if (!csv.next(f) || f.size() != 4 || f[0] != "sequence" || f[1] != "frame" ||
-      f[2] != "other_sequence" || f[3] != "other_frame")
-    throw make_error(cpath, std::string("expected the header ") + kCorrHeader);
-  std::unordered_map<std::string_view, std::uint32_t> ids;
-  for (std::size_t t = 0; t < m.sequences.size(); ++t)
-    ids.emplace(m.sequences[t].name, static_cast<std::uint32_t>(t));
-  std::vector<Correspondence> pairs;
-  pairs.reserve(m.pairs);
-  // Rows name the same few sequences over and over: the last two lookups are remembered.
-  std::string_view last_name[2];
-  std::uint32_t last_id[2] = {0, 0};
-  while (csv.next(f)) {
-    if (f.size() != 4)
-      throw make_error(csv.where(), std::to_string(f.size()) + " fields, expected 4");
-    FrameRef r[2];
-    for (int k = 0; k < 2; ++k) {
-      const std::string_view name = f[2 * k];
-      std::uint32_t id;
-      if (!last_name[k].empty() && name == last_name[k]) {
-        id = last_id[k];
-      } else {
-        const auto it = ids.find(name);
-        if (it == ids.end())
-          throw make_error(csv.where(), "no sequence '" + std::string(name) + "' in the map");
-        id = it->second;
-        last_name[k] = it->first;
-        last_id[k] = id;
-      }
-      std::size_t row = 0;
-      if (!parse_size(f[2 * k + 1], row) || row >= m.sequences[id].frames)
-        throw make_error(csv.where(), "frame '" + std::string(f[2 * k + 1]) +
-                                          "' is not a frame of '" + std::string(name) + "'");
-      r[k] = {id, static_cast<std::uint32_t>(row)};
-    }
-    if (r[0].sequence == r[1].sequence)
-      throw make_error(csv.where(), "a correspondence within one sequence");
-    pairs.push_back({r[0], r[1]});
-  }
-  if (pairs.size() != m.pairs)
-    throw make_error(cpath, "has " + std::to_string(pairs.size()) + " pairs, the manifest says " +
-                                std::to_string(m.pairs));
-  return pairs;
+  CsvReader csv((root / m.correspondences.name).string());
+  return map_parse::parse_correspondences(csv, m);
 }
 
 }  // namespace

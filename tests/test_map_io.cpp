@@ -13,6 +13,7 @@
 #include "features/npy.hpp"
 #include "maps/csv.hpp"
 #include "maps/map_io.hpp"
+#include "maps/map_parse.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {
@@ -192,6 +193,61 @@ TEST(CsvReader, QuotesCommentsBlankLinesAndLineNumbers) {
     EXPECT_EQ(kept[1], "say \"hi\"");
     EXPECT_FALSE(csv.next(f));
   }
+}
+
+TEST(CsvReader, TextInMemoryReadsAsTheFile) {
+  // The fuzz targets parse bytes from memory: the same fields, lines and messages.
+  TempDir tmp;
+  const std::string text = "a;b\n\n\"x;y\";2\n#c\n3;4";
+  std::ofstream(tmp.file("t.csv"), std::ios::binary) << text;
+  CsvReader file(tmp.file("t.csv"));
+  CsvReader memory("named.csv", text, CsvReader::InMemory{});
+  std::vector<std::string_view> a, b;
+  while (file.next(a)) {
+    ASSERT_TRUE(memory.next(b));
+    EXPECT_EQ(std::vector<std::string>(a.begin(), a.end()),
+              std::vector<std::string>(b.begin(), b.end()));
+    EXPECT_EQ(file.line(), memory.line());
+  }
+  EXPECT_FALSE(memory.next(b));
+  EXPECT_EQ(memory.where(), "named.csv:5");
+}
+
+TEST(MapParse, FramesAndCorrespondencesFromMemoryNameTheirFile) {
+  manifest::Manifest m;
+  for (const char* name : {"day", "night"}) {
+    manifest::ManifestSequence s;
+    s.name = name;
+    s.source = SourceKind::Descriptors;
+    s.frames = 2;
+    m.sequences.push_back(s);
+  }
+  m.pairs = 1;
+  SequenceParts parts;
+  CsvReader good("day.frames.csv", "index,timestamp,source,x,y\n0,0.5,,1,2\n3,,,,\n",
+                 CsvReader::InMemory{});
+  map_parse::parse_frames(good, m.sequences[0], parts);
+  EXPECT_EQ(parts.indices, (std::vector<std::size_t>{0, 3}));
+  ASSERT_EQ(parts.positions.size(), 2u);
+  EXPECT_EQ(parts.positions[0].x, 1.0);
+  EXPECT_TRUE(std::isnan(parts.timestamps[1]));
+  SequenceParts more;
+  CsvReader bad("day.frames.csv", "index,timestamp,source,x,y\n0,,,,\n1,,,,\n2,,,,\n",
+                CsvReader::InMemory{});
+  expect_message(message_of([&] { map_parse::parse_frames(bad, m.sequences[0], more); }),
+                 {"day.frames.csv:4", "more rows than the 2 frames"});
+  CsvReader pairs("correspondences.csv",
+                  "sequence,frame,other_sequence,other_frame\nday,1,night,0\n",
+                  CsvReader::InMemory{});
+  const auto read = map_parse::parse_correspondences(pairs, m);
+  ASSERT_EQ(read.size(), 1u);
+  EXPECT_EQ(read[0].a.frame, 1u);
+  EXPECT_EQ(read[0].b.sequence, 1u);
+  CsvReader within("correspondences.csv",
+                   "sequence,frame,other_sequence,other_frame\nday,1,day,0\n",
+                   CsvReader::InMemory{});
+  expect_message(message_of([&] { map_parse::parse_correspondences(within, m); }),
+                 {"correspondences.csv:2", "within one sequence"});
 }
 
 TEST(MapIo, LargeFramesFilesWithQuotedPathsRoundTrip) {
