@@ -7,6 +7,7 @@
 #include <numeric>
 #include <random>
 #include <sstream>
+#include <string_view>
 
 #include <opencv2/core/persistence.hpp>
 #include <opencv2/features2d.hpp>
@@ -36,6 +37,110 @@ void save_fs_document(const std::string& path, const std::string& format, int ve
   write_file_atomically(path, text);
 }
 
+namespace {
+
+bool is_number_char(char c) {
+  return (c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.' || c == 'e' || c == 'E';
+}
+bool is_word_char(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+         c == '-' || c == '+' || c == '.' || c == '/';
+}
+
+// A value after "key: " or "- " as OpenCV's writer puts it: a number or plain word
+// (".Inf", "kaze", "5.0e-04"), a double-quoted string without quotes or escapes in it,
+// the matrix tag, or the start of a flow list of numbers ("[ 1, 2,", "[]").
+bool is_writer_value(std::string_view v) {
+  if (v.empty()) return false;
+  if (v == "!!opencv-matrix") return true;
+  if (v.front() == '"') {
+    if (v.size() < 2 || v.back() != '"') return false;
+    for (char c : v.substr(1, v.size() - 2))
+      if (c == '"' || c == '\\' || static_cast<unsigned char>(c) < 0x20) return false;
+    return true;
+  }
+  if (v.front() == '[') {
+    for (char c : v.substr(1))
+      if (!is_number_char(c) && c != ',' && c != ' ' && c != ']' && c != 'I' && c != 'n' &&
+          c != 'f' && c != 'N' && c != 'a')
+        return false;
+    return true;
+  }
+  for (char c : v)
+    if (!is_word_char(c)) return false;
+  return true;
+}
+
+// OpenCV 4.6's YAML reader loops forever on some malformed text (found by fuzzing: a key
+// at a lower indent without its colon, a plain scalar over two lines, a "----" line), so
+// cv::FileStorage sees only text shaped as its own writer shapes it, line by line:
+//   "%YAML:1.0" and "---" first; then "key:" or "key: value" (keys [A-Za-z_][A-Za-z0-9_]*),
+//   "-" or "- value" (a list item), or a continuation of a flow list of numbers,
+// with values as is_writer_value says. Hand-written because no library checks "what this
+// writer writes": yaml-cpp accepts texts OpenCV hangs on (and itself never ends on some
+// garbage when asked for every document); a pass over the bytes costs ~1% of the parse.
+void check_writer_shape(std::string_view text, const std::string& path, const std::string& format) {
+  std::size_t line_no = 0;
+  bool in_list = false;  // inside a flow list "[ ..." not yet closed
+  for (std::size_t pos = 0; pos < text.size();) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    auto bad = [&](const char* why) {
+      throw make_error(path + ":" + std::to_string(line_no),
+                       std::string("not a ") + format + " file as seqloc writes them (" + why + ")");
+    };
+    if (line_no == 1) {
+      if (line != "%YAML:1.0") bad("the first line must be %YAML:1.0");
+      continue;
+    }
+    if (line_no == 2) {
+      if (line != "---") bad("the second line must be ---");
+      continue;
+    }
+    std::size_t indent = 0;
+    while (indent < line.size() && line[indent] == ' ') ++indent;
+    std::string_view rest = line.substr(indent);
+    if (rest.empty()) continue;
+    if (in_list) {
+      if (indent == 0) bad("a list of numbers continues without indentation");
+      for (char c : rest)
+        if (!is_number_char(c) && c != ',' && c != ' ' && c != ']' && c != 'I' && c != 'n' &&
+            c != 'f' && c != 'N' && c != 'a')
+          bad("not a number in a list of numbers");
+      in_list = rest.find(']') == std::string_view::npos;
+      continue;
+    }
+    std::string_view value;
+    if (rest.front() == '-' && (rest.size() == 1 || rest[1] == ' ')) {
+      if (rest.size() > 1) {
+        value = rest.substr(2);
+        if (!is_writer_value(value)) bad("an unexpected list item");
+      }
+    } else {
+      std::size_t k = 0;
+      while (k < rest.size() && (is_word_char(rest[k]) && rest[k] != '-' && rest[k] != '+' &&
+                                 rest[k] != '.' && rest[k] != '/'))
+        ++k;
+      if (k == 0 || (rest[0] >= '0' && rest[0] <= '9') || k >= rest.size() || rest[k] != ':')
+        bad("expected 'key:'");
+      if (k + 1 < rest.size()) {
+        if (rest[k + 1] != ' ') bad("expected a space after 'key:'");
+        value = rest.substr(k + 2);
+        if (!is_writer_value(value)) bad("an unexpected value");
+      }
+    }
+    if (!value.empty() && value.front() == '[') in_list = value.find(']') == std::string_view::npos;
+  }
+  if (line_no < 3) throw make_error(path, "not a " + format + " file (no content)");
+  if (in_list) throw make_error(path, "not a " + format + " file (truncated in a list)");
+}
+
+}  // namespace
+
 cv::FileStorage open_fs_document(const std::string& path, const std::string& format, int version) {
   require_regular_file(path);
   std::ifstream in(path, std::ios::binary);
@@ -44,6 +149,7 @@ cv::FileStorage open_fs_document(const std::string& path, const std::string& for
   ss << in.rdbuf();
   const std::string text = ss.str();
   if (text.empty()) throw make_error(path, "empty file (expected a " + format + " document)");
+  check_writer_shape(text, path, format);
   cv::FileStorage fs;
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);

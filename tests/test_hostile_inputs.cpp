@@ -3,7 +3,10 @@
 // seqloc::Error naming the file or field - never a hang, an "internal error" or a replaced
 // device.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <fstream>
 #include <regex>
@@ -159,13 +162,45 @@ const std::string kRegressions = std::string(SEQLOC_SOURCE_DIR) + "/tests/fuzz_r
 TEST(FuzzRegressions, AFabMapModelWhoseRootIsNotAMapping) {
   const std::string f = kRegressions + "fabmap_model/root-not-a-mapping.fabmap";
   const std::string msg = error_message([&] { fabmap::FabMapModel::load(f); });
-  EXPECT_NE(msg.find(f + ": not a"), std::string::npos) << msg;
+  EXPECT_EQ(msg.rfind(f + ":", 0), 0u) << msg;
+  EXPECT_NE(msg.find("not a seqloc-fabmap-model file"), std::string::npos) << msg;
 }
 
 TEST(FuzzRegressions, AFabMapModelOpenCvsParserCannotSize) {
   const std::string f = kRegressions + "fabmap_model/length-error.fabmap";
   const std::string msg = error_message([&] { fabmap::FabMapModel::load(f); });
-  EXPECT_EQ(msg.rfind(f + ": ", 0), 0u) << msg;
+  EXPECT_EQ(msg.rfind(f + ":", 0), 0u) << msg;
+}
+
+TEST(FuzzRegressions, FabMapModelsTheYamlParsersWouldLoopOn) {
+  // OpenCV's YAML reader never returns on the first text, and yaml-cpp's parser, asked for
+  // one document after another, never ends on the second; so each load runs in a child
+  // process: it must end (within two minutes; it takes milliseconds) with a clear error.
+  for (const char* name : {"opencv-yaml-hang.fabmap", "yaml-cpp-endless-documents.fabmap"}) {
+    const std::string f = kRegressions + "fabmap_model/" + name;
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      const std::string msg = error_message([&] { fabmap::FabMapModel::load(f); });
+      ::_exit(msg.rfind(f + ":", 0) == 0 && msg.find("not a seqloc-fabmap-model") != std::string::npos
+                  ? 0
+                  : 3);
+    }
+    int status = 0;
+    pid_t done = 0;
+    for (int i = 0; i < 1200 && done == 0; ++i) {
+      done = ::waitpid(child, &status, WNOHANG);
+      if (done == 0) ::usleep(100000);
+    }
+    if (done == 0) {
+      ::kill(child, SIGKILL);
+      ::waitpid(child, &status, 0);
+      ADD_FAILURE() << f << ": the load did not return";
+      continue;
+    }
+    ASSERT_TRUE(WIFEXITED(status)) << f;
+    EXPECT_EQ(WEXITSTATUS(status), 0) << f << ": the message did not name the file and problem";
+  }
 }
 
 TEST(FuzzRegressions, AConfigKeyThatIsAMapping) {
