@@ -17,6 +17,9 @@ SEQLOC=${SEQLOC:-$PWD/build/apps/seqloc}
 B=build-asan
 TARGETS=(npy text_matrix text_descriptor pose_csv truth_csv config fabmap_model image
   map_manifest map_frames_csv map_correspondences_csv)
+# FUZZ_TARGETS="config npy" runs only those.
+ALL_TARGETS=("${TARGETS[@]}")
+if [ -n "${FUZZ_TARGETS:-}" ]; then read -r -a TARGETS <<<"$FUZZ_TARGETS"; fi
 
 if [ ! -f "$B/CMakeCache.txt" ]; then
   echo "fuzz: $B is not configured (scripts/sanitize.sh asan does it)" >&2
@@ -27,7 +30,7 @@ cmake --build "$B" -j "$JOBS" --target "${TARGETS[@]/#/fuzz_}"
 SEEDS=$B/fuzz/seeds
 rm -rf "$SEEDS" "$B/fuzz/corpus"
 mkdir -p "$SEEDS" "$B/fuzz/corpus" "$B/fuzz/artifacts"
-for t in "${TARGETS[@]}"; do mkdir -p "$SEEDS/$t" "$B/fuzz/corpus/$t"; done
+for t in "${ALL_TARGETS[@]}"; do mkdir -p "$SEEDS/$t" "$B/fuzz/corpus/$t"; done
 W=$(mktemp -d)
 trap 'rm -rf "$W"' EXIT
 
@@ -58,7 +61,7 @@ cp "$W/map/correspondences.csv" "$SEEDS/map_correspondences_csv/"
 sed 's/words: 1000}/words: 40}/' configs/fabmap.yaml >"$W/fabmap.yaml"
 "$SEQLOC" fabmap train --images "$W/s/day" --config "$W/fabmap.yaml" --out "$W/m.fabmap" >/dev/null
 cp "$W/m.fabmap" "$SEEDS/fabmap_model/"
-for t in "${TARGETS[@]}"; do
+for t in "${ALL_TARGETS[@]}"; do
   if [ -d "tests/fuzz_regressions/$t" ]; then cp tests/fuzz_regressions/$t/* "$SEEDS/$t/" 2>/dev/null || true; fi
 done
 

@@ -32,21 +32,30 @@ configure() {  # folder sanitizers [extra cmake args]
     -DSEQLOC_SANITIZE="$san" -DSEQLOC_WERROR=OFF "$@" >/dev/null
 }
 
-run_tests() {  # folder tests...
+run_one() {  # folder test: runs it, prints one line, exit status 1 on a failure
+  local dir=$1 t=$2
+  if ! (cd "$dir/tests" && "./$t" --gtest_filter='-*RealData*:*real_data*' >"$t.log" 2>&1); then
+    echo "sanitize: $dir/tests/$t FAILED (log: $dir/tests/$t.log)"
+    tail -40 "$dir/tests/$t.log"
+    return 1
+  fi
+  echo "sanitize: $t passed ($(grep -c '^\[       OK' "$dir/tests/$t.log") tests)"
+}
+
+run_tests() {  # folder tests...: JOBS at a time
   local dir=$1
   shift
   /usr/bin/python3 tests/fixtures/make_fixtures.py "$dir/tests/fixtures" >/dev/null
-  local failed=0
+  local failed=0 pids=()
   for t in "$@"; do
-    if ! (cd "$dir/tests" && "./$t" --gtest_filter='-*RealData*:*real_data*' \
-          >"$t.log" 2>&1); then
-      echo "sanitize: $dir/tests/$t FAILED (log: $dir/tests/$t.log)"
-      tail -40 "$dir/tests/$t.log"
-      failed=1
-    else
-      echo "sanitize: $t passed ($(grep -c '^\[       OK' "$dir/tests/$t.log") tests)"
+    run_one "$dir" "$t" &
+    pids+=($!)
+    if [ ${#pids[@]} -ge "$JOBS" ]; then
+      wait "${pids[0]}" || failed=1
+      pids=("${pids[@]:1}")
     fi
   done
+  for p in "${pids[@]}"; do wait "$p" || failed=1; done
   return $failed
 }
 

@@ -1,16 +1,27 @@
 #!/usr/bin/env bash
-# Set-up (packages + Release build) and every test. Tests that need ../shared/data skip
-# with a message when it is absent. SEQLOC_FULL=1: then the sanitizer builds and the fuzz runs.
+# The README's test command (and CI's, .ci/run): set-up (packages + Release build), every
+# test, then the sanitizer builds and the fuzz runs. Tests that need ../shared/data skip
+# with a message when it is absent.
+#   1. scripts/setup.sh, then ctest on the Release build (unit, real data, CLI, results page);
+#   2. scripts/sanitize.sh all: the unit tests under ASan + UBSan (build-asan), the threaded
+#      parts under TSan (build-tsan);
+#   3. scripts/fuzz.sh: every libFuzzer target FUZZ_RUNS times (10^5) on the ASan build.
+# Measured on 2 idle cores from a cold clone: about 8 + 6 + 5 minutes.
+# SEQLOC_QUICK=1 stops after step 1 (the loop while developing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+stage() { echo "test: $1 ($(date -u +%H:%M:%S))"; }
+stage "set-up and Release build"
 scripts/setup.sh
 BUILD_DIR=${BUILD_DIR:-build}
+stage "ctest on $BUILD_DIR"
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"
-# SEQLOC_FULL=1 also runs the unit tests under ASan + UBSan (build-asan) and the threaded
-# parts under TSan (build-tsan), then every fuzz target for FUZZ_RUNS executions (10^5) on
-# the ASan build. Not yet in the default run (CI): its time on a cold 2-core machine is not
-# measured yet (issue 13); scripts/sanitize.sh and scripts/fuzz.sh run them on their own.
-if [ "${SEQLOC_FULL:-0}" = 1 ]; then
-  scripts/sanitize.sh all
-  SEQLOC="$PWD/$BUILD_DIR/apps/seqloc" scripts/fuzz.sh "${FUZZ_RUNS:-100000}"
+if [ "${SEQLOC_QUICK:-0}" = 1 ]; then
+  stage "done (SEQLOC_QUICK=1: sanitizers and fuzzing skipped)"
+  exit 0
 fi
+stage "sanitizers (ASan + UBSan, TSan)"
+scripts/sanitize.sh all
+stage "fuzzing"
+SEQLOC="$PWD/$BUILD_DIR/apps/seqloc" scripts/fuzz.sh "${FUZZ_RUNS:-100000}"
+stage "done"
