@@ -2,6 +2,7 @@
 #include <limits>
 
 #include "features/error.hpp"
+#include "features/target_clones.hpp"
 #include "hashing/candidate_index.hpp"
 
 namespace seqloc {
@@ -13,7 +14,7 @@ namespace {
 // (nearly every block once it has settled) costs one vectorised min. Compiled for AVX-512,
 // AVX2 and the baseline (function multi-versioning): the baseline has no unsigned 32-bit
 // min instruction and runs this about 2x slower.
-__attribute__((target_clones("avx512f", "avx2", "default"))) void select_nearest(
+SEQLOC_TARGET_CLONES("avx512f", "avx2", "default") void select_nearest(
     const std::uint32_t* d, std::size_t n, std::size_t k,
     std::vector<std::pair<std::uint32_t, std::uint32_t>>& kept) {
   std::uint32_t cut = std::numeric_limits<std::uint32_t>::max();

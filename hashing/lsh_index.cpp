@@ -5,6 +5,7 @@
 #include <random>
 
 #include "features/error.hpp"
+#include "features/target_clones.hpp"
 
 namespace seqloc {
 
@@ -13,7 +14,7 @@ namespace {
 // Hamming distance of short codes, inlined in the probe loop: the dispatching kernel of
 // features/ costs a call per frame, which at a few hundred to a few thousand frames per
 // query is most of the time. Compiled with and without POPCNT (function multi-versioning).
-__attribute__((target_clones("popcnt", "default"))) void rerank(
+SEQLOC_TARGET_CLONES("popcnt", "default") void rerank(
     const std::uint64_t* query, std::size_t words, const std::uint64_t* const* codes,
     const std::uint32_t* ids, std::size_t n,
     std::vector<std::pair<std::uint32_t, std::uint32_t>>& out) {

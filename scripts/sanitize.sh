@@ -4,10 +4,11 @@
 #               instrumented libraries also link the fuzz targets of scripts/fuzz.sh)
 #   build-tsan  ThreadSanitizer, for the threaded parts: parallel map load / save and the
 #               writer lock (test_map_concurrency, test_map_io), parallel map build
-#               (test_map_build), the FAB-MAP thread pool and parallel describing are in
-#               OpenCV's pool, which is not instrumented, so they stay ASan-only.
-# Tests that run the seqloc binary or need ../shared/data stay in the Release run
-# (scripts/test.sh). Exit 1 on any test failure or sanitizer report.
+#               (test_map_build), parallel describing (test_describer, OpenCV's pool: not
+#               instrumented itself, but the work it runs is) and the FAB-MAP thread pool
+#               (test_fabmap).
+# Tests that run the seqloc binary (suites named *Cli) or need ../shared/data (*RealData*)
+# stay in the Release run (scripts/test.sh). Exit 1 on any test failure or sanitizer report.
 #   scripts/sanitize.sh [asan|tsan|all]   (default all)   JOBS=2
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,23 +19,25 @@ LAUNCHER=()
 if command -v ccache >/dev/null; then LAUNCHER=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 
 ASAN_TESTS=(test_candidate_index test_describer test_descriptor_config test_distance
-  test_eval_baselines test_eval_metrics test_eval_robust test_graph_search test_graph_synthetic
+  test_eval_baselines test_eval_metrics test_eval_robust test_fabmap test_graph_search
+  test_graph_synthetic test_hostile_inputs
   test_hashing test_hashing_float test_hashing_localizer test_image_list test_image_prep test_ldb
   test_localizer test_map_build test_map_concurrency test_map_io test_map_model test_npy
   test_sequence_distance test_synth_matrix test_text_descriptors)
-TSAN_TESTS=(test_map_concurrency test_map_io test_map_build)
+TSAN_TESTS=(test_map_concurrency test_map_io test_map_build test_describer test_fabmap)
 
 configure() {  # folder sanitizers [extra cmake args]
   local dir=$1 san=$2
   shift 2
   CC=clang-14 CXX=clang++-14 cmake -S . -B "$dir" "${LAUNCHER[@]}" \
     -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only" \
-    -DSEQLOC_SANITIZE="$san" -DSEQLOC_WERROR=OFF "$@" >/dev/null
+    -DSEQLOC_SANITIZE="$san" -DSEQLOC_WERROR=OFF -DCMAKE_GTEST_DISCOVER_TESTS_DISCOVERY_MODE=PRE_TEST \
+    "$@" >/dev/null
 }
 
 run_one() {  # folder test: runs it, prints one line, exit status 1 on a failure
   local dir=$1 t=$2
-  if ! (cd "$dir/tests" && "./$t" --gtest_filter='-*RealData*:*real_data*' >"$t.log" 2>&1); then
+  if ! (cd "$dir/tests" && "./$t" --gtest_filter='-*RealData*:*real_data*:*Cli.*' >"$t.log" 2>&1); then
     echo "sanitize: $dir/tests/$t FAILED (log: $dir/tests/$t.log)"
     tail -40 "$dir/tests/$t.log"
     return 1
