@@ -61,3 +61,7 @@ if(SEQLOC_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# Optional ROS 1 parts (bag drives, seqloc_node; SEQLOC_ROS=AUTO|ON|OFF): built when Debian's
+# ROS packages are found; last, as they add to the seqloc program and to the tests.
+add_subdirectory(ros)

@@ -30,6 +30,7 @@ struct CalibrateArgs {
   std::string map, query, config, json, write_config, search = "graph";
   TruthSpec truth;
   bool has_truth = false, no_verify = false;
+  RecordedDriveOptions recorded;  // a bag query (drive.bag:/topic)
   double off_map_share = 0.1, tolerance = 0.01;
   std::size_t points = 15, refine = 8;
 };
@@ -62,7 +63,7 @@ void run_calibrate(CalibrateArgs& a) {
     throw make_error("--write-config", "needs --config (the file whose copy gets the new m)");
   if (a.search != "graph" && a.search != "exact")
     throw make_error("--search", "must be graph or exact, not '" + a.search + "'");
-  const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify);
+  const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify, a.recorded);
   const LocalizerConfig& cfg = in.config;
   const Map& map = in.map;
   const DescriptorMatrix& queries = in.queries;
@@ -166,7 +167,7 @@ const RegisterCommand calibrate_command("calibrate", 45, [](CLI::App& app) {
   auto a = std::make_shared<CalibrateArgs>();
   auto* cmd = app.add_subcommand("calibrate", "Choose the non-match cost m from a recorded drive");
   cmd->add_option("--map", a->map, "Map directory")->required();
-  cmd->add_option("--query", a->query, "The drive: images (folder or list) or descriptors (.npy)")
+  cmd->add_option("--query", a->query, "The drive: images (folder or list), a ROS bag topic (drive.bag:/topic) or descriptors (.npy)")
       ->required();
   cmd->add_option("--config", a->config, "Localizer YAML config (default: built-in defaults)");
   auto* gt = cmd->add_option("--gt", a->truth.source,
@@ -186,6 +187,7 @@ const RegisterCommand calibrate_command("calibrate", 45, [](CLI::App& app) {
   cmd->add_option("--json", a->json, "Write the choice and the curve as JSON");
   cmd->add_option("--write-config", a->write_config, "Write a copy of --config with the chosen m");
   cmd->add_flag("--no-verify", a->no_verify, "Skip the map's checksums");
+  add_recording_options(cmd, a->recorded);
   cmd->callback([a, gt] {
     a->has_truth = gt->count() > 0;
     run_calibrate(*a);

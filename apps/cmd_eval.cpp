@@ -47,6 +47,7 @@ struct EvalArgs {
   std::string speeds, detour, detour_images, matrix, matrix_kind = "cost";
   TruthSpec truth;
   bool no_verify = false, seqslam_online = false, no_sweep = false;
+  RecordedDriveOptions recorded;  // a bag query (drive.bag:/topic)
   std::size_t ablem_length = 300, sweep_points = 15, matrix_side = 900;
   bool matrix_jpeg = false;
   std::string fabmap_model, fabmap_config, fabmap_colour_model, fabmap_colour_config;
@@ -508,7 +509,7 @@ void run_eval(const EvalArgs& a) {
       std::none_of(methods.begin(), methods.end(), is_search))
     throw make_error(a.speeds.empty() ? "--detour" : "--speeds",
                      "derived streams run graph and exact: give one of them in --methods");
-  const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify);
+  const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify, a.recorded);
   const LocalizerConfig& cfg = in.config;
   const Map& map = in.map;
   const DescriptorMatrix& queries = in.queries;
@@ -614,7 +615,7 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   auto a = std::make_shared<EvalArgs>();
   auto* cmd = app.add_subcommand("eval", "Evaluate graph, exact, fi, ablem, seqslam (and fabmap) on one drive");
   cmd->add_option("--map", a->map, "Map directory (or --matrix)");
-  cmd->add_option("--query", a->query, "Query images (folder or list) or descriptors (.npy)");
+  cmd->add_option("--query", a->query, "Query images (folder or list), a ROS bag topic (drive.bag:/topic) or descriptors (.npy)");
   cmd->add_option(
       "--matrix", a->matrix,
       "Instead of --map/--query: a precomputed matrix (.npy or 'rows cols' text, rows = "
@@ -663,6 +664,7 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
                   "fabmap-group: N frames a place, a word present when seen T times (N:T)")
       ->capture_default_str();
   cmd->add_flag("--no-verify", a->no_verify, "Skip the map's checksums");
+  add_recording_options(cmd, a->recorded);
   cmd->callback([a] { run_eval(*a); });
 });
 

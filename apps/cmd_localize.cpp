@@ -29,6 +29,7 @@ struct LocalizeArgs {
   std::string map, query, config, out, final_path, matrix, picture, truth, matrix_kind = "cost";
   double truth_radius = 10.0;
   std::size_t every = 1;
+  RecordedDriveOptions recorded;  // a bag query: --poses-topic, --min-distance
   bool no_verify = false;
   bool strict = false;
 };
@@ -107,7 +108,7 @@ void run_localize(const LocalizeArgs& a) {
     map = std::make_unique<Map>(load_map(a.map, opt));
     loc = std::make_unique<Localizer>(*map, cfg);
     for (const auto& s : map->sequences()) names.push_back(s.name());
-    stream = open_query_stream(a.query, std::cin, a.every);
+    stream = open_query_stream(a.query, std::cin, a.every, a.recorded);
     std::printf("localizing %s against %s (%zu sequences, %zu frames)\n", a.query.c_str(),
                 a.map.c_str(), map->sequence_count(), map->frame_count());
   }
@@ -228,7 +229,8 @@ const RegisterCommand localize_command("localize", 40, [](CLI::App& app) {
   auto* cmd = app.add_subcommand("localize", "Localize a query stream against a map, online");
   cmd->add_option("--map", a->map, "Map directory (seqloc build-map)");
   cmd->add_option("--query", a->query,
-                  "Image folder, image list, video file, - (paths on stdin), camera:N, or .npy");
+                  "Image folder, image list, video file, ROS bag topic (drive.bag:/topic), - (paths "
+                  "on stdin), camera:N, or .npy");
   cmd->add_option("--matrix", a->matrix,
                   "Instead of --map/--query: a precomputed matrix (.npy or 'rows cols' text)");
   cmd->add_option("--matrix-values", a->matrix_kind, "cost (default) or similarity (1 - s)")
@@ -243,8 +245,13 @@ const RegisterCommand localize_command("localize", 40, [](CLI::App& app) {
       "--truth-poses", a->truth,
       "Query poses CSV (frame,x,y...): prints the accuracy against the map's positions");
   cmd->add_option("--truth-radius", a->truth_radius, "Metres for --truth-poses (default 10)");
-  cmd->add_option("--every", a->every, "Keep every k-th frame of a video or camera")
+  cmd->add_option("--every", a->every, "Keep every k-th frame of a video, camera or bag")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--poses-topic", a->recorded.poses_topic,
+                  "Bag query: the bag's topic of positions (for --min-distance)");
+  cmd->add_option("--min-distance", a->recorded.min_distance_m,
+                  "Bag query with positions: keep a frame only this many metres after the last")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--no-verify", a->no_verify, "Skip the map's full checksums (sizes still checked)");
   cmd->add_flag("--strict", a->strict,
                 "Stop at the first frame that cannot be read or described (default: answer it "

@@ -36,13 +36,18 @@ struct DriveOptions {
   CLI::Option* descriptors = nullptr;
   CLI::Option* condition = nullptr;
   CLI::Option* every = nullptr;
-  std::vector<std::string> drive_values, poses_values, descriptors_values, condition_values;
+  CLI::Option* poses_topic = nullptr;
+  CLI::Option* min_distance = nullptr;
+  std::vector<std::string> drive_values, poses_values, descriptors_values, condition_values,
+      poses_topic_values;
   std::vector<std::size_t> every_values;
+  std::vector<double> min_distance_values;
 };
 
 void add_drive_options(CLI::App* cmd, DriveOptions& o) {
   o.drive = cmd->add_option("--drive", o.drive_values,
-                            "NAME=PATH: an image folder, image list, video or descriptors .npy "
+                            "NAME=PATH: an image folder, image list, video, ROS bag topic "
+                            "(drive.bag:/camera/image_raw) or descriptors .npy "
                             "(repeatable; the options below apply to the --drive before them)");
   o.drive->required();
   o.poses = cmd->add_option("--poses", o.poses_values,
@@ -52,8 +57,15 @@ void add_drive_options(CLI::App* cmd, DriveOptions& o) {
                                   "Precomputed descriptors of the drive (.npy, one row per frame)");
   o.condition = cmd->add_option("--condition", o.condition_values,
                                 "Condition label of the drive (e.g. winter, night)");
-  o.every =
-      cmd->add_option("--every", o.every_values, "Video drives: keep every k-th frame (default 1)");
+  o.every = cmd->add_option("--every", o.every_values,
+                            "Video and bag drives: keep every k-th frame (default 1)");
+  o.poses_topic = cmd->add_option("--poses-topic", o.poses_topic_values,
+                                  "Bag drives: the bag's topic of positions (sensor_msgs/NavSatFix, "
+                                  "nav_msgs/Odometry or geometry_msgs/PoseStamped), matched to the "
+                                  "images by time stamp");
+  o.min_distance = cmd->add_option("--min-distance", o.min_distance_values,
+                                   "Bag drives with positions: keep a frame only when it is this "
+                                   "many metres from the last kept one");
 }
 
 std::vector<DriveInput> collect_drives(const CLI::App* cmd, const DriveOptions& o) {
@@ -72,7 +84,9 @@ std::vector<DriveInput> collect_drives(const CLI::App* cmd, const DriveOptions& 
       drives.push_back(d);
       continue;
     }
-    if (opt != o.poses && opt != o.descriptors && opt != o.condition && opt != o.every) continue;
+    if (opt != o.poses && opt != o.descriptors && opt != o.condition && opt != o.every &&
+        opt != o.poses_topic && opt != o.min_distance)
+      continue;
     if (drives.empty())
       throw Error(opt->get_name() + " comes before any --drive; it applies to the drive before it");
     DriveInput& d = drives.back();
@@ -83,6 +97,8 @@ std::vector<DriveInput> collect_drives(const CLI::App* cmd, const DriveOptions& 
     if (opt == o.poses) set_once(d.poses, o.poses_values.at(k));
     if (opt == o.descriptors) set_once(d.descriptors, o.descriptors_values.at(k));
     if (opt == o.condition) set_once(d.condition, o.condition_values.at(k));
+    if (opt == o.poses_topic) set_once(d.poses_topic, o.poses_topic_values.at(k));
+    if (opt == o.min_distance) d.min_distance_m = o.min_distance_values.at(k);
     if (opt == o.every) {
       d.video_step = o.every_values.at(k);
       if (d.video_step < 1) throw Error("--every must be at least 1");

@@ -135,6 +135,27 @@ class DescriptorStream : public QueryStream {
   std::size_t pos_ = 0;
 };
 
+// A recording's kept frames; a frame that does not decode is a FrameError (the stream goes on).
+class RecordedStream : public QueryStream {
+ public:
+  explicit RecordedStream(std::unique_ptr<RecordedDrive> drive) : drive_(std::move(drive)) {}
+  bool next(QueryFrame& f) override {
+    RecordedFrame r;
+    if (!drive_->next(r)) return false;
+    f = QueryFrame{};
+    f.index = pos_++;
+    f.name = r.name;
+    if (r.image.empty()) throw FrameError(f.index, r.name + ": " + r.problem);
+    f.image = std::move(r.image);
+    return true;
+  }
+  std::size_t size_hint() const override { return drive_->size_hint(); }
+
+ private:
+  std::unique_ptr<RecordedDrive> drive_;
+  std::size_t pos_ = 0;
+};
+
 std::string lower_extension(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
@@ -145,8 +166,16 @@ std::string lower_extension(const std::string& path) {
 }  // namespace
 
 std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::istream& in,
-                                               std::size_t every) {
+                                               std::size_t every,
+                                               const RecordedDriveOptions& recorded) {
   if (spec == "-") return std::make_unique<StdinStream>(in);
+  if (const RecordedDriveReader* reader = find_recorded_drive_reader(spec)) {
+    RecordedDriveOptions o = recorded;
+    o.every = std::max<std::size_t>(every, 1);
+    return std::make_unique<RecordedStream>(reader->open(spec, o));
+  }
+  if (const std::string why = unclaimed_recording_problem(spec); !why.empty())
+    throw make_error(spec, why);
   if (spec.rfind("camera:", 0) == 0) {
     const std::string num = spec.substr(7);
     if (num.empty() || !std::all_of(num.begin(), num.end(), ::isdigit))
@@ -173,8 +202,26 @@ std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::ist
 }
 
 DescriptorMatrix read_query_drive(const std::string& path, const DescriptorConfig& config,
-                                  std::vector<std::string>* images) {
+                                  std::vector<std::string>* images,
+                                  const RecordedDriveOptions& recorded) {
   if (images) images->clear();
+  if (const RecordedDriveReader* reader = find_recorded_drive_reader(path)) {
+    const Describer d(config);
+    const std::unique_ptr<RecordedDrive> drive = reader->open(path, recorded);
+    DescribedRecording got = describe_recording(d, *drive);
+    if (!got.skipped.empty()) {
+      std::string msg = std::to_string(got.skipped.size()) + " frames could not be decoded or described:";
+      for (std::size_t k = 0; k < got.skipped.size() && k < 20; ++k)
+        msg += "\n  " + got.skipped[k].path + ": " + got.skipped[k].problem;
+      throw make_error(path, msg);
+    }
+    if (got.frames.empty()) throw make_error(path, "the recording has no frames");
+    if (images)
+      for (const auto& f : got.frames) images->push_back(f.name);
+    return std::move(got.descriptors);
+  }
+  if (const std::string why = unclaimed_recording_problem(path); !why.empty())
+    throw make_error(path, why);
   if (path.size() > 4 && path.substr(path.size() - 4) == ".npy") return read_npy_descriptors(path);
   const Describer d(config);
   std::vector<std::string> paths = resolve_images(path);

@@ -14,6 +14,7 @@
 #include "features/describer.hpp"
 #include "features/descriptor_matrix.hpp"
 #include "features/error.hpp"
+#include "maps/recorded_drive.hpp"
 
 namespace seqloc {
 
@@ -51,15 +52,19 @@ class QueryStream {
 // Consecutive empty reads of a capture device (camera:N) before its stream ends, 10 ms apart.
 inline constexpr int kCameraPatience = 500;
 
-// `every` keeps every k-th frame of a video or camera (1 = all). `in` is read for "-".
+// `every` keeps every k-th frame of a video, camera or recording (1 = all). `in` is read for
+// "-". A recording a registered reader claims (a ROS bag topic, "drive.bag:/camera/image_raw",
+// maps/recorded_drive.hpp) is read with `recorded` (its `every` is replaced by `every`).
 std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::istream& in,
-                                               std::size_t every = 1);
+                                               std::size_t every = 1,
+                                               const RecordedDriveOptions& recorded = {});
 
 // A whole recorded drive as descriptors, for evaluation and calibration: a .npy file is read
 // as it is; anything else is a folder or list of images, described with `config` on every
 // core (features/describer.hpp). `images` (optional) receives the image paths in order
-// (empty for .npy).
+// (empty for .npy; "drive.bag:/topic#N" for a recording, read with `recorded`).
 DescriptorMatrix read_query_drive(const std::string& path, const DescriptorConfig& config,
-                                  std::vector<std::string>* images = nullptr);
+                                  std::vector<std::string>* images = nullptr,
+                                  const RecordedDriveOptions& recorded = {});
 
 }  // namespace seqloc

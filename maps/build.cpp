@@ -16,6 +16,7 @@
 #include "features/image_list.hpp"
 #include "features/npy.hpp"
 #include "maps/positions.hpp"
+#include "maps/recorded_drive.hpp"
 #include "seqloc/version.hpp"
 
 namespace fs = std::filesystem;
@@ -75,6 +76,10 @@ struct DriveFrames {
   std::string video;
   std::size_t input_frames = 0;  // frames the source has (rows a pose file may name)
   std::vector<BadImage> skipped;
+  // Recordings: positions the recording gave each map frame (position_kind None: none).
+  PositionKind position_kind = PositionKind::None;
+  std::vector<Position> positions;
+  std::string positions_from;
 };
 
 // Per-input rows (`kept` = input number of each) -> map frames, grouped as configured.
@@ -246,6 +251,51 @@ DriveFrames read_video(const Describer* describer, const DescriptorSpec& spec, c
   return out;
 }
 
+DriveFrames read_recorded(const Describer* describer, const DriveInput& d,
+                          const BuildOptions& options) {
+  const RecordedDriveReader* reader = find_recorded_drive_reader(d.path);
+  if (!reader) throw make_error(d.path, "no reader for this recording");
+  if (!describer)
+    throw make_error(d.path, "a map of external descriptors takes .npy drives, not recordings");
+  if (!d.descriptors.empty())
+    throw make_error(d.path, "precomputed descriptors (--descriptors) are not taken for a recording");
+  if (!d.poses.empty() && !d.poses_topic.empty())
+    throw make_error(d.path, "give a pose file or a poses topic, not both");
+  RecordedDriveOptions ro;
+  ro.every = d.video_step;
+  ro.min_distance_m = d.min_distance_m;
+  ro.poses_topic = d.poses_topic;
+  const std::unique_ptr<RecordedDrive> drive = reader->open(d.path, ro);
+  std::function<void(std::size_t, std::size_t)> progress;
+  if (options.progress)
+    progress = [&](std::size_t done, std::size_t total) { options.progress({d.name, done, total}); };
+  DescribedRecording got = describe_recording(*describer, *drive, progress);
+  if (!got.skipped.empty() && !options.skip_unreadable) {
+    std::string msg = std::to_string(got.skipped.size()) + " frames could not be decoded or described:";
+    for (std::size_t k = 0; k < got.skipped.size() && k < 20; ++k)
+      msg += "\n  " + got.skipped[k].path + ": " + got.skipped[k].problem;
+    throw make_error(d.path, msg);
+  }
+  if (got.frames.empty()) throw make_error(drive->source(), "no frame of the recording could be described");
+  DriveFrames out;
+  out.kind = SourceKind::Video;
+  out.video = drive->source();
+  out.input_frames = got.input_frames;
+  out.skipped = std::move(got.skipped);
+  std::vector<std::size_t> kept;
+  for (const auto& f : got.frames) kept.push_back(f.index);
+  group_into(*describer, std::move(got.descriptors), kept, out);
+  // A map frame of a group takes its first image's time and position.
+  const auto n = static_cast<std::size_t>(describer->config().group);
+  out.position_kind = drive->position_kind();
+  out.positions_from = d.path + " (" + d.poses_topic + ")";
+  for (std::size_t g = 0; g < out.indices.size(); ++g) {
+    out.times.push_back(got.frames[g * n].timestamp);
+    if (out.position_kind != PositionKind::None) out.positions.push_back(got.frames[g * n].position);
+  }
+  return out;
+}
+
 DriveFrames read_descriptor_drive(const DescriptorSpec& spec, const DriveInput& d) {
   DriveFrames out;
   out.kind = SourceKind::Descriptors;
@@ -265,6 +315,10 @@ void assign_positions(const DriveInput& d, const DriveFrames& f, PositionFrame& 
   if (!d.poses.empty()) {
     fp = poses_for_frames(read_pose_table(d.poses), f.indices, f.times, f.input_frames);
     from = d.poses;
+  } else if (f.position_kind != PositionKind::None) {
+    fp.kind = f.position_kind;
+    fp.values = f.positions;
+    from = f.positions_from;
   } else if (f.kind == SourceKind::Images && !f.paths.empty() &&
              fs::path(f.paths[0]).filename().string().rfind('@', 0) == 0) {
     fp.kind = PositionKind::Metric;
@@ -323,6 +377,8 @@ Sequence read_drive(const Describer* describer, const DescriptorSpec& spec, cons
     f = read_descriptor_drive(spec, d);
   } else if (kind == "video") {
     f = read_video(describer, spec, d, options);
+  } else if (kind == "recorded") {
+    f = read_recorded(describer, d, options);
   } else {
     std::vector<std::string> paths = resolve_images(d.path);
     if (paths.empty()) throw make_error(d.path, "no images");
@@ -347,6 +403,9 @@ Sequence read_drive(const Describer* describer, const DescriptorSpec& spec, cons
 std::string drive_input_kind(const std::string& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) return "images";
+  if (find_recorded_drive_reader(path)) return "recorded";
+  const std::string unclaimed = unclaimed_recording_problem(path);
+  if (!unclaimed.empty()) throw make_error(path, unclaimed);
   if (!fs::exists(path, ec)) throw make_error(path, "no such folder or file");
   if (has_extension(path, {".npy"})) return "descriptors";
   if (is_video_path(path)) return "video";
@@ -389,6 +448,10 @@ void append(Map& map, const Describer* describer, const std::vector<DriveInput>&
         throw make_error(d.poses, "no such pose file");
       if (!d.descriptors.empty() && !fs::is_regular_file(d.descriptors, ec))
         throw make_error(d.descriptors, "no such descriptor file");
+      if (kind != "recorded" && (!d.poses_topic.empty() || d.min_distance_m > 0))
+        throw Error("--poses-topic and --min-distance are for recorded drives (a ROS bag)");
+      if (!(d.min_distance_m >= 0) || !std::isfinite(d.min_distance_m))
+        throw Error("--min-distance: expected a finite number of metres >= 0");
       if (!describer && kind != "descriptors" && d.descriptors.empty())
         throw Error("the map holds external descriptors: give the drive's descriptors (.npy)");
     } catch (const Error& e) {

@@ -2,7 +2,9 @@
 // Building a map from recorded drives, and appending drives to a map.
 //
 // A drive is a folder of images (natural order: frame2 before frame10), a text list of
-// image paths, a video file (every k-th frame), or a .npy of descriptors only. Its
+// image paths, a video file (every k-th frame), a recording a registered reader claims
+// (a ROS bag topic, "drive.bag:/camera/image_raw": maps/recorded_drive.hpp; every k-th
+// frame, or one per minimum distance), or a .npy of descriptors only. Its
 // descriptors are computed with the configured Describer on all cores, or taken from a
 // .npy aligned with its frames (assumed to be of the configured descriptor: only their
 // kind and size can be checked). Positions come from a pose CSV (positions.hpp) or, when
@@ -31,7 +33,10 @@ struct DriveInput {
   std::string path;            // image folder, image list, video file or descriptors .npy
   std::string poses;           // optional pose CSV
   std::string descriptors;     // optional precomputed descriptors (.npy), one row per frame
-  std::size_t video_step = 1;  // video: keep frames 0, k, 2k, ...
+  std::size_t video_step = 1;  // video, recording: keep frames 0, k, 2k, ...
+  // A recording (a ROS bag, "drive.bag:/topic": maps/recorded_drive.hpp) only:
+  std::string poses_topic;     // its topic of positions, matched to the images by time stamp
+  double min_distance_m = 0;   // > 0: keep a frame only this many metres after the last kept
 };
 
 struct BuildProgress {
@@ -71,8 +76,8 @@ void append_external_drives(Map& map, const std::vector<DriveInput>& drives,
                             const BuildOptions& options);
 DescriptorSpec external_descriptor_spec(DescriptorKind kind, std::size_t dims);
 
-// What kind of input a drive path is ("images", "list", "video", "descriptors"); throws
-// for a path that does not exist.
+// What kind of input a drive path is ("images", "list", "video", "recorded",
+// "descriptors"); throws for a path that does not exist.
 std::string drive_input_kind(const std::string& path);
 
 }  // namespace seqloc
