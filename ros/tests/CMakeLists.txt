@@ -1,1 +1,20 @@
+# Tests of the ROS 1 parts (built only with them). test_ros_bag needs no ROS master;
+# test_ros_node starts one of its own (rosmaster --core on 127.0.0.1, a free port) and
+# stops it, so it runs as one process (not per test) and one at a time.
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+foreach(name test_ros_bag test_ros_node)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE seqloc_ros GTest::gtest_main seqloc_warnings)
+  target_compile_definitions(${name} PRIVATE
+    SEQLOC_SHARED_DIR="${SEQLOC_SHARED_DIR}"
+    SEQLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SEQLOC_BINARY="$<TARGET_FILE:seqloc>"
+    SEQLOC_NODE_BINARY="$<TARGET_FILE:seqloc_node>")
+  add_dependencies(${name} seqloc seqloc_node)
+endforeach()
+
+gtest_discover_tests(test_ros_bag DISCOVERY_TIMEOUT 60)
+add_test(NAME ros_node COMMAND test_ros_node)
+set_tests_properties(ros_node PROPERTIES RESOURCE_LOCK ros_master TIMEOUT 600)

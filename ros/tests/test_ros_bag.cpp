@@ -1,0 +1,295 @@
+// Bag drives through the `seqloc` command line: a bag written here from Nordland images
+// gives the map the folder of the same images gives (same codes, same checksums); positions
+// from PoseStamped / Odometry / NavSatFix topics matched by stamp; --every and
+// --min-distance; clear errors for a missing topic, a truncated bag, an unknown encoding.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <fstream>
+
+#include "features/image_list.hpp"
+#include "maps/map_io.hpp"
+#include "ros/tests/bag_fixtures.hpp"
+
+namespace seqloc::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kConfig = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
+
+std::string bytes_of(const DescriptorMatrix& m) {
+  std::string s;
+  for (std::size_t r = 0; r < m.rows(); ++r)
+    s.append(reinterpret_cast<const char*>(m.code(r)), m.row_bytes());
+  return s;
+}
+
+const MapFile* find_file(const std::vector<MapFile>& files, const std::string& name) {
+  for (const auto& f : files)
+    if (f.name == name) return &f;
+  return nullptr;
+}
+
+std::vector<std::string> first_images(const std::string& season, std::size_t n) {
+  std::vector<std::string> all = list_images(nordland(season));
+  if (all.size() > n) all.resize(n);
+  return all;
+}
+
+std::string write_list(const TempDir& dir, const std::string& name,
+                       const std::vector<std::string>& paths) {
+  std::ofstream out(dir.file(name));
+  for (const auto& p : paths) out << p << "\n";
+  return dir.file(name);
+}
+
+class BagDrive : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!have_nordland()) GTEST_SKIP() << "../shared/data/nordland_summer_winter not found";
+  }
+  TempDir dir;
+};
+
+TEST_F(BagDrive, TheWholeNordlandSummerBagBuildsTheFolderMap) {
+  const std::vector<std::string> images = list_images(nordland("summer"));
+  ASSERT_EQ(images.size(), 1788u);
+  {
+    rosbag::Bag bag(dir.file("summer.bag"), rosbag::bagmode::Write);
+    write_images(bag, "/camera/image_raw", images, ImageKind::Rgb8);
+  }
+  const CommandRun from_bag = run_seqloc(
+      "build-map --config " + kConfig + " --drive summer=summer.bag:/camera/image_raw --out bag_map", dir);
+  ASSERT_EQ(from_bag.code, 0) << from_bag.out;
+  const CommandRun from_folder = run_seqloc(
+      "build-map --config " + kConfig + " --drive summer=" + nordland("summer") + " --out folder_map", dir);
+  ASSERT_EQ(from_folder.code, 0) << from_folder.out;
+
+  const Map a = load_map(dir.file("bag_map"));
+  const Map b = load_map(dir.file("folder_map"));
+  ASSERT_EQ(a.sequence(0).size(), 1788u);
+  ASSERT_EQ(b.sequence(0).size(), 1788u);
+  EXPECT_EQ(bytes_of(a.sequence(0).descriptors()), bytes_of(b.sequence(0).descriptors()));
+  const auto fa = map_files(dir.file("bag_map"));
+  const auto fb = map_files(dir.file("folder_map"));
+  const MapFile* da = find_file(fa, "summer.descriptors.npy");
+  const MapFile* db = find_file(fb, "summer.descriptors.npy");
+  ASSERT_TRUE(da && db);
+  EXPECT_EQ(da->crc32, db->crc32);
+  EXPECT_EQ(da->bytes, db->bytes);
+  EXPECT_EQ(slurp(dir.file("bag_map/summer.descriptors.npy")),
+            slurp(dir.file("folder_map/summer.descriptors.npy")));
+  // The bag's frames: message numbers, header stamps, the bag and topic as the source.
+  EXPECT_EQ(a.sequence(0).source_kind(), SourceKind::Video);
+  EXPECT_EQ(a.sequence(0).video(), fs::canonical(dir.file("summer.bag")).string() + ":/camera/image_raw");
+  for (std::size_t r : {0u, 1u, 917u, 1787u}) {
+    EXPECT_EQ(a.sequence(0).index(r), r);
+    EXPECT_NEAR(a.sequence(0).timestamp(r), stamp_of(r).toSec(), 1e-6);
+  }
+}
+
+TEST_F(BagDrive, ACompressedImageBagGivesTheCodesOfItsPngFiles) {
+  const std::vector<std::string> images = first_images("winter", 200);
+  {
+    rosbag::Bag bag(dir.file("w.bag"), rosbag::bagmode::Write);
+    write_images(bag, "/camera/image_raw/compressed", images, ImageKind::Compressed);
+  }
+  const std::string list = write_list(dir, "w.txt", images);
+  // "w.bag" alone: the bag's only image topic.
+  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive w=w.bag --out a", dir).code, 0);
+  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive w=" + list + " --out b", dir).code, 0);
+  EXPECT_EQ(slurp(dir.file("a/w.descriptors.npy")), slurp(dir.file("b/w.descriptors.npy")));
+  EXPECT_EQ(load_map(dir.file("a")).sequence(0).size(), 200u);
+}
+
+TEST_F(BagDrive, PositionsComeFromAPoseTopicMatchedByStamp) {
+  const std::vector<std::string> images = first_images("summer", 100);
+  {
+    rosbag::Bag bag(dir.file("p.bag"), rosbag::bagmode::Write);
+    write_images(bag, "/cam", images, ImageKind::Bgr8);
+    // Poses at half the image rate (every 0.2 s, 20 m apart): images between two poses get
+    // interpolated positions, 10 m per image.
+    write_poses(bag, "/pose", 50, PoseKind::PoseStamped, 20.0, 0.2);
+    write_poses(bag, "/odom", 50, PoseKind::Odometry, 20.0, 0.2);
+    write_poses(bag, "/fix", 50, PoseKind::NavSatFix, 20.0, 0.2);
+  }
+  for (const std::string topic : {"/pose", "/odom"}) {
+    const std::string out = "m" + topic.substr(1);
+    const CommandRun r = run_seqloc("build-map --config " + kConfig +
+                                        " --drive s=p.bag:/cam --poses-topic " + topic + " --out " + out, dir);
+    ASSERT_EQ(r.code, 0) << r.out;
+    const Map m = load_map(dir.file(out));
+    EXPECT_EQ(m.position_frame().kind, PositionKind::Metric);
+    ASSERT_EQ(m.sequence(0).size(), 100u);
+    for (std::size_t k = 0; k < 100; ++k) {
+      EXPECT_NEAR(m.sequence(0).position(k).x, 10.0 * static_cast<double>(k), 1e-6) << topic << " " << k;
+      EXPECT_NEAR(m.sequence(0).position(k).y, 0.0, 1e-9);
+    }
+  }
+  const CommandRun r = run_seqloc(
+      "build-map --config " + kConfig + " --drive s=p.bag:/cam --poses-topic /fix --out mfix", dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Map m = load_map(dir.file("mfix"));
+  EXPECT_EQ(m.position_frame().kind, PositionKind::LatLon);
+  for (std::size_t k = 0; k < 100; k += 9)  // metres north of the first fix
+    // (the test's degrees per metre is a round figure: within 0.3 %)
+    EXPECT_NEAR(m.sequence(0).position(k).y, 10.0 * static_cast<double>(k), 0.5 + 0.03 * k) << k;
+}
+
+TEST_F(BagDrive, EveryAndMinDistanceChooseTheFrames) {
+  const std::vector<std::string> images = first_images("summer", 60);
+  {
+    rosbag::Bag bag(dir.file("e.bag"), rosbag::bagmode::Write);
+    write_images(bag, "/cam", images, ImageKind::Rgb8);
+    write_poses(bag, "/pose", 60, PoseKind::PoseStamped, 10.0);
+  }
+  auto indices = [&](const std::string& opts, const std::string& out) {
+    const CommandRun r =
+        run_seqloc("build-map --config " + kConfig + " --drive s=e.bag:/cam " + opts + " --out " + out, dir);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::vector<std::size_t> v;
+    if (r.code != 0) return v;
+    const Map m = load_map(dir.file(out));
+    for (std::size_t i = 0; i < m.sequence(0).size(); ++i) v.push_back(m.sequence(0).index(i));
+    return v;
+  };
+  auto multiples = [](std::size_t step, std::size_t below) {
+    std::vector<std::size_t> v;
+    for (std::size_t k = 0; k < below; k += step) v.push_back(k);
+    return v;
+  };
+  EXPECT_EQ(indices("--every 3", "a"), multiples(3, 60));
+  // 10 m a frame: at least 25 m apart is every third frame.
+  EXPECT_EQ(indices("--poses-topic /pose --min-distance 25", "b"), multiples(3, 60));
+  EXPECT_EQ(indices("--poses-topic /pose --min-distance 25 --every 2", "c"), multiples(6, 60));
+  // The kept frames' codes are the folder's codes of the same images.
+  std::vector<std::string> third;
+  for (std::size_t k = 0; k < 60; k += 3) third.push_back(images[k]);
+  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive s=" + write_list(dir, "t.txt", third) +
+                           " --out d", dir).code, 0);
+  EXPECT_EQ(slurp(dir.file("b/s.descriptors.npy")), slurp(dir.file("d/s.descriptors.npy")));
+}
+
+TEST_F(BagDrive, LocalizeOnABagAnswersAsOnTheFolder) {
+  const std::vector<std::string> map_images = first_images("summer", 400);
+  const std::vector<std::string> query = first_images("winter", 300);
+  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive summer=" + write_list(dir, "s.txt", map_images) +
+                           " --out map", dir).code, 0);
+  {
+    rosbag::Bag bag(dir.file("q.bag"), rosbag::bagmode::Write);
+    write_images(bag, "/camera/image_raw", query, ImageKind::Rgb8);
+  }
+  const CommandRun a = run_seqloc("localize --map map --config " + kConfig +
+                                      " --query q.bag:/camera/image_raw --out bag.csv", dir);
+  ASSERT_EQ(a.code, 0) << a.out;
+  const CommandRun b = run_seqloc("localize --map map --config " + kConfig + " --query " +
+                                      write_list(dir, "q.txt", query) + " --out folder.csv", dir);
+  ASSERT_EQ(b.code, 0) << b.out;
+  EXPECT_EQ(slurp(dir.file("bag.csv")), slurp(dir.file("folder.csv")));
+  EXPECT_EQ(slurp(dir.file("bag.final.csv")), slurp(dir.file("folder.final.csv")));
+  EXPECT_GT(slurp(dir.file("bag.csv")).size(), 300u * 10);
+  // calibrate reads the bag as a recorded drive too: the same choice as on the folder.
+  const CommandRun c = run_seqloc("calibrate --map map --config " + kConfig +
+                                      " --query q.bag:/camera/image_raw --json bag.json", dir);
+  ASSERT_EQ(c.code, 0) << c.out;
+  const CommandRun d = run_seqloc("calibrate --map map --config " + kConfig + " --query q.txt --json folder.json", dir);
+  ASSERT_EQ(d.code, 0) << d.out;
+  // Everything but the line naming the query is the same.
+  auto without_query = [](const std::string& text) {
+    std::istringstream in(text);
+    std::string line, out;
+    while (std::getline(in, line))
+      if (line.find("\"query\"") == std::string::npos) out += line + "\n";
+    return out;
+  };
+  const std::string bag_json = slurp(dir.file("bag.json"));
+  EXPECT_GT(bag_json.size(), 100u);
+  EXPECT_EQ(without_query(bag_json), without_query(slurp(dir.file("folder.json"))));
+}
+
+TEST_F(BagDrive, BadBagsGiveClearErrors) {
+  const std::vector<std::string> images = first_images("summer", 40);
+  {
+    rosbag::Bag bag(dir.file("b.bag"), rosbag::bagmode::Write);
+    write_images(bag, "/camera/image_raw", images, ImageKind::Rgb8);
+    write_poses(bag, "/pose", 40, PoseKind::PoseStamped, 10.0);
+  }
+  const std::string bag = fs::canonical(dir.file("b.bag")).string();
+  auto build = [&](const std::string& drive, const std::string& more = "") {
+    return run_seqloc("build-map --config " + kConfig + " --drive s=" + drive + " " + more + " --out x", dir);
+  };
+  // A topic the bag does not have: named, with the image topics it has.
+  CommandRun r = build(bag + ":/camera/nope");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(bag), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("/camera/nope"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("/camera/image_raw (sensor_msgs/Image)"), std::string::npos) << r.out;
+  // A topic of another type.
+  r = build(bag + ":/pose");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("geometry_msgs/PoseStamped, not sensor_msgs/Image"), std::string::npos) << r.out;
+  // A poses topic it does not have; --min-distance without positions.
+  r = build(bag + ":/camera/image_raw", "--poses-topic /gps/fix");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("/gps/fix"), std::string::npos) << r.out;
+  r = build(bag + ":/camera/image_raw", "--min-distance 5");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("--min-distance needs positions"), std::string::npos) << r.out;
+  // A missing bag.
+  r = build(dir.file("none.bag") + ":/camera/image_raw");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("none.bag: no such bag file"), std::string::npos) << r.out;
+  // A truncated bag (a recording cut off: its index at the end is gone).
+  const std::string cut = dir.file("cut.bag");
+  fs::copy_file(bag, cut);
+  fs::resize_file(cut, fs::file_size(cut) * 6 / 10);
+  r = build(cut + ":/camera/image_raw");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(cut), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("truncated"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("terminate"), std::string::npos) << r.out;
+  // Not a bag at all.
+  {
+    std::ofstream(dir.file("junk.bag")) << "this is not a bag\n";
+  }
+  r = build(dir.file("junk.bag") + ":/camera/image_raw");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("junk.bag"), std::string::npos) << r.out;
+  // An encoding no one knows: the bag and the topic named, and the encoding.
+  {
+    rosbag::Bag b2(dir.file("enc.bag"), rosbag::bagmode::Write);
+    sensor_msgs::Image m = ros1::message_from_image(cv::Mat(32, 64, CV_8UC3, cv::Scalar(1, 2, 3)));
+    m.encoding = "weird42";
+    m.header.stamp = stamp_of(0);
+    b2.write("/camera/image_raw", stamp_of(0), m);
+  }
+  r = build(dir.file("enc.bag") + ":/camera/image_raw");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("enc.bag:/camera/image_raw"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("weird42"), std::string::npos) << r.out;
+  // An image whose data is shorter than its size says: one bad frame, listed (or skipped
+  // with --skip-unreadable).
+  {
+    rosbag::Bag b3(dir.file("short.bag"), rosbag::bagmode::Write);
+    write_images(b3, "/cam", first_images("summer", 5), ImageKind::Rgb8);
+    sensor_msgs::Image m = ros1::message_from_image(cv::Mat(32, 64, CV_8UC3, cv::Scalar(1, 2, 3)));
+    m.data.resize(100);
+    m.header.stamp = stamp_of(5);
+    b3.write("/cam", stamp_of(5), m);
+  }
+  r = build(dir.file("short.bag") + ":/cam");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("short.bag:/cam#5: image data shorter"), std::string::npos) << r.out;
+  r = build(dir.file("short.bag") + ":/cam", "--skip-unreadable");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(load_map(dir.file("x")).sequence(0).size(), 5u);
+  // Bag options on a drive that is not a bag.
+  fs::remove_all(dir.file("x"));
+  r = build(nordland("summer"), "--poses-topic /pose");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("for recorded drives"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace seqloc::test
