@@ -4,7 +4,8 @@
 // and, when the map has positions and the answer is a place with one, on ~pose
 // (geometry_msgs/PoseStamped). Images wait in a queue of ~queue_size (default 1): when the
 // Localizer falls behind the oldest is dropped and counted; the counts go to /diagnostics
-// (diagnostic_msgs/DiagnosticArray, once a second). ~reset (std_srvs/Empty) ends the stream
+// (diagnostic_msgs/DiagnosticArray, once a second: received, answered, failed, dropped =
+// dropped_in_queue + dropped_before_queue, the latter from gaps in the header sequence numbers). ~reset (std_srvs/Empty) ends the stream
 // and starts a new one. With ~out the answers are written as `seqloc localize --out` writes
 // them, and the final path to ~final (default OUT.final.csv), completed on shutdown.
 //
@@ -12,6 +13,7 @@
 // ~compressed, ~frame_id (default "map"), ~out, ~final, ~no_verify (skip the map's checksums).
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <condition_variable>
 #include <cstdio>
 #include <memory>
@@ -79,18 +81,14 @@ class Node {
       pose_pub_ = pnh.advertise<geometry_msgs::PoseStamped>("pose", 100);
     diag_pub_ = nh.advertise<diagnostic_msgs::DiagnosticArray>("/diagnostics", 10);
     reset_srv_ = pnh.advertiseService("reset", &Node::on_reset, this);
-    // A big transport queue: the callback only moves a pointer into queue_, so roscpp's own
-    // queue (whose drops the node could not count) does not fill.
+    // roscpp's own queue (100) sits before queue_; the callback only moves a pointer, so it
+    // rarely fills, and when it does the gaps in the publishers' header sequence numbers
+    // (roscpp numbers every message it publishes) count those drops too.
     const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
     if (compressed)
-      sub_ = nh.subscribe<sensor_msgs::CompressedImage>(
-          "image/compressed", 100, [this](const sensor_msgs::CompressedImage::ConstPtr& m) {
-            push({nullptr, m});
-          }, ros::VoidConstPtr(), hints);
+      sub_ = nh.subscribe("image/compressed", 100, &Node::on_compressed, this, hints);
     else
-      sub_ = nh.subscribe<sensor_msgs::Image>(
-          "image", 100, [this](const sensor_msgs::Image::ConstPtr& m) { push({m, nullptr}); },
-          ros::VoidConstPtr(), hints);
+      sub_ = nh.subscribe("image", 100, &Node::on_raw, this, hints);
     diag_timer_ = nh.createWallTimer(ros::WallDuration(1.0),
                                      [this](const ros::WallTimerEvent&) { publish_diagnostics(); });
     ROS_INFO("seqloc_node: map %s (%zu sequences, %zu frames), queue %d, listening on %s",
@@ -104,13 +102,27 @@ class Node {
     queue_->close();
     if (worker_.joinable()) worker_.join();
     end_stream();
-    ROS_INFO("seqloc_node: %zu images received, %zu answered, %zu failed, %zu dropped",
-             queue_->pushed(), answered_.load(), failed_.load(), queue_->dropped());
+    ROS_INFO("seqloc_node: %zu images received, %zu answered, %zu failed, %zu dropped in the "
+             "queue, %zu lost before it",
+             queue_->pushed(), answered_.load(), failed_.load(), queue_->dropped(),
+             lost_before_queue_.load());
   }
 
  private:
-  void push(Item it) {
-    queue_->push(std::move(it));
+  void on_raw(const ros::MessageEvent<sensor_msgs::Image const>& e) {
+    count_gap(e.getPublisherName(), e.getMessage()->header.seq);
+    queue_->push({e.getMessage(), nullptr});
+  }
+  void on_compressed(const ros::MessageEvent<sensor_msgs::CompressedImage const>& e) {
+    count_gap(e.getPublisherName(), e.getMessage()->header.seq);
+    queue_->push({nullptr, e.getMessage()});
+  }
+  // Messages a publisher sent that never reached the callback (called from one thread at a
+  // time: roscpp serialises a subscription's callbacks).
+  void count_gap(const std::string& publisher, std::uint32_t seq) {
+    const auto it = last_seq_.find(publisher);
+    if (it != last_seq_.end() && seq > it->second + 1) lost_before_queue_ += seq - it->second - 1;
+    last_seq_[publisher] = seq;
   }
 
   void start_stream() {
@@ -219,7 +231,7 @@ class Node {
     diagnostic_msgs::DiagnosticStatus s;
     s.name = ros::this_node::getName() + ": localizer";
     s.hardware_id = "seqloc";
-    const std::size_t dropped = queue_->dropped();
+    const std::size_t dropped = queue_->dropped() + lost_before_queue_.load();
     s.level = dropped > 0 ? diagnostic_msgs::DiagnosticStatus::WARN : diagnostic_msgs::DiagnosticStatus::OK;
     s.message = dropped > 0 ? std::to_string(dropped) + " images dropped (the Localizer fell behind)"
                             : "keeping up";
@@ -233,6 +245,8 @@ class Node {
     kv("answered", answered_.load());
     kv("failed", failed_.load());
     kv("dropped", dropped);
+    kv("dropped_in_queue", queue_->dropped());
+    kv("dropped_before_queue", lost_before_queue_.load());
     kv("queue_size", queue_->capacity());
     kv("stream", stream_);
     a.status.push_back(s);
@@ -247,7 +261,8 @@ class Node {
   std::unique_ptr<LatestQueue<Item>> queue_;
   std::string frame_id_ = "map", out_, final_;
   std::uint64_t query_ = 0;
-  std::atomic<std::size_t> answered_{0}, failed_{0};
+  std::atomic<std::size_t> answered_{0}, failed_{0}, lost_before_queue_{0};
+  std::map<std::string, std::uint32_t> last_seq_;
   std::mutex reset_mutex_;
   std::condition_variable reset_done_;
   bool reset_requested_ = false;

@@ -4,9 +4,13 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(name test_ros_bag test_ros_node)
+foreach(name test_ros_bag test_ros_queue test_ros_node)
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE seqloc_ros GTest::gtest_main seqloc_warnings)
+  if(name STREQUAL "test_ros_node")
+    target_link_libraries(${name} PRIVATE seqloc_ros GTest::gtest seqloc_warnings)  # own main()
+  else()
+    target_link_libraries(${name} PRIVATE seqloc_ros GTest::gtest_main seqloc_warnings)
+  endif()
   target_compile_definitions(${name} PRIVATE
     SEQLOC_SHARED_DIR="${SEQLOC_SHARED_DIR}"
     SEQLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -16,5 +20,6 @@ foreach(name test_ros_bag test_ros_node)
 endforeach()
 
 gtest_discover_tests(test_ros_bag DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(test_ros_queue DISCOVERY_TIMEOUT 60)
 add_test(NAME ros_node COMMAND test_ros_node)
 set_tests_properties(ros_node PROPERTIES RESOURCE_LOCK ros_master TIMEOUT 600)
