@@ -98,7 +98,7 @@ target_include_directories(seqloc_msgs SYSTEM INTERFACE ${msg_out})
 
 # seqloc_ros: bag drives (maps/recorded_drive.hpp's reader), image messages <-> cv::Mat,
 # the node's bounded queue and answers, the node benchmark.
-add_library(seqloc_ros bag_drive.cpp image_messages.cpp node_core.cpp ros_process.cpp)
+add_library(seqloc_ros bag_drive.cpp image_messages.cpp node_bench.cpp node_core.cpp ros_process.cpp)
 target_include_directories(seqloc_ros PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(seqloc_ros SYSTEM PUBLIC ${SEQLOC_ROS_NESTED_INCLUDES})
 target_link_libraries(seqloc_ros
