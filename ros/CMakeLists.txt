@@ -49,12 +49,13 @@ if(NOT SEQLOC_ROS STREQUAL "OFF" AND NOT ros_missing)
     endif()
   endforeach()
   find_program(SEQLOC_GENCPP gen_cpp.py PATHS /usr/lib/gencpp NO_DEFAULT_PATH)
+  find_program(SEQLOC_GENPY genmsg_py.py PATHS /usr/lib/genpy NO_DEFAULT_PATH)
   find_path(SEQLOC_GENCPP_TEMPLATES msg.h.template PATHS /usr/share/gencpp NO_DEFAULT_PATH)
   find_path(SEQLOC_STD_MSGS_DIR Header.msg PATHS /usr/share/std_msgs/msg NO_DEFAULT_PATH)
   find_path(SEQLOC_GEOMETRY_MSGS_DIR Point.msg PATHS /usr/share/geometry_msgs/msg NO_DEFAULT_PATH)
-  foreach(v SEQLOC_GENCPP SEQLOC_GENCPP_TEMPLATES SEQLOC_STD_MSGS_DIR SEQLOC_GEOMETRY_MSGS_DIR)
+  foreach(v SEQLOC_GENCPP SEQLOC_GENPY SEQLOC_GENCPP_TEMPLATES SEQLOC_STD_MSGS_DIR SEQLOC_GEOMETRY_MSGS_DIR)
     if(NOT ${v})
-      list(APPEND ros_missing "${v} (python3-gencpp, ros-std-msgs, ros-geometry-msgs)")
+      list(APPEND ros_missing "${v} (python3-gencpp, python3-genpy, ros-std-msgs, ros-geometry-msgs)")
     endif()
   endforeach()
 endif()
@@ -91,7 +92,19 @@ add_custom_command(
           -I geometry_msgs:${SEQLOC_GEOMETRY_MSGS_DIR}
   DEPENDS ${msg_dir}/Match.msg
   COMMENT "gencpp: seqloc_msgs/Match.h")
-add_custom_target(seqloc_msgs_gen DEPENDS ${msg_out}/seqloc_msgs/Match.h)
+# ... and the Python module (genpy), so that `rostopic echo /seqloc_node/match` can read the
+# answers: PYTHONPATH=build/ros/python.
+set(py_out ${CMAKE_CURRENT_BINARY_DIR}/python/seqloc_msgs)
+add_custom_command(
+  OUTPUT ${py_out}/msg/_Match.py ${py_out}/msg/__init__.py ${py_out}/__init__.py
+  COMMAND /usr/bin/python3 ${SEQLOC_GENPY} ${msg_dir}/Match.msg -p seqloc_msgs -o ${py_out}/msg
+          -Iseqloc_msgs:${msg_dir} -Istd_msgs:${SEQLOC_STD_MSGS_DIR}
+          -Igeometry_msgs:${SEQLOC_GEOMETRY_MSGS_DIR}
+  COMMAND /usr/bin/python3 ${SEQLOC_GENPY} --initpy -p seqloc_msgs -o ${py_out}/msg
+  COMMAND ${CMAKE_COMMAND} -E touch ${py_out}/__init__.py
+  DEPENDS ${msg_dir}/Match.msg
+  COMMENT "genpy: seqloc_msgs/msg/_Match.py")
+add_custom_target(seqloc_msgs_gen ALL DEPENDS ${msg_out}/seqloc_msgs/Match.h ${py_out}/msg/_Match.py)
 add_library(seqloc_msgs INTERFACE)
 add_dependencies(seqloc_msgs seqloc_msgs_gen)
 target_include_directories(seqloc_msgs SYSTEM INTERFACE ${msg_out})

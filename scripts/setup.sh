@@ -13,6 +13,14 @@ PACKAGES=(
   libhiredis-dev redis-server redis-tools
   python3 python3-numpy
   clang-14 libclang-rt-14-dev ccache
+  # ROS 1 (optional targets in ros/; the tests use all of it): roscpp, bags, cv_bridge,
+  # the message headers and generators (gencpp, genpy), and the master and tools
+  # (rosmaster, rosbag play, rostopic echo, rosservice call).
+  libroscpp-dev librosbag-storage-dev libcv-bridge-dev pluginlib-dev
+  libstd-msgs-dev libsensor-msgs-dev libgeometry-msgs-dev libnav-msgs-dev libstd-srvs-dev
+  libdiagnostic-msgs-dev ros-std-msgs ros-geometry-msgs python3-genmsg python3-gencpp python3-genpy
+  ros-core python3-rosbag python3-std-msgs python3-geometry-msgs python3-sensor-msgs
+  python3-diagnostic-msgs python3-std-srvs
 )
 
 missing=()

@@ -86,7 +86,10 @@ class Node {
     // (roscpp numbers every message it publishes) count those drops too.
     const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
     if (compressed)
-      sub_ = nh.subscribe("image/compressed", 100, &Node::on_compressed, this, hints);
+      // image_transport's naming: the compressed stream of IMAGE is IMAGE/compressed, after
+      // IMAGE is remapped (image:=/camera/image_raw -> /camera/image_raw/compressed).
+      sub_ = nh.subscribe(nh.resolveName("image") + "/compressed", 100, &Node::on_compressed, this,
+                          hints);
     else
       sub_ = nh.subscribe("image", 100, &Node::on_raw, this, hints);
     diag_timer_ = nh.createWallTimer(ros::WallDuration(1.0),
@@ -102,8 +105,9 @@ class Node {
     queue_->close();
     if (worker_.joinable()) worker_.join();
     end_stream();
-    ROS_INFO("seqloc_node: %zu images received, %zu answered, %zu failed, %zu dropped in the "
-             "queue, %zu lost before it",
+    // (stderr: rosconsole is shut down by now)
+    std::fprintf(stderr, "seqloc_node: %zu images received, %zu answered, %zu failed, %zu dropped in the "
+             "queue, %zu lost before it\n",
              queue_->pushed(), answered_.load(), failed_.load(), queue_->dropped(),
              lost_before_queue_.load());
   }
