@@ -109,25 +109,32 @@ add_library(seqloc_msgs INTERFACE)
 add_dependencies(seqloc_msgs seqloc_msgs_gen)
 target_include_directories(seqloc_msgs SYSTEM INTERFACE ${msg_out})
 
+# What a file including ROS headers needs: Debian's libraries, their nested include dirs,
+# our generated messages.
+add_library(seqloc_ros_deps INTERFACE)
+target_include_directories(seqloc_ros_deps SYSTEM INTERFACE ${SEQLOC_ROS_NESTED_INCLUDES})
+target_link_libraries(seqloc_ros_deps INTERFACE
+  seqloc_msgs PkgConfig::SEQLOC_ROSCPP ${SEQLOC_LIB_rosbag_storage} ${SEQLOC_LIB_roslz4}
+  ${SEQLOC_LIB_cv_bridge} ${SEQLOC_LIB_console_bridge})
+
 # seqloc_ros: bag drives (maps/recorded_drive.hpp's reader), image messages <-> cv::Mat,
-# the node's bounded queue and answers, the node benchmark.
+# the node's bounded queue and answers, the node benchmark. Its headers used by the
+# `seqloc` program (bag_drive.hpp, node_bench.hpp) include no ROS header, so the program's
+# own files compile as without ROS.
 add_library(seqloc_ros bag_drive.cpp image_messages.cpp node_bench.cpp node_core.cpp ros_process.cpp)
 target_include_directories(seqloc_ros PUBLIC ${PROJECT_SOURCE_DIR})
-target_include_directories(seqloc_ros SYSTEM PUBLIC ${SEQLOC_ROS_NESTED_INCLUDES})
-target_link_libraries(seqloc_ros
-  PUBLIC seqloc_engine seqloc_msgs PkgConfig::SEQLOC_ROSCPP ${SEQLOC_LIB_rosbag_storage}
-         ${SEQLOC_LIB_roslz4} ${SEQLOC_LIB_cv_bridge} ${SEQLOC_LIB_console_bridge}
-  PRIVATE seqloc_warnings)
-target_compile_definitions(seqloc_ros PUBLIC SEQLOC_HAVE_ROS=1)
+target_link_libraries(seqloc_ros PUBLIC seqloc_engine PRIVATE seqloc_ros_deps seqloc_warnings)
 
 add_executable(seqloc_node node/seqloc_node.cpp)
-target_link_libraries(seqloc_node PRIVATE seqloc_ros seqloc_warnings)
+target_link_libraries(seqloc_node PRIVATE seqloc_ros seqloc_ros_deps seqloc_warnings)
 
 # The `seqloc` program reads bag drives and has `seqloc bench ros` when ROS is built.
 target_sources(seqloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli/register_bag.cpp
                               ${CMAKE_CURRENT_SOURCE_DIR}/cli/cmd_bench_ros.cpp)
 target_link_libraries(seqloc PRIVATE seqloc_ros)
-target_compile_definitions(seqloc PRIVATE SEQLOC_NODE_BINARY="$<TARGET_FILE:seqloc_node>")
+# (on that one file only, so the program's other files compile exactly as without ROS)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cli/cmd_bench_ros.cpp TARGET_DIRECTORY seqloc
+  PROPERTIES COMPILE_DEFINITIONS "SEQLOC_NODE_BINARY=\"$<TARGET_FILE:seqloc_node>\"")
 add_dependencies(seqloc seqloc_node)
 
 if(SEQLOC_BUILD_TESTS)

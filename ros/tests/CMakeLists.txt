@@ -7,9 +7,9 @@ include(GoogleTest)
 foreach(name test_ros_bag test_ros_queue test_ros_node)
   add_executable(${name} ${name}.cpp)
   if(name STREQUAL "test_ros_node")
-    target_link_libraries(${name} PRIVATE seqloc_ros GTest::gtest seqloc_warnings)  # own main()
+    target_link_libraries(${name} PRIVATE seqloc_ros seqloc_ros_deps GTest::gtest seqloc_warnings)  # own main()
   else()
-    target_link_libraries(${name} PRIVATE seqloc_ros GTest::gtest_main seqloc_warnings)
+    target_link_libraries(${name} PRIVATE seqloc_ros seqloc_ros_deps GTest::gtest_main seqloc_warnings)
   endif()
   target_compile_definitions(${name} PRIVATE
     SEQLOC_SHARED_DIR="${SEQLOC_SHARED_DIR}"

@@ -57,7 +57,13 @@ class RosEnvironment : public ::testing::Environment {
       return;
     }
     w.dir = std::make_unique<TempDir>();
-    w.master = std::make_unique<ros1::RosMaster>(w.dir->file("ros"));
+    try {
+      w.master = std::make_unique<ros1::RosMaster>(w.dir->file("ros"));
+    } catch (const std::exception& e) {
+      // (scripts/setup.sh installs ros-core, which has rosmaster)
+      w.skip = std::string("cannot start a ROS master (rosmaster of ros-core): ") + e.what();
+      return;
+    }
     for (const auto& [k, v] : w.master->environment()) setenv(k.c_str(), v.c_str(), 1);
     int argc = 1;
     char name[] = "test_ros_node";
