@@ -70,6 +70,9 @@ elseif(ros_missing)
 endif()
 
 if(SEQLOC_ROS STREQUAL "OFF" OR ros_missing)
+  if(SEQLOC_ROS STREQUAL "OFF")
+    set(ros_missing "SEQLOC_ROS=OFF")
+  endif()
   # Without ROS the tests say so instead of disappearing.
   if(SEQLOC_BUILD_TESTS)
     add_test(NAME ros_skipped COMMAND sh -c "echo 'ROS 1 tests skipped: seqloc was configured without ROS (${ros_missing}); scripts/setup.sh installs it'; exit 77")

@@ -171,7 +171,7 @@ TEST_F(BagDrive, EveryAndMinDistanceChooseTheFrames) {
   EXPECT_EQ(slurp(dir.file("b/s.descriptors.npy")), slurp(dir.file("d/s.descriptors.npy")));
 }
 
-TEST_F(BagDrive, LocalizeOnABagAnswersAsOnTheFolder) {
+TEST_F(BagDrive, LocalizeEvalCalibrateAndMapAddReadABagAsTheFolder) {
   const std::vector<std::string> map_images = first_images("summer", 400);
   const std::vector<std::string> query = first_images("winter", 300);
   ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive summer=" + write_list(dir, "s.txt", map_images) +
@@ -203,6 +203,30 @@ TEST_F(BagDrive, LocalizeOnABagAnswersAsOnTheFolder) {
       if (line.find("\"query\"") == std::string::npos) out += line + "\n";
     return out;
   };
+  // eval on the bag: the metrics of the folder.
+  const CommandRun e = run_seqloc("eval --map map --config " + kConfig +
+                                      " --query q.bag:/camera/image_raw --methods graph --no-sweep --gt align:1 --out ev_bag", dir);
+  ASSERT_EQ(e.code, 0) << e.out;
+  const CommandRun f = run_seqloc("eval --map map --config " + kConfig +
+                                      " --query q.txt --methods graph --no-sweep --gt align:1 --out ev_folder", dir);
+  ASSERT_EQ(f.code, 0) << f.out;
+  auto untimed = [](const std::string& text) {  // every metric but the times
+    std::istringstream in(text);
+    std::string line, out;
+    while (std::getline(in, line))
+      if (line.find(",time_") == std::string::npos) out += line + "\n";
+    return out;
+  };
+  const std::string metrics = untimed(slurp(dir.file("ev_bag/metrics.csv")));
+  EXPECT_NE(metrics.find("graph,accuracy_at_configured_m,"), std::string::npos) << metrics;
+  EXPECT_EQ(metrics, untimed(slurp(dir.file("ev_folder/metrics.csv"))));
+  // map add takes a bag drive too: the new sequence has the list's codes.
+  const CommandRun g = run_seqloc("map add map --config " + kConfig +
+                                      " --drive winter=q.bag:/camera/image_raw --correspondences index", dir);
+  ASSERT_EQ(g.code, 0) << g.out;
+  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive winter=q.txt --out wmap", dir).code, 0);
+  EXPECT_EQ(slurp(dir.file("map/winter.descriptors.npy")), slurp(dir.file("wmap/winter.descriptors.npy")));
+  EXPECT_EQ(load_map(dir.file("map")).sequence_count(), 2u);
   const std::string bag_json = slurp(dir.file("bag.json"));
   EXPECT_GT(bag_json.size(), 100u);
   EXPECT_EQ(without_query(bag_json), without_query(slurp(dir.file("folder.json"))));
