@@ -615,7 +615,9 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   auto a = std::make_shared<EvalArgs>();
   auto* cmd = app.add_subcommand("eval", "Evaluate graph, exact, fi, ablem, seqslam (and fabmap) on one drive");
   cmd->add_option("--map", a->map, "Map directory (or --matrix)");
-  cmd->add_option("--query", a->query, "Query images (folder or list), a ROS bag topic (drive.bag:/topic) or descriptors (.npy)");
+  cmd->add_option(
+      "--query", a->query,
+      "Query images (folder or list), a ROS bag topic (drive.bag:/topic) or descriptors (.npy)");
   cmd->add_option(
       "--matrix", a->matrix,
       "Instead of --map/--query: a precomputed matrix (.npy or 'rows cols' text, rows = "

@@ -228,9 +228,10 @@ const RegisterCommand localize_command("localize", 40, [](CLI::App& app) {
   auto a = std::make_shared<LocalizeArgs>();
   auto* cmd = app.add_subcommand("localize", "Localize a query stream against a map, online");
   cmd->add_option("--map", a->map, "Map directory (seqloc build-map)");
-  cmd->add_option("--query", a->query,
-                  "Image folder, image list, video file, ROS bag topic (drive.bag:/topic), - (paths "
-                  "on stdin), camera:N, or .npy");
+  cmd->add_option(
+      "--query", a->query,
+      "Image folder, image list, video file, ROS bag topic (drive.bag:/topic), - (paths "
+      "on stdin), camera:N, or .npy");
   cmd->add_option("--matrix", a->matrix,
                   "Instead of --map/--query: a precomputed matrix (.npy or 'rows cols' text)");
   cmd->add_option("--matrix-values", a->matrix_kind, "cost (default) or similarity (1 - s)")

@@ -59,10 +59,11 @@ void add_drive_options(CLI::App* cmd, DriveOptions& o) {
                                 "Condition label of the drive (e.g. winter, night)");
   o.every = cmd->add_option("--every", o.every_values,
                             "Video and bag drives: keep every k-th frame (default 1)");
-  o.poses_topic = cmd->add_option("--poses-topic", o.poses_topic_values,
-                                  "Bag drives: the bag's topic of positions (sensor_msgs/NavSatFix, "
-                                  "nav_msgs/Odometry or geometry_msgs/PoseStamped), matched to the "
-                                  "images by time stamp");
+  o.poses_topic =
+      cmd->add_option("--poses-topic", o.poses_topic_values,
+                      "Bag drives: the bag's topic of positions (sensor_msgs/NavSatFix, "
+                      "nav_msgs/Odometry or geometry_msgs/PoseStamped), matched to the "
+                      "images by time stamp");
   o.min_distance = cmd->add_option("--min-distance", o.min_distance_values,
                                    "Bag drives with positions: keep a frame only when it is this "
                                    "many metres from the last kept one");

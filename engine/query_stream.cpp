@@ -210,7 +210,8 @@ DescriptorMatrix read_query_drive(const std::string& path, const DescriptorConfi
     const std::unique_ptr<RecordedDrive> drive = reader->open(path, recorded);
     DescribedRecording got = describe_recording(d, *drive);
     if (!got.skipped.empty()) {
-      std::string msg = std::to_string(got.skipped.size()) + " frames could not be decoded or described:";
+      std::string msg =
+          std::to_string(got.skipped.size()) + " frames could not be decoded or described:";
       for (std::size_t k = 0; k < got.skipped.size() && k < 20; ++k)
         msg += "\n  " + got.skipped[k].path + ": " + got.skipped[k].problem;
       throw make_error(path, msg);

@@ -258,7 +258,8 @@ DriveFrames read_recorded(const Describer* describer, const DriveInput& d,
   if (!describer)
     throw make_error(d.path, "a map of external descriptors takes .npy drives, not recordings");
   if (!d.descriptors.empty())
-    throw make_error(d.path, "precomputed descriptors (--descriptors) are not taken for a recording");
+    throw make_error(d.path,
+                     "precomputed descriptors (--descriptors) are not taken for a recording");
   if (!d.poses.empty() && !d.poses_topic.empty())
     throw make_error(d.path, "give a pose file or a poses topic, not both");
   RecordedDriveOptions ro;
@@ -268,15 +269,19 @@ DriveFrames read_recorded(const Describer* describer, const DriveInput& d,
   const std::unique_ptr<RecordedDrive> drive = reader->open(d.path, ro);
   std::function<void(std::size_t, std::size_t)> progress;
   if (options.progress)
-    progress = [&](std::size_t done, std::size_t total) { options.progress({d.name, done, total}); };
+    progress = [&](std::size_t done, std::size_t total) {
+      options.progress({d.name, done, total});
+    };
   DescribedRecording got = describe_recording(*describer, *drive, progress);
   if (!got.skipped.empty() && !options.skip_unreadable) {
-    std::string msg = std::to_string(got.skipped.size()) + " frames could not be decoded or described:";
+    std::string msg =
+        std::to_string(got.skipped.size()) + " frames could not be decoded or described:";
     for (std::size_t k = 0; k < got.skipped.size() && k < 20; ++k)
       msg += "\n  " + got.skipped[k].path + ": " + got.skipped[k].problem;
     throw make_error(d.path, msg);
   }
-  if (got.frames.empty()) throw make_error(drive->source(), "no frame of the recording could be described");
+  if (got.frames.empty())
+    throw make_error(drive->source(), "no frame of the recording could be described");
   DriveFrames out;
   out.kind = SourceKind::Video;
   out.video = drive->source();
@@ -291,7 +296,8 @@ DriveFrames read_recorded(const Describer* describer, const DriveInput& d,
   out.positions_from = d.path + " (" + d.poses_topic + ")";
   for (std::size_t g = 0; g < out.indices.size(); ++g) {
     out.times.push_back(got.frames[g * n].timestamp);
-    if (out.position_kind != PositionKind::None) out.positions.push_back(got.frames[g * n].position);
+    if (out.position_kind != PositionKind::None)
+      out.positions.push_back(got.frames[g * n].position);
   }
   return out;
 }

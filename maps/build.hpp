@@ -35,8 +35,8 @@ struct DriveInput {
   std::string descriptors;     // optional precomputed descriptors (.npy), one row per frame
   std::size_t video_step = 1;  // video, recording: keep frames 0, k, 2k, ...
   // A recording (a ROS bag, "drive.bag:/topic": maps/recorded_drive.hpp) only:
-  std::string poses_topic;     // its topic of positions, matched to the images by time stamp
-  double min_distance_m = 0;   // > 0: keep a frame only this many metres after the last kept
+  std::string poses_topic;    // its topic of positions, matched to the images by time stamp
+  double min_distance_m = 0;  // > 0: keep a frame only this many metres after the last kept
 };
 
 struct BuildProgress {

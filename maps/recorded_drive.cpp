@@ -60,8 +60,9 @@ std::string unclaimed_recording_problem(const std::string& path) {
          "scripts/setup.sh and build again)";
 }
 
-DescribedRecording describe_recording(const Describer& describer, RecordedDrive& drive,
-                                      const std::function<void(std::size_t, std::size_t)>& progress) {
+DescribedRecording describe_recording(
+    const Describer& describer, RecordedDrive& drive,
+    const std::function<void(std::size_t, std::size_t)>& progress) {
   const DescriptorSpec& spec = describer.spec();
   DescribedRecording out;
   std::vector<DescriptorMatrix> parts;

@@ -25,19 +25,19 @@ namespace seqloc {
 
 // Which frames of a recording to keep, and where positions come from.
 struct RecordedDriveOptions {
-  std::size_t every = 1;        // keep every k-th frame (of those the distance rule keeps)
-  double min_distance_m = 0;    // > 0: a frame only when the position moved this far (metres)
-                                // from the last kept one (needs positions)
-  std::string poses_topic;      // the recording's position topic; empty = none
+  std::size_t every = 1;      // keep every k-th frame (of those the distance rule keeps)
+  double min_distance_m = 0;  // > 0: a frame only when the position moved this far (metres)
+                              // from the last kept one (needs positions)
+  std::string poses_topic;    // the recording's position topic; empty = none
 };
 
 struct RecordedFrame {
-  std::size_t index = 0;             // message number on the topic (0-based)
-  double timestamp = std::nan("");   // seconds
-  Position position;                 // !known(): none at this time
-  cv::Mat image;                     // empty when it could not be decoded ...
-  std::string problem;               // ... and then why
-  std::string name;                  // "drive.bag:/topic#index", for messages
+  std::size_t index = 0;            // message number on the topic (0-based)
+  double timestamp = std::nan("");  // seconds
+  Position position;                // !known(): none at this time
+  cv::Mat image;                    // empty when it could not be decoded ...
+  std::string problem;              // ... and then why
+  std::string name;                 // "drive.bag:/topic#index", for messages
 };
 
 class RecordedDrive {
@@ -60,8 +60,8 @@ class RecordedDrive {
 };
 
 struct RecordedDriveReader {
-  std::string name;                                  // "ROS bag"
-  std::function<bool(const std::string&)> claims;    // is this drive path one of ours?
+  std::string name;                                // "ROS bag"
+  std::function<bool(const std::string&)> claims;  // is this drive path one of ours?
   std::function<std::unique_ptr<RecordedDrive>(const std::string&, const RecordedDriveOptions&)>
       open;
 };
@@ -76,12 +76,13 @@ std::string unclaimed_recording_problem(const std::string& path);
 
 // A whole recorded drive described on all cores, in batches (memory: one batch of images).
 struct DescribedRecording {
-  DescriptorMatrix descriptors;          // one row per frame kept
-  std::vector<RecordedFrame> frames;     // the kept frames, images released
-  std::vector<BadImage> skipped;         // frames that could not be decoded or described
+  DescriptorMatrix descriptors;       // one row per frame kept
+  std::vector<RecordedFrame> frames;  // the kept frames, images released
+  std::vector<BadImage> skipped;      // frames that could not be decoded or described
   std::size_t input_frames = 0;
 };
-DescribedRecording describe_recording(const Describer& describer, RecordedDrive& drive,
-                                      const std::function<void(std::size_t, std::size_t)>& progress = {});
+DescribedRecording describe_recording(
+    const Describer& describer, RecordedDrive& drive,
+    const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 }  // namespace seqloc

@@ -76,8 +76,9 @@ class BagDrive : public RecordedDrive {
       for (const auto& [t, type] : topics)
         if (type == kImage || type == kCompressed) images.push_back(t);
       if (images.size() != 1)
-        throw make_error(bs.bag, "name the image topic (drive.bag:/topic); the bag's image topics: " +
-                                     topic_list(topics, true));
+        throw make_error(bs.bag,
+                         "name the image topic (drive.bag:/topic); the bag's image topics: " +
+                             topic_list(topics, true));
       topic_ = images[0];
     }
     where_ = bs.bag + ":" + topic_;
@@ -86,7 +87,8 @@ class BagDrive : public RecordedDrive {
       throw make_error(bs.bag, "the bag has no topic " + topic_ +
                                    "; its image topics: " + topic_list(topics, true));
     if (it->second != kImage && it->second != kCompressed)
-      throw make_error(where_, "the topic is " + it->second + ", not " + kImage + " or " + kCompressed);
+      throw make_error(where_,
+                       "the topic is " + it->second + ", not " + kImage + " or " + kCompressed);
     compressed_ = it->second == kCompressed;
     if (!options_.poses_topic.empty()) read_poses(bs.bag, topics);
     try {
@@ -94,7 +96,8 @@ class BagDrive : public RecordedDrive {
       input_frames_ = view_->size();
       it_ = view_->begin();
     } catch (const std::exception& e) {
-      throw make_error(where_, std::string("cannot read the bag (") + e.what() + "): truncated or corrupt");
+      throw make_error(where_,
+                       std::string("cannot read the bag (") + e.what() + "): truncated or corrupt");
     }
     if (input_frames_ == 0) throw make_error(where_, "the topic has no messages");
   }
@@ -122,7 +125,8 @@ class BagDrive : public RecordedDrive {
                                      e.what() + "): the bag is truncated or corrupt");
       }
       if (!raw && !comp)
-        throw make_error(where_, "message " + std::to_string(index) + " is not of the topic's type");
+        throw make_error(where_,
+                         "message " + std::to_string(index) + " is not of the topic's type");
       const Position p = position_at(stamp);
       if (options_.min_distance_m > 0) {
         if (!p.known()) continue;
@@ -139,7 +143,8 @@ class BagDrive : public RecordedDrive {
       f.position = p;
       f.name = where_ + "#" + std::to_string(index);
       try {
-        f.image = compressed_ ? image_from_message(*comp, f.problem) : image_from_message(*raw, f.problem);
+        f.image = compressed_ ? image_from_message(*comp, f.problem)
+                              : image_from_message(*raw, f.problem);
       } catch (const UnknownEncoding& e) {
         throw make_error(where_, "message " + std::to_string(index) + ": " + e.what());
       }
@@ -159,8 +164,8 @@ class BagDrive : public RecordedDrive {
     const std::string& pt = options_.poses_topic;
     const auto it = topics.find(pt);
     if (it == topics.end())
-      throw make_error(bag, "the bag has no poses topic " + pt + "; its topics: " +
-                                topic_list(topics, false));
+      throw make_error(
+          bag, "the bag has no poses topic " + pt + "; its topics: " + topic_list(topics, false));
     const std::string& type = it->second;
     if (type != kNavSatFix && type != kOdometry && type != kPoseStamped)
       throw make_error(bag + ":" + pt, "the poses topic is " + type + ", not " + kNavSatFix + ", " +
@@ -209,7 +214,9 @@ class BagDrive : public RecordedDrive {
     const double w = (t - lo->t) / (hi->t - lo->t);
     return {lo->p.x + w * (hi->p.x - lo->p.x), lo->p.y + w * (hi->p.y - lo->p.y)};
   }
-  Position metric(const Position& p) const { return projection_ ? projection_->to_local(p.x, p.y) : p; }
+  Position metric(const Position& p) const {
+    return projection_ ? projection_->to_local(p.x, p.y) : p;
+  }
 
   RecordedDriveOptions options_;
   rosbag::Bag bag_;

@@ -1,8 +1,8 @@
 #include "ros/image_messages.hpp"
 
 #include <cv_bridge/cv_bridge.h>
-#include <opencv2/imgcodecs.hpp>
 #include <sensor_msgs/image_encodings.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "features/error.hpp"
 
@@ -21,7 +21,7 @@ cv::Mat image_from_message(const sensor_msgs::Image& msg, std::string& problem) 
     throw UnknownEncoding("encoding '" + e + "' is not an image encoding cv_bridge knows");
   }
   if (enc::isBayer(e) || e == enc::YUV422) channels = 1;  // stored as one 8-bit plane ...
-  if (e == enc::YUV422) channels = 2;                      // ... or two (Y, U/V)
+  if (e == enc::YUV422) channels = 2;                     // ... or two (Y, U/V)
   const std::size_t row = static_cast<std::size_t>(msg.width) * static_cast<std::size_t>(channels) *
                           static_cast<std::size_t>(depth / 8);
   if (msg.width == 0 || msg.height == 0) {
@@ -69,12 +69,24 @@ cv::Mat image_from_message(const sensor_msgs::CompressedImage& msg, std::string&
 sensor_msgs::Image message_from_image(const cv::Mat& image) {
   std::string e;
   switch (image.type()) {
-    case CV_8UC1: e = enc::MONO8; break;
-    case CV_16UC1: e = enc::MONO16; break;
-    case CV_8UC3: e = enc::BGR8; break;
-    case CV_8UC4: e = enc::BGRA8; break;
-    case CV_16UC3: e = enc::BGR16; break;
-    case CV_16UC4: e = enc::BGRA16; break;
+    case CV_8UC1:
+      e = enc::MONO8;
+      break;
+    case CV_16UC1:
+      e = enc::MONO16;
+      break;
+    case CV_8UC3:
+      e = enc::BGR8;
+      break;
+    case CV_8UC4:
+      e = enc::BGRA8;
+      break;
+    case CV_16UC3:
+      e = enc::BGR16;
+      break;
+    case CV_16UC4:
+      e = enc::BGRA16;
+      break;
     default:
       throw Error("an image message of OpenCV type " + std::to_string(image.type()) +
                   ": expected 1, 3 or 4 channels of 8 or 16 bits");

@@ -4,9 +4,9 @@
 // the same image read from a PNG (cv::imread(IMREAD_UNCHANGED)).
 #include <string>
 
-#include <opencv2/core.hpp>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
+#include <opencv2/core.hpp>
 
 namespace seqloc::ros1 {
 

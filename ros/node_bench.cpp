@@ -8,9 +8,9 @@
 #include <thread>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
-#include <opencv2/imgcodecs.hpp>
 #include <ros/ros.h>
 #include <seqloc_msgs/Match.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "features/error.hpp"
 #include "ros/image_messages.hpp"
@@ -90,20 +90,23 @@ NodeBenchResult run_node_bench(const NodeBenchOptions& o) {
                                    "image:=/bench/image"};
   if (!o.config.empty()) argv.push_back("_config:=" + o.config);
   ChildProcess node(argv, master.environment(), o.work_dir + "/seqloc_node.log");
-  if (!wait_until([&] { return pub.getNumSubscribers() > 0 && match_sub.getNumPublishers() > 0; }, 120))
+  if (!wait_until([&] { return pub.getNumSubscribers() > 0 && match_sub.getNumPublishers() > 0; },
+                  120))
     throw make_error(o.work_dir + "/seqloc_node.log", "seqloc_node did not connect within 120 s");
 
   const auto period = std::chrono::duration<double>(1.0 / o.rate_hz);
   const auto start = std::chrono::steady_clock::now();
   for (std::size_t k = 0; k < o.frames; ++k) {
-    std::this_thread::sleep_until(start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                              period * static_cast<double>(k)));
+    std::this_thread::sleep_until(start +
+                                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                      period * static_cast<double>(k)));
     sensor_msgs::Image& msg = msgs[k % msgs.size()];
     msg.header.stamp = ::ros::Time(::ros::WallTime::now().toSec());
     pub.publish(msg);
     ++res.sent;
   }
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   res.achieved_rate_hz = secs > 0 ? static_cast<double>(res.sent - 1) / secs : 0;
   auto number = [&](const char* key) -> std::size_t {
     std::lock_guard<std::mutex> l(m);

@@ -17,7 +17,7 @@ struct NodeBenchOptions {
   std::string work_dir;             // logs
   double rate_hz = 30;
   std::size_t frames = 900;
-  int queue_size = 1;               // the node's ~queue_size (its default)
+  int queue_size = 1;  // the node's ~queue_size (its default)
 };
 
 struct NodeBenchResult {

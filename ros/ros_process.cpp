@@ -75,7 +75,8 @@ ChildProcess::ChildProcess(const std::vector<std::string>& argv,
   int log_fd = -1;
   if (!log.empty()) {
     log_fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (log_fd < 0) throw make_error(log, std::string("cannot open the log: ") + std::strerror(errno));
+    if (log_fd < 0)
+      throw make_error(log, std::string("cannot open the log: ") + std::strerror(errno));
   }
   const pid_t pid = ::fork();
   if (pid < 0) {

@@ -56,10 +56,15 @@ class RecordedDrives : public ::testing::Test {
       paths_.push_back(p);
     }
     register_recorded_drive_reader(
-        {"memory", [](const std::string& p) { return p.rfind(".rec:", std::string::npos) != std::string::npos; },
+        {"memory",
+         [](const std::string& p) {
+           return p.rfind(".rec:", std::string::npos) != std::string::npos;
+         },
          // (the images by value: the registry outlives this fixture)
-         [imgs = images_](const std::string& p, const RecordedDriveOptions& o) -> std::unique_ptr<RecordedDrive> {
-           return std::make_unique<MemoryDrive>(imgs, o.every, p.find("bad") != std::string::npos ? 5 : 99);
+         [imgs = images_](const std::string& p,
+                          const RecordedDriveOptions& o) -> std::unique_ptr<RecordedDrive> {
+           return std::make_unique<MemoryDrive>(imgs, o.every,
+                                                p.find("bad") != std::string::npos ? 5 : 99);
          }});
   }
   TempDir tmp_;
@@ -69,12 +74,14 @@ class RecordedDrives : public ::testing::Test {
 
 std::string codes(const DescriptorMatrix& m) {
   std::string s;
-  for (std::size_t r = 0; r < m.rows(); ++r) s.append(reinterpret_cast<const char*>(m.code(r)), m.row_bytes());
+  for (std::size_t r = 0; r < m.rows(); ++r)
+    s.append(reinterpret_cast<const char*>(m.code(r)), m.row_bytes());
   return s;
 }
 
 TEST(RecordedDriveRegistry, ABagWithoutAReaderSaysSeqlocWasBuiltWithoutRos) {
-  const std::string msg = error_message([] { drive_input_kind("/data/summer.bag:/camera/image_raw"); });
+  const std::string msg =
+      error_message([] { drive_input_kind("/data/summer.bag:/camera/image_raw"); });
   EXPECT_NE(msg.find("summer.bag:/camera/image_raw"), std::string::npos) << msg;
   EXPECT_NE(msg.find("built without ROS"), std::string::npos) << msg;
   std::istringstream in;
@@ -132,7 +139,8 @@ TEST_F(RecordedDrives, AFrameThatDoesNotDecodeIsListedOrSkipped) {
   files.name = "f";
   files.path = tmp_.path().string();
   files.poses_topic = "/gps";
-  EXPECT_NE(error_message([&] { build_map(d, {files}, {}); }).find("for recorded drives"), std::string::npos);
+  EXPECT_NE(error_message([&] { build_map(d, {files}, {}); }).find("for recorded drives"),
+            std::string::npos);
 }
 
 TEST_F(RecordedDrives, QueryStreamsReadTheRecordingsFrames) {

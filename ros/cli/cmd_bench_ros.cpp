@@ -40,7 +40,8 @@ double quantile(std::vector<double> v, double q) {
 }
 
 void run_bench_ros(const BenchRosArgs& a) {
-  const std::string data = std::string(SEQLOC_SOURCE_DIR) + "/../shared/data/nordland_summer_winter";
+  const std::string data =
+      std::string(SEQLOC_SOURCE_DIR) + "/../shared/data/nordland_summer_winter";
   std::random_device rd;
   const fs::path work = fs::temp_directory_path() / ("seqloc-bench-ros-" + std::to_string(rd()));
   fs::create_directories(work);
@@ -85,10 +86,11 @@ void run_bench_ros(const BenchRosArgs& a) {
   const ros1::NodeBenchResult r = ros1::run_node_bench(o);
 
   const double added_med = quantile(r.added_ms, 0.5), added_p95 = quantile(r.added_ms, 0.95);
-  std::printf("images %s, sent %zu (%.1f Hz achieved), answered %zu, dropped %zu (%zu before the "
-              "node's queue), failed %zu\n",
-              r.image_size.c_str(), r.sent, r.achieved_rate_hz, r.answered, r.dropped,
-              r.dropped_before_queue, r.failed);
+  std::printf(
+      "images %s, sent %zu (%.1f Hz achieved), answered %zu, dropped %zu (%zu before the "
+      "node's queue), failed %zu\n",
+      r.image_size.c_str(), r.sent, r.achieved_rate_hz, r.answered, r.dropped,
+      r.dropped_before_queue, r.failed);
   std::printf("%-34s %9s %9s %9s\n", "per image (ms)", "median", "p95", "p99");
   auto row = [&](const char* what, const std::vector<double>& v) {
     std::printf("%-34s %9.3f %9.3f %9.3f\n", what, quantile(v, 0.5), quantile(v, 0.95),
@@ -99,24 +101,28 @@ void run_bench_ros(const BenchRosArgs& a) {
   row("added by the node and transport", r.added_ms);
   const bool latency_ok = added_med <= 1.0;
   const bool drops_ok = r.dropped == 0 && r.answered == r.sent;
-  std::printf("target: median added latency <= 1 ms: %.3f ms  %s\n", added_med, latency_ok ? "PASS" : "MISS");
-  std::printf("target: no dropped image at %.0f Hz: %zu dropped, %zu of %zu answered  %s\n", o.rate_hz,
-              r.dropped, r.answered, r.sent, drops_ok ? "PASS" : "MISS");
+  std::printf("target: median added latency <= 1 ms: %.3f ms  %s\n", added_med,
+              latency_ok ? "PASS" : "MISS");
+  std::printf("target: no dropped image at %.0f Hz: %zu dropped, %zu of %zu answered  %s\n",
+              o.rate_hz, r.dropped, r.answered, r.sent, drops_ok ? "PASS" : "MISS");
   if (!a.json.empty()) {
     std::ofstream js(a.json);
     js << "{\n  \"suite\": \"ros\",\n  \"machine\": " << machine_json(machine, 4) << ",\n"
        << "  \"images\": " << json::string(r.image_size) << ",\n  \"rate_hz\": " << o.rate_hz
-       << ",\n  \"achieved_rate_hz\": " << r.achieved_rate_hz << ",\n  \"queue_size\": " << o.queue_size
-       << ",\n  \"sent\": " << r.sent << ",\n  \"answered\": " << r.answered
-       << ",\n  \"dropped\": " << r.dropped << ",\n  \"dropped_before_queue\": " << r.dropped_before_queue
+       << ",\n  \"achieved_rate_hz\": " << r.achieved_rate_hz
+       << ",\n  \"queue_size\": " << o.queue_size << ",\n  \"sent\": " << r.sent
+       << ",\n  \"answered\": " << r.answered << ",\n  \"dropped\": " << r.dropped
+       << ",\n  \"dropped_before_queue\": " << r.dropped_before_queue
        << ",\n  \"latency_ms\": {\"median\": " << quantile(r.latency_ms, 0.5)
-       << ", \"p95\": " << quantile(r.latency_ms, 0.95) << ", \"p99\": " << quantile(r.latency_ms, 0.99)
+       << ", \"p95\": " << quantile(r.latency_ms, 0.95)
+       << ", \"p99\": " << quantile(r.latency_ms, 0.99)
        << "},\n  \"localize_ms\": {\"median\": " << quantile(r.localize_ms, 0.5)
-       << ", \"p95\": " << quantile(r.localize_ms, 0.95) << ", \"p99\": " << quantile(r.localize_ms, 0.99)
+       << ", \"p95\": " << quantile(r.localize_ms, 0.95)
+       << ", \"p99\": " << quantile(r.localize_ms, 0.99)
        << "},\n  \"added_ms\": {\"median\": " << added_med << ", \"p95\": " << added_p95
-       << ", \"p99\": " << quantile(r.added_ms, 0.99) << "},\n  \"targets\": {\"added_median_ms_at_most_1\": "
-       << (latency_ok ? "true" : "false") << ", \"no_drops\": " << (drops_ok ? "true" : "false")
-       << "}\n}\n";
+       << ", \"p99\": " << quantile(r.added_ms, 0.99)
+       << "},\n  \"targets\": {\"added_median_ms_at_most_1\": " << (latency_ok ? "true" : "false")
+       << ", \"no_drops\": " << (drops_ok ? "true" : "false") << "}\n}\n";
     std::printf("wrote %s\n", a.json.c_str());
   }
 }

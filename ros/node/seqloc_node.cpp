@@ -5,17 +5,18 @@
 // (geometry_msgs/PoseStamped). Images wait in a queue of ~queue_size (default 1): when the
 // Localizer falls behind the oldest is dropped and counted; the counts go to /diagnostics
 // (diagnostic_msgs/DiagnosticArray, once a second: received, answered, failed, dropped =
-// dropped_in_queue + dropped_before_queue, the latter from gaps in the header sequence numbers). ~reset (std_srvs/Empty) ends the stream
-// and starts a new one. With ~out the answers are written as `seqloc localize --out` writes
-// them, and the final path to ~final (default OUT.final.csv), completed on shutdown.
+// dropped_in_queue + dropped_before_queue, the latter from gaps in the header sequence numbers).
+// ~reset (std_srvs/Empty) ends the stream and starts a new one. With ~out the answers are written
+// as `seqloc localize --out` writes them, and the final path to ~final (default OUT.final.csv),
+// completed on shutdown.
 //
 // Parameters: ~map (required), ~config (YAML; default: the built-in defaults), ~queue_size,
 // ~compressed, ~frame_id (default "map"), ~out, ~final, ~no_verify (skip the map's checksums).
 #include <atomic>
 #include <chrono>
-#include <map>
 #include <condition_variable>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -45,7 +46,8 @@ struct Item {
 
 std::string with_suffix(const std::string& path, const std::string& suffix) {
   const auto dot = path.rfind(".csv");
-  if (dot != std::string::npos && dot + 4 == path.size()) return path.substr(0, dot) + suffix + ".csv";
+  if (dot != std::string::npos && dot + 4 == path.size())
+    return path.substr(0, dot) + suffix + ".csv";
   return path + suffix;
 }
 
@@ -66,7 +68,8 @@ class Node {
     pnh.getParam("out", out_);
     pnh.getParam("final", final_);
     if (!out_.empty() && final_.empty()) final_ = with_suffix(out_, ".final");
-    if (out_.empty() && !final_.empty()) throw seqloc::Error("~final needs ~out (the online answers)");
+    if (out_.empty() && !final_.empty())
+      throw seqloc::Error("~final needs ~out (the online answers)");
 
     if (!config_path.empty()) config_ = seqloc::load_localizer_config(config_path);
     seqloc::LoadMapOptions lo;
@@ -106,10 +109,11 @@ class Node {
     if (worker_.joinable()) worker_.join();
     end_stream();
     // (stderr: rosconsole is shut down by now)
-    std::fprintf(stderr, "seqloc_node: %zu images received, %zu answered, %zu failed, %zu dropped in the "
-             "queue, %zu lost before it\n",
-             queue_->pushed(), answered_.load(), failed_.load(), queue_->dropped(),
-             lost_before_queue_.load());
+    std::fprintf(stderr,
+                 "seqloc_node: %zu images received, %zu answered, %zu failed, %zu dropped in the "
+                 "queue, %zu lost before it\n",
+                 queue_->pushed(), answered_.load(), failed_.load(), queue_->dropped(),
+                 lost_before_queue_.load());
   }
 
  private:
@@ -236,9 +240,11 @@ class Node {
     s.name = ros::this_node::getName() + ": localizer";
     s.hardware_id = "seqloc";
     const std::size_t dropped = queue_->dropped() + lost_before_queue_.load();
-    s.level = dropped > 0 ? diagnostic_msgs::DiagnosticStatus::WARN : diagnostic_msgs::DiagnosticStatus::OK;
-    s.message = dropped > 0 ? std::to_string(dropped) + " images dropped (the Localizer fell behind)"
-                            : "keeping up";
+    s.level = dropped > 0 ? diagnostic_msgs::DiagnosticStatus::WARN
+                          : diagnostic_msgs::DiagnosticStatus::OK;
+    s.message = dropped > 0
+                    ? std::to_string(dropped) + " images dropped (the Localizer fell behind)"
+                    : "keeping up";
     auto kv = [&](const char* k, std::size_t v) {
       diagnostic_msgs::KeyValue x;
       x.key = k;

@@ -59,11 +59,15 @@ TEST_F(BagDrive, TheWholeNordlandSummerBagBuildsTheFolderMap) {
     rosbag::Bag bag(dir.file("summer.bag"), rosbag::bagmode::Write);
     write_images(bag, "/camera/image_raw", images, ImageKind::Rgb8);
   }
-  const CommandRun from_bag = run_seqloc(
-      "build-map --config " + kConfig + " --drive summer=summer.bag:/camera/image_raw --out bag_map", dir);
+  const CommandRun from_bag =
+      run_seqloc("build-map --config " + kConfig +
+                     " --drive summer=summer.bag:/camera/image_raw --out bag_map",
+                 dir);
   ASSERT_EQ(from_bag.code, 0) << from_bag.out;
-  const CommandRun from_folder = run_seqloc(
-      "build-map --config " + kConfig + " --drive summer=" + nordland("summer") + " --out folder_map", dir);
+  const CommandRun from_folder =
+      run_seqloc("build-map --config " + kConfig + " --drive summer=" + nordland("summer") +
+                     " --out folder_map",
+                 dir);
   ASSERT_EQ(from_folder.code, 0) << from_folder.out;
 
   const Map a = load_map(dir.file("bag_map"));
@@ -82,7 +86,8 @@ TEST_F(BagDrive, TheWholeNordlandSummerBagBuildsTheFolderMap) {
             slurp(dir.file("folder_map/summer.descriptors.npy")));
   // The bag's frames: message numbers, header stamps, the bag and topic as the source.
   EXPECT_EQ(a.sequence(0).source_kind(), SourceKind::Video);
-  EXPECT_EQ(a.sequence(0).video(), fs::canonical(dir.file("summer.bag")).string() + ":/camera/image_raw");
+  EXPECT_EQ(a.sequence(0).video(),
+            fs::canonical(dir.file("summer.bag")).string() + ":/camera/image_raw");
   for (std::size_t r : {0u, 1u, 917u, 1787u}) {
     EXPECT_EQ(a.sequence(0).index(r), r);
     EXPECT_NEAR(a.sequence(0).timestamp(r), stamp_of(r).toSec(), 1e-6);
@@ -98,7 +103,8 @@ TEST_F(BagDrive, ACompressedImageBagGivesTheCodesOfItsPngFiles) {
   const std::string list = write_list(dir, "w.txt", images);
   // "w.bag" alone: the bag's only image topic.
   ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive w=w.bag --out a", dir).code, 0);
-  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive w=" + list + " --out b", dir).code, 0);
+  ASSERT_EQ(
+      run_seqloc("build-map --config " + kConfig + " --drive w=" + list + " --out b", dir).code, 0);
   EXPECT_EQ(slurp(dir.file("a/w.descriptors.npy")), slurp(dir.file("b/w.descriptors.npy")));
   EXPECT_EQ(load_map(dir.file("a")).sequence(0).size(), 200u);
 }
@@ -116,14 +122,17 @@ TEST_F(BagDrive, PositionsComeFromAPoseTopicMatchedByStamp) {
   }
   for (const std::string topic : {"/pose", "/odom"}) {
     const std::string out = "m" + topic.substr(1);
-    const CommandRun r = run_seqloc("build-map --config " + kConfig +
-                                        " --drive s=p.bag:/cam --poses-topic " + topic + " --out " + out, dir);
+    const CommandRun r =
+        run_seqloc("build-map --config " + kConfig + " --drive s=p.bag:/cam --poses-topic " +
+                       topic + " --out " + out,
+                   dir);
     ASSERT_EQ(r.code, 0) << r.out;
     const Map m = load_map(dir.file(out));
     EXPECT_EQ(m.position_frame().kind, PositionKind::Metric);
     ASSERT_EQ(m.sequence(0).size(), 100u);
     for (std::size_t k = 0; k < 100; ++k) {
-      EXPECT_NEAR(m.sequence(0).position(k).x, 10.0 * static_cast<double>(k), 1e-6) << topic << " " << k;
+      EXPECT_NEAR(m.sequence(0).position(k).x, 10.0 * static_cast<double>(k), 1e-6)
+          << topic << " " << k;
       EXPECT_NEAR(m.sequence(0).position(k).y, 0.0, 1e-9);
     }
   }
@@ -145,8 +154,8 @@ TEST_F(BagDrive, EveryAndMinDistanceChooseTheFrames) {
     write_poses(bag, "/pose", 60, PoseKind::PoseStamped, 10.0);
   }
   auto indices = [&](const std::string& opts, const std::string& out) {
-    const CommandRun r =
-        run_seqloc("build-map --config " + kConfig + " --drive s=e.bag:/cam " + opts + " --out " + out, dir);
+    const CommandRun r = run_seqloc(
+        "build-map --config " + kConfig + " --drive s=e.bag:/cam " + opts + " --out " + out, dir);
     EXPECT_EQ(r.code, 0) << r.out;
     std::vector<std::size_t> v;
     if (r.code != 0) return v;
@@ -166,34 +175,44 @@ TEST_F(BagDrive, EveryAndMinDistanceChooseTheFrames) {
   // The kept frames' codes are the folder's codes of the same images.
   std::vector<std::string> third;
   for (std::size_t k = 0; k < 60; k += 3) third.push_back(images[k]);
-  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive s=" + write_list(dir, "t.txt", third) +
-                           " --out d", dir).code, 0);
+  ASSERT_EQ(run_seqloc("build-map --config " + kConfig +
+                           " --drive s=" + write_list(dir, "t.txt", third) + " --out d",
+                       dir)
+                .code,
+            0);
   EXPECT_EQ(slurp(dir.file("b/s.descriptors.npy")), slurp(dir.file("d/s.descriptors.npy")));
 }
 
 TEST_F(BagDrive, LocalizeEvalCalibrateAndMapAddReadABagAsTheFolder) {
   const std::vector<std::string> map_images = first_images("summer", 400);
   const std::vector<std::string> query = first_images("winter", 300);
-  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive summer=" + write_list(dir, "s.txt", map_images) +
-                           " --out map", dir).code, 0);
+  ASSERT_EQ(run_seqloc("build-map --config " + kConfig +
+                           " --drive summer=" + write_list(dir, "s.txt", map_images) + " --out map",
+                       dir)
+                .code,
+            0);
   {
     rosbag::Bag bag(dir.file("q.bag"), rosbag::bagmode::Write);
     write_images(bag, "/camera/image_raw", query, ImageKind::Rgb8);
   }
-  const CommandRun a = run_seqloc("localize --map map --config " + kConfig +
-                                      " --query q.bag:/camera/image_raw --out bag.csv", dir);
+  const CommandRun a = run_seqloc(
+      "localize --map map --config " + kConfig + " --query q.bag:/camera/image_raw --out bag.csv",
+      dir);
   ASSERT_EQ(a.code, 0) << a.out;
   const CommandRun b = run_seqloc("localize --map map --config " + kConfig + " --query " +
-                                      write_list(dir, "q.txt", query) + " --out folder.csv", dir);
+                                      write_list(dir, "q.txt", query) + " --out folder.csv",
+                                  dir);
   ASSERT_EQ(b.code, 0) << b.out;
   EXPECT_EQ(slurp(dir.file("bag.csv")), slurp(dir.file("folder.csv")));
   EXPECT_EQ(slurp(dir.file("bag.final.csv")), slurp(dir.file("folder.final.csv")));
   EXPECT_GT(slurp(dir.file("bag.csv")).size(), 300u * 10);
   // calibrate reads the bag as a recorded drive too: the same choice as on the folder.
   const CommandRun c = run_seqloc("calibrate --map map --config " + kConfig +
-                                      " --query q.bag:/camera/image_raw --json bag.json", dir);
+                                      " --query q.bag:/camera/image_raw --json bag.json",
+                                  dir);
   ASSERT_EQ(c.code, 0) << c.out;
-  const CommandRun d = run_seqloc("calibrate --map map --config " + kConfig + " --query q.txt --json folder.json", dir);
+  const CommandRun d = run_seqloc(
+      "calibrate --map map --config " + kConfig + " --query q.txt --json folder.json", dir);
   ASSERT_EQ(d.code, 0) << d.out;
   // Everything but the line naming the query is the same.
   auto without_query = [](const std::string& text) {
@@ -204,11 +223,15 @@ TEST_F(BagDrive, LocalizeEvalCalibrateAndMapAddReadABagAsTheFolder) {
     return out;
   };
   // eval on the bag: the metrics of the folder.
-  const CommandRun e = run_seqloc("eval --map map --config " + kConfig +
-                                      " --query q.bag:/camera/image_raw --methods graph --no-sweep --gt align:1 --out ev_bag", dir);
+  const CommandRun e = run_seqloc(
+      "eval --map map --config " + kConfig +
+          " --query q.bag:/camera/image_raw --methods graph --no-sweep --gt align:1 --out ev_bag",
+      dir);
   ASSERT_EQ(e.code, 0) << e.out;
-  const CommandRun f = run_seqloc("eval --map map --config " + kConfig +
-                                      " --query q.txt --methods graph --no-sweep --gt align:1 --out ev_folder", dir);
+  const CommandRun f =
+      run_seqloc("eval --map map --config " + kConfig +
+                     " --query q.txt --methods graph --no-sweep --gt align:1 --out ev_folder",
+                 dir);
   ASSERT_EQ(f.code, 0) << f.out;
   auto untimed = [](const std::string& text) {  // every metric but the times
     std::istringstream in(text);
@@ -221,11 +244,16 @@ TEST_F(BagDrive, LocalizeEvalCalibrateAndMapAddReadABagAsTheFolder) {
   EXPECT_NE(metrics.find("graph,accuracy_at_configured_m,"), std::string::npos) << metrics;
   EXPECT_EQ(metrics, untimed(slurp(dir.file("ev_folder/metrics.csv"))));
   // map add takes a bag drive too: the new sequence has the list's codes.
-  const CommandRun g = run_seqloc("map add map --config " + kConfig +
-                                      " --drive winter=q.bag:/camera/image_raw --correspondences index", dir);
+  const CommandRun g =
+      run_seqloc("map add map --config " + kConfig +
+                     " --drive winter=q.bag:/camera/image_raw --correspondences index",
+                 dir);
   ASSERT_EQ(g.code, 0) << g.out;
-  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive winter=q.txt --out wmap", dir).code, 0);
-  EXPECT_EQ(slurp(dir.file("map/winter.descriptors.npy")), slurp(dir.file("wmap/winter.descriptors.npy")));
+  ASSERT_EQ(
+      run_seqloc("build-map --config " + kConfig + " --drive winter=q.txt --out wmap", dir).code,
+      0);
+  EXPECT_EQ(slurp(dir.file("map/winter.descriptors.npy")),
+            slurp(dir.file("wmap/winter.descriptors.npy")));
   EXPECT_EQ(load_map(dir.file("map")).sequence_count(), 2u);
   const std::string bag_json = slurp(dir.file("bag.json"));
   EXPECT_GT(bag_json.size(), 100u);
@@ -241,7 +269,8 @@ TEST_F(BagDrive, BadBagsGiveClearErrors) {
   }
   const std::string bag = fs::canonical(dir.file("b.bag")).string();
   auto build = [&](const std::string& drive, const std::string& more = "") {
-    return run_seqloc("build-map --config " + kConfig + " --drive s=" + drive + " " + more + " --out x", dir);
+    return run_seqloc(
+        "build-map --config " + kConfig + " --drive s=" + drive + " " + more + " --out x", dir);
   };
   // A topic the bag does not have: named, with the image topics it has.
   CommandRun r = build(bag + ":/camera/nope");
@@ -252,7 +281,8 @@ TEST_F(BagDrive, BadBagsGiveClearErrors) {
   // A topic of another type.
   r = build(bag + ":/pose");
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("geometry_msgs/PoseStamped, not sensor_msgs/Image"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("geometry_msgs/PoseStamped, not sensor_msgs/Image"), std::string::npos)
+      << r.out;
   // A poses topic it does not have; --min-distance without positions.
   r = build(bag + ":/camera/image_raw", "--poses-topic /gps/fix");
   EXPECT_EQ(r.code, 1);
@@ -274,9 +304,7 @@ TEST_F(BagDrive, BadBagsGiveClearErrors) {
   EXPECT_NE(r.out.find("truncated"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("terminate"), std::string::npos) << r.out;
   // Not a bag at all.
-  {
-    std::ofstream(dir.file("junk.bag")) << "this is not a bag\n";
-  }
+  { std::ofstream(dir.file("junk.bag")) << "this is not a bag\n"; }
   r = build(dir.file("junk.bag") + ":/camera/image_raw");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("junk.bag"), std::string::npos) << r.out;

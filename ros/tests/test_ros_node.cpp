@@ -78,9 +78,10 @@ class RosEnvironment : public ::testing::Environment {
       poses << "frame,x,y\n";
       for (int k = 0; k < 1788; ++k) poses << k << "," << 10 * k << ",0\n";
     }
-    const CommandRun r = run_seqloc("build-map --config " + kConfig + " --drive summer=" +
-                                        nordland("summer") + " --poses summer_poses.csv --out map",
-                                    *w.dir);
+    const CommandRun r =
+        run_seqloc("build-map --config " + kConfig + " --drive summer=" + nordland("summer") +
+                       " --poses summer_poses.csv --out map",
+                   *w.dir);
     if (r.code != 0) {
       w.skip = "cannot build the map: " + r.out;
       return;
@@ -130,11 +131,11 @@ struct Listener {
 
   explicit Listener(const std::string& node) {
     ::ros::NodeHandle nh;
-    match_sub = nh.subscribe<seqloc_msgs::Match>(
-        node + "/match", 100000, [this](const seqloc_msgs::Match::ConstPtr& x) {
-          std::lock_guard<std::mutex> l(m);
-          matches.push_back(*x);
-        });
+    match_sub = nh.subscribe<seqloc_msgs::Match>(node + "/match", 100000,
+                                                 [this](const seqloc_msgs::Match::ConstPtr& x) {
+                                                   std::lock_guard<std::mutex> l(m);
+                                                   matches.push_back(*x);
+                                                 });
     pose_sub = nh.subscribe<geometry_msgs::PoseStamped>(
         node + "/pose", 100000, [this](const geometry_msgs::PoseStamped::ConstPtr& x) {
           std::lock_guard<std::mutex> l(m);
@@ -188,16 +189,20 @@ TEST_F(RosNode, ABagPlayedIntoTheNodeIsAnsweredAsSeqlocLocalizeAnswersIt) {
     rosbag::Bag bag(dir.file("q.bag"), rosbag::bagmode::Write);
     write_images(bag, "/camera/image_raw", query, ImageKind::Rgb8, dt);
   }
-  const CommandRun ref = run_seqloc("localize --map " + w.map + " --config " + kConfig +
-                                        " --query q.txt --out ref.csv", dir);
+  const CommandRun ref = run_seqloc(
+      "localize --map " + w.map + " --config " + kConfig + " --query q.txt --out ref.csv", dir);
   ASSERT_EQ(ref.code, 0) << ref.out;
 
   Listener heard("/seqloc_node");
-  ChildProcess node = start_node(
-      "seqloc_node", {"_map:=" + w.map, "_config:=" + kConfig, "_queue_size:=100000",
-                      "_out:=" + dir.file("node.csv"), "image:=/camera/image_raw"});
-  ASSERT_TRUE(wait_until([&] { return heard.match_sub.getNumPublishers() > 0 &&
-                                      subscribed("/camera/image_raw", "/seqloc_node"); }, 60))
+  ChildProcess node =
+      start_node("seqloc_node", {"_map:=" + w.map, "_config:=" + kConfig, "_queue_size:=100000",
+                                 "_out:=" + dir.file("node.csv"), "image:=/camera/image_raw"});
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return heard.match_sub.getNumPublishers() > 0 &&
+               subscribed("/camera/image_raw", "/seqloc_node");
+      },
+      60))
       << slurp(w.dir->file("seqloc_node.log"));
   // Played 4x faster than recorded (120 Hz); with a queue that holds every image nothing is
   // dropped, so the stream the node sees is the stream localize saw.
@@ -260,7 +265,8 @@ TEST_F(RosNode, ABurstIntoAQueueOfOneIsAccountedForAndResetStartsANewStream) {
                                                  "_queue_size:=1", "image:=/busy/image"});
   ::ros::NodeHandle nh;
   ::ros::Publisher pub = nh.advertise<sensor_msgs::Image>("/busy/image", 10000);
-  ASSERT_TRUE(wait_until([&] { return pub.getNumSubscribers() > 0 && heard.match_sub.getNumPublishers() > 0; }, 60))
+  ASSERT_TRUE(wait_until(
+      [&] { return pub.getNumSubscribers() > 0 && heard.match_sub.getNumPublishers() > 0; }, 60))
       << slurp(w.dir->file("seqloc_busy.log"));
   std::vector<std::string> images = list_images(nordland("winter"));
   std::vector<sensor_msgs::Image> msgs;
@@ -280,12 +286,16 @@ TEST_F(RosNode, ABurstIntoAQueueOfOneIsAccountedForAndResetStartsANewStream) {
     const std::string v = heard.diag(key);
     return v.empty() ? std::size_t{0} : static_cast<std::size_t>(std::stoul(v));
   };
-  ASSERT_TRUE(wait_until([&] {
-    return number("answered") + number("dropped") == 400 && heard.count() == number("answered") &&
-           number("received") + number("dropped_before_queue") == 400;
-  }, 30)) << "received " << heard.diag("received") << " answered " << heard.diag("answered")
-          << " dropped " << heard.diag("dropped") << " (before the queue "
-          << heard.diag("dropped_before_queue") << ") heard " << heard.count();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return number("answered") + number("dropped") == 400 &&
+               heard.count() == number("answered") &&
+               number("received") + number("dropped_before_queue") == 400;
+      },
+      30))
+      << "received " << heard.diag("received") << " answered " << heard.diag("answered")
+      << " dropped " << heard.diag("dropped") << " (before the queue "
+      << heard.diag("dropped_before_queue") << ") heard " << heard.count();
   EXPECT_EQ(number("dropped"), number("dropped_in_queue") + number("dropped_before_queue"));
   {
     std::lock_guard<std::mutex> l(heard.m);
@@ -295,9 +305,10 @@ TEST_F(RosNode, ABurstIntoAQueueOfOneIsAccountedForAndResetStartsANewStream) {
       EXPECT_GT(heard.matches[k].header.stamp, heard.matches[k - 1].header.stamp);
   }
   EXPECT_EQ(heard.diag("queue_size"), "1");
-  std::printf("burst of 400 images into a queue of 1: %s answered, %s dropped (%s before the queue)\n",
-              heard.diag("answered").c_str(), heard.diag("dropped").c_str(),
-              heard.diag("dropped_before_queue").c_str());
+  std::printf(
+      "burst of 400 images into a queue of 1: %s answered, %s dropped (%s before the queue)\n",
+      heard.diag("answered").c_str(), heard.diag("dropped").c_str(),
+      heard.diag("dropped_before_queue").c_str());
 
   // ~reset: the next images are queries 0, 1, ... of stream 1.
   std_srvs::Empty e;
