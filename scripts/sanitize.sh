@@ -23,7 +23,7 @@ ASAN_TESTS=(test_candidate_index test_describer test_descriptor_config test_dist
   test_graph_synthetic test_hostile_inputs
   test_hashing test_hashing_float test_hashing_localizer test_image_list test_image_prep test_ldb
   test_localizer test_map_build test_map_concurrency test_map_io test_map_model test_npy
-  test_sequence_distance test_synth_matrix test_text_descriptors)
+  test_recorded_drive test_sequence_distance test_synth_matrix test_text_descriptors)
 TSAN_TESTS=(test_map_concurrency test_map_io test_map_build test_describer test_fabmap)
 
 configure() {  # folder sanitizers [extra cmake args]
