@@ -42,6 +42,7 @@ find_package(Threads REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(benchmark REQUIRED)
 
+include(GNUInstallDirs)
 configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/seqloc/version.hpp @ONLY)
 
 # One library per module; dependencies point one way:
@@ -52,6 +53,7 @@ add_subdirectory(fabmap)
 add_subdirectory(hashing)
 add_subdirectory(graph)
 add_subdirectory(engine)
+add_subdirectory(api)
 add_subdirectory(apps)
 if(SEQLOC_FUZZ)
   add_subdirectory(fuzz)

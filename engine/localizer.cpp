@@ -172,4 +172,14 @@ std::vector<PathEntry> Localizer::finish() {
   return search_->finish();
 }
 
+void Localizer::reset() {
+  if (matrix_)
+    history_ = std::make_unique<MatrixHistory>(*matrix_, config_.search.relocalization_trace);
+  else
+    static_cast<DescriptorHistory&>(*history_).clear();
+  search_ = std::make_unique<LazySearch>(*layout_, config_.search);
+  explored_.clear();
+  index_unavailable_ = 0;
+}
+
 }  // namespace seqloc

@@ -74,6 +74,9 @@ class Localizer {
   std::vector<PathEntry> take_final_path();
   // End of the stream: the rest of the final path.
   std::vector<PathEntry> finish();
+  // Forget the stream: the next query is query 0 of a new search (no hypotheses, no
+  // history, no committed path); the map, the candidate index and the config are kept.
+  void reset();
 
   const LocalizerConfig& config() const { return config_; }
   const ReferenceLayout& layout() const { return *layout_; }

@@ -52,6 +52,35 @@ const std::vector<std::string> kLocalizerKeys = {"non_match_cost",
 
 }  // namespace
 
+void check_localizer_config(const LocalizerConfig& config, const std::string& where) {
+  const SearchConfig& s = config.search;
+  try {
+    make_candidate_index(config.candidate_index, config.float_metric);
+  } catch (const Error& e) {
+    throw make_error(where + ".candidate_index", e.what());
+  }
+  try {
+    s.validate();
+  } catch (const Error& e) {
+    throw make_error(where, e.what());
+  }
+  // Upper bounds on the sizes the search allocates or scans per query (the lower bounds and
+  // the rest are SearchConfig::validate's); docs/config-ranges.md lists every range.
+  auto at_most = [&](const char* key, double value, double limit) {
+    if (value > limit)
+      throw make_error(where + "." + key, std::to_string(static_cast<long long>(value)) +
+                                              " is over the limit of " +
+                                              std::to_string(static_cast<long long>(limit)));
+  };
+  at_most("normalisation_window", s.normalisation_window, 100000);
+  at_most("max_nodes", static_cast<double>(s.max_nodes), 10'000'000);
+  at_most("relocalization_candidates", static_cast<double>(s.relocalization_candidates), 100000);
+  at_most("relocalization_interval", static_cast<double>(s.relocalization_interval), 1'000'000'000);
+  at_most("max_lag", static_cast<double>(s.max_lag), 1'000'000);
+  if (s.step_min < -64 || s.step_max > 64)
+    throw make_error(where + ".step_min", "steps must be within -64..64 frames");
+}
+
 void parse_localizer_section(const YAML::Node& node, const std::string& where,
                              LocalizerConfig& config) {
   yaml::check_keys(node, where, kLocalizerKeys);
@@ -114,31 +143,7 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
     throw make_error(where + ".float_metric", e.what());
   }
   config.candidate_index = get<std::string>(node, "candidate_index", where, "a name");
-  try {
-    make_candidate_index(config.candidate_index, config.float_metric);
-  } catch (const Error& e) {
-    throw make_error(where + ".candidate_index", e.what());
-  }
-  try {
-    s.validate();
-  } catch (const Error& e) {
-    throw make_error(where, e.what());
-  }
-  // Upper bounds on the sizes the search allocates or scans per query (the lower bounds and
-  // the rest are SearchConfig::validate's); docs/config-ranges.md lists every range.
-  auto at_most = [&](const char* key, double value, double limit) {
-    if (value > limit)
-      throw make_error(where + "." + key, std::to_string(static_cast<long long>(value)) +
-                                              " is over the limit of " +
-                                              std::to_string(static_cast<long long>(limit)));
-  };
-  at_most("normalisation_window", s.normalisation_window, 100000);
-  at_most("max_nodes", static_cast<double>(s.max_nodes), 10'000'000);
-  at_most("relocalization_candidates", static_cast<double>(s.relocalization_candidates), 100000);
-  at_most("relocalization_interval", static_cast<double>(s.relocalization_interval), 1'000'000'000);
-  at_most("max_lag", static_cast<double>(s.max_lag), 1'000'000);
-  if (s.step_min < -64 || s.step_max > 64)
-    throw make_error(where + ".step_min", "steps must be within -64..64 frames");
+  check_localizer_config(config, where);
 }
 
 LocalizerConfig load_localizer_config(const std::string& path) {

@@ -23,6 +23,9 @@ struct LocalizerConfig {
 // The `localizer:` section.
 void parse_localizer_section(const YAML::Node& node, const std::string& where,
                              LocalizerConfig& config);
+// The checks of the section's values (candidate index, SearchConfig::validate, upper
+// bounds), shared with configs made in code; `where` names the section in messages.
+void check_localizer_config(const LocalizerConfig& config, const std::string& where);
 // A whole config file: `descriptor:` and `localizer:` sections are required; `map:` may
 // be present (read by maps/); any other top-level key is an error.
 LocalizerConfig load_localizer_config(const std::string& path);

@@ -17,9 +17,7 @@ namespace fs = std::filesystem;
 
 namespace seqloc {
 
-namespace {
-
-cv::Mat read_image(std::size_t index, const std::string& path) {
+cv::Mat read_frame_image(std::size_t index, const std::string& path) {
   std::error_code ec;
   const auto st = fs::status(path, ec);
   if (ec || !fs::exists(st)) throw FrameError(index, path + ": no such file");
@@ -36,6 +34,8 @@ cv::Mat read_image(std::size_t index, const std::string& path) {
   return img;
 }
 
+namespace {
+
 class ImageListStream : public QueryStream {
  public:
   explicit ImageListStream(std::vector<std::string> paths) : paths_(std::move(paths)) {}
@@ -45,7 +45,7 @@ class ImageListStream : public QueryStream {
     f.index = pos_;
     f.name = paths_[pos_];
     ++pos_;
-    f.image = read_image(f.index, f.name);
+    f.image = read_frame_image(f.index, f.name);
     return true;
   }
   std::size_t size_hint() const override { return paths_.size(); }
@@ -66,7 +66,7 @@ class StdinStream : public QueryStream {
       f = QueryFrame{};
       f.index = pos_++;
       f.name = line;
-      f.image = read_image(f.index, line);
+      f.image = read_frame_image(f.index, line);
       return true;
     }
     return false;

@@ -36,6 +36,10 @@ class FrameError : public Error {
   std::size_t index_;
 };
 
+// One image file as a query frame: read unchanged (depth and channels as stored); a missing,
+// non-regular, undecodable or empty file is a FrameError naming it.
+cv::Mat read_frame_image(std::size_t index, const std::string& path);
+
 class QueryStream {
  public:
   virtual ~QueryStream() = default;

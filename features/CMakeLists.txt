@@ -3,6 +3,7 @@
 file(GLOB SEQLOC_FEATURES_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(seqloc_features ${SEQLOC_FEATURES_SOURCES})
 target_include_directories(seqloc_features PUBLIC ${PROJECT_SOURCE_DIR}
+                                                  ${PROJECT_SOURCE_DIR}/include
                                                   ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(seqloc_features SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(seqloc_features

@@ -18,14 +18,32 @@ using yaml::check_keys;
 using yaml::require;
 using yaml::scalar;
 
+void check_descriptor_method(const std::string& method, const std::string& where) {
+  if (method != "ldb" && method != "thumbnail")
+    throw make_error(where + ".method",
+                     "unknown method '" + method + "' (expected ldb or thumbnail)");
+}
+
+void check_descriptor_group(int group, const std::string& where) {
+  if (group < 1) throw make_error(where + ".group", "must be at least 1");
+  if (group > 10000) throw make_error(where + ".group", "must be at most 10000");
+}
+
+void check_thumbnail_params(const ThumbnailParams& t, const std::string& where) {
+  if (t.width < 1 || t.height < 1 || t.patch < 1)
+    throw make_error(where, "width, height and patch must be at least 1");
+  // A thumbnail is a few hundred pixels (SeqSLAM: 64x32); the bound keeps a typo from
+  // allocating gigabytes per image.
+  if (t.width > 4096 || t.height > 4096 || t.patch > 4096)
+    throw make_error(where, "width, height and patch must be at most 4096");
+}
+
 DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::string& where,
                                          const std::string& base_dir) {
   check_keys(node, where, {"method", "channels", "ldb_bits", "group", "thumbnail"});
   DescriptorConfig c;
   c.method = scalar<std::string>(node, "method", where, "ldb or thumbnail");
-  if (c.method != "ldb" && c.method != "thumbnail")
-    throw make_error(where + ".method",
-                     "unknown method '" + c.method + "' (expected ldb or thumbnail)");
+  check_descriptor_method(c.method, where);
   const YAML::Node channels = require(node, "channels", where);
   if (!channels.IsSequence() || channels.size() == 0)
     throw make_error(where + ".channels", "expected a non-empty list, e.g. [grey, ii:0.48]");
@@ -40,8 +58,7 @@ DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::stri
     }
   }
   c.group = scalar<int>(node, "group", where, "a whole number >= 1");
-  if (c.group < 1) throw make_error(where + ".group", "must be at least 1");
-  if (c.group > 10000) throw make_error(where + ".group", "must be at most 10000");
+  check_descriptor_group(c.group, where);
   if (c.method == "ldb") {
     const std::string bits =
         scalar<std::string>(node, "ldb_bits", where, "even256, full, or a selection file");
@@ -69,12 +86,7 @@ DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::stri
     c.thumbnail.height = scalar<int>(t, "height", tw, "a whole number");
     c.thumbnail.patch = scalar<int>(t, "patch", tw, "a whole number");
     c.thumbnail.unit_norm = scalar<bool>(t, "unit_norm", tw, "true or false");
-    if (c.thumbnail.width < 1 || c.thumbnail.height < 1 || c.thumbnail.patch < 1)
-      throw make_error(tw, "width, height and patch must be at least 1");
-    // A thumbnail is a few hundred pixels (SeqSLAM: 64x32); the bound keeps a typo from
-    // allocating gigabytes per image.
-    if (c.thumbnail.width > 4096 || c.thumbnail.height > 4096 || c.thumbnail.patch > 4096)
-      throw make_error(tw, "width, height and patch must be at most 4096");
+    check_thumbnail_params(c.thumbnail, tw);
   } else if (node["thumbnail"]) {
     throw make_error(where + ".thumbnail", "only meaningful with method thumbnail");
   }

@@ -15,6 +15,12 @@ namespace seqloc {
 DescriptorConfig parse_descriptor_config(const YAML::Node& node, const std::string& where,
                                          const std::string& base_dir);
 
+// The checks of the section's values, shared with configs made in code (seqloc/config.hpp):
+// `where` names the section ("cfg.yaml: descriptor"; thumbnail: "...: descriptor.thumbnail").
+void check_descriptor_method(const std::string& method, const std::string& where);
+void check_descriptor_group(int group, const std::string& where);
+void check_thumbnail_params(const ThumbnailParams& thumbnail, const std::string& where);
+
 // Reads the `descriptor` section of a config file (other top-level sections belong to
 // other modules and are not read here).
 DescriptorConfig load_descriptor_config(const std::string& path);

@@ -16,6 +16,8 @@ foreach(src ${SEQLOC_TEST_SOURCES})
   # The maps/ tests need maps/ only (a sanitizer build of them compiles two modules).
   if(name MATCHES "^test_map_(io|build|model|concurrency)$")
     set(modules seqloc_maps)
+  elseif(name STREQUAL "test_api")
+    set(modules seqloc_api seqloc_engine)
   else()
     set(modules seqloc_engine)
   endif()
@@ -46,3 +48,9 @@ set_tests_properties(make_fixtures PROPERTIES FIXTURES_SETUP seqloc_fixtures)
 add_test(NAME map_concurrency_cli
          COMMAND ${CMAKE_COMMAND} -E env SEQLOC=$<TARGET_FILE:seqloc>
                  ${PROJECT_SOURCE_DIR}/scripts/map_concurrency.sh 3 30)
+
+# The installed package: cmake --install into a prefix in the build folder, examples/ built
+# against it with find_package(seqloc) and run.
+add_test(NAME install_example
+         COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}
+                 -DWORK=${CMAKE_BINARY_DIR}/install-test -P ${PROJECT_SOURCE_DIR}/cmake/test_install.cmake)
