@@ -24,6 +24,7 @@
 #include "apps/drive_inputs.hpp"
 #include "engine/calibrate.hpp"
 #include "engine/eval_baselines.hpp"
+#include "engine/eval_methods.hpp"
 #include "engine/eval_fabmap.hpp"
 #include "engine/eval_report.hpp"
 #include "engine/eval_robust.hpp"
@@ -547,17 +548,6 @@ void run_eval(const EvalArgs& a) {
                   [&](const LocalizerConfig& c) { return run_graph_matrix(map, costs, c); },
                   &runs.back())
                   .points;
-    } else if (is_search(m)) {
-      runs.push_back(m == "graph" ? run_graph(map, queries, cfg) : run_exact(map, queries, cfg));
-      // Accuracy over m: one run per m (calibrate.hpp's grid over the default run's head costs).
-      if (a.no_sweep)
-        acc = configured_point(gt, cfg, runs.back());
-      else
-        acc = search_accuracy_over_m(
-                  map, queries, cfg, gt,
-                  m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
-                  m == "graph" ? SweptSearch::Graph : SweptSearch::Exact, {}, &runs.back())
-                  .points;
     } else if (m.rfind("fabmap", 0) == 0) {
       const bool colour = m.rfind("fabmap-colour", 0) == 0;
       FabMapInputs& f = fabmap_inputs(colour ? a.fabmap_colour_model : a.fabmap_model,
@@ -567,15 +557,20 @@ void run_eval(const EvalArgs& a) {
       if (m == "fabmap-group" || m == "fabmap-colour-group") c.grouping = group;
       runs.push_back(run_fabmap_words(map, f.map_words, f.query_words, f.model, c));
       runs.back().name = m;
-    } else if (m == "fi") {
-      runs.push_back(run_fi(map, queries, cfg.float_metric));
-    } else if (m == "ablem") {
-      runs.push_back(run_ablem(map, queries, a.ablem_length));
     } else {
-      SeqSlamConfig s;
-      s.ds = a.seqslam_ds;
-      s.centred = !a.seqslam_online;
-      runs.push_back(run_seqslam(map, queries, s, cfg.float_metric));
+      // graph, exact, fi, ablem, seqslam (engine/eval_methods.hpp, shared with Python).
+      MethodOptions o;
+      o.sweep = !a.no_sweep;
+      o.sweep_points = a.sweep_points;
+      o.ablem_length = a.ablem_length;
+      o.seqslam_ds = a.seqslam_ds;
+      o.seqslam_online = a.seqslam_online;
+      MethodResult r = run_descriptor_method(m, map, queries, cfg, gt, o);
+      runs.push_back(std::move(r.run));
+      reports.push_back(std::move(r.report));
+      print_report(reports.back(),
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      continue;
     }
     reports.push_back(make_report(gt, runs.back(), std::move(acc), 200, cfg.search.non_match_cost));
     print_report(reports.back(),

@@ -3,6 +3,11 @@
 # is missing) and builds it in Release into build/. Safe to run again.
 #   scripts/setup.sh            install + build
 #   BUILD_DIR=... JOBS=... scripts/setup.sh
+# Then it installs the Python package `seqloc` for Debian's /usr/bin/python3 (cmake --install
+# --component python: BUILD/python/seqloc copied to /usr/local/lib/python3.X/dist-packages/seqloc,
+# which is on Debian's sys.path), so `/usr/bin/python3 -c "import seqloc"` works from any folder.
+# SEQLOC_PYTHON_INSTALL=0 skips that step. The C++ package (libseqloc.so, <seqloc/seqloc.hpp>,
+# find_package(seqloc)) is installed with `cmake --install build [--prefix P] --component dev`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -11,7 +16,7 @@ PACKAGES=(
   libopencv-dev libeigen3-dev libflann-dev liblz4-dev zlib1g-dev libboost-graph-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libspdlog-dev
   libhiredis-dev redis-server redis-tools
-  python3 python3-numpy
+  python3 python3-numpy python3-dev python3-pytest pybind11-dev
   clang-14 libclang-rt-14-dev ccache
 )
 
@@ -31,3 +36,8 @@ BUILD_DIR=${BUILD_DIR:-build}
 JOBS=${JOBS:-$(nproc)}
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DSEQLOC_WERROR=ON
 cmake --build "$BUILD_DIR" -j "$JOBS"
+if [ "${SEQLOC_PYTHON_INSTALL:-1}" = 1 ]; then
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  $SUDO cmake --install "$BUILD_DIR" --component python --prefix /usr/local
+fi

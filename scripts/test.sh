@@ -5,6 +5,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 BUILD_DIR=${BUILD_DIR:-build}
+# The installed Python package imports from any folder (setup.sh installed it).
+if [ "${SEQLOC_PYTHON_INSTALL:-1}" = 1 ]; then
+  (cd / && env -u PYTHONPATH /usr/bin/python3 -c "import seqloc; print('python package:', seqloc.__file__)")
+fi
+# ctest runs the pytest tests too (python_tests: /usr/bin/python3 -m pytest python/tests).
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"
 # SEQLOC_FULL=1 also runs the unit tests under ASan + UBSan (build-asan) and the threaded
 # parts under TSan (build-tsan), then every fuzz target for FUZZ_RUNS executions (10^5) on

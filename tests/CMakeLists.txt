@@ -54,3 +54,12 @@ add_test(NAME map_concurrency_cli
 add_test(NAME install_example
          COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}
                  -DWORK=${CMAKE_BINARY_DIR}/install-test -P ${PROJECT_SOURCE_DIR}/cmake/test_install.cmake)
+
+# The Python package's pytest tests (python/tests) on the package built in BUILD/python, with
+# Debian's interpreter; they call the CLI for the answers they compare with.
+if(TARGET seqloc_python)
+  add_test(NAME python_tests
+           COMMAND ${SEQLOC_PYTHON} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(python_tests PROPERTIES ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SEQLOC_BINARY=$<TARGET_FILE:seqloc>;SEQLOC_SOURCE_DIR=${PROJECT_SOURCE_DIR};SEQLOC_SHARED_DIR=${SEQLOC_SHARED_DIR}")
+endif()
