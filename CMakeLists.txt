@@ -46,13 +46,15 @@ include(GNUInstallDirs)
 configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/seqloc/version.hpp @ONLY)
 
 # One library per module; dependencies point one way:
-# apps -> engine -> graph / hashing / maps / fabmap -> features.
+# apps -> eval -> engine -> graph / hashing / maps -> features; eval -> fabmap -> features;
+# api (the public C++ API) -> engine; python -> api, eval.
 add_subdirectory(features)
 add_subdirectory(maps)
 add_subdirectory(fabmap)
 add_subdirectory(hashing)
 add_subdirectory(graph)
 add_subdirectory(engine)
+add_subdirectory(eval)
 add_subdirectory(api)
 add_subdirectory(python)
 add_subdirectory(apps)

@@ -2,7 +2,7 @@
 // drive, with ground truth (the m of the best accuracy and the range around it) or without
 // (from the head costs of the drive played forwards and backwards), and says how it chose.
 // The choice is printed, optionally written as JSON and as a copy of the config with the
-// new m. The computations are engine/calibrate.hpp's.
+// new m. The computations are eval/calibrate.hpp's.
 #include <algorithm>
 #include <cstdio>
 #include <memory>
@@ -13,9 +13,9 @@
 #include "apps/command_registry.hpp"
 #include "apps/drive_inputs.hpp"
 #include "apps/progress.hpp"
-#include "engine/calibrate.hpp"
-#include "engine/eval_metrics.hpp"
-#include "engine/eval_truth.hpp"
+#include "eval/calibrate.hpp"
+#include "eval/eval_metrics.hpp"
+#include "eval/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
 #include "engine/query_stream.hpp"
 #include "features/error.hpp"

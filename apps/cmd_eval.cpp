@@ -2,7 +2,7 @@
 // and one query drive with ground truth; writes report.json, metrics.csv, curves.csv,
 // answers.csv, PNG plots and summary.md to --out; with the graph / exact searches also
 // robustness.csv: one row per query stream (the drive as it is, and streams derived from it
-// by --speeds and --detour, engine/eval_robust.hpp). With --matrix instead of --map /
+// by --speeds and --detour, eval/eval_robust.hpp). With --matrix instead of --map /
 // --query, graph and exact run on a precomputed cost or similarity matrix.
 #include <algorithm>
 #include <chrono>
@@ -22,13 +22,13 @@
 
 #include "apps/command_registry.hpp"
 #include "apps/drive_inputs.hpp"
-#include "engine/calibrate.hpp"
-#include "engine/eval_baselines.hpp"
-#include "engine/eval_methods.hpp"
-#include "engine/eval_fabmap.hpp"
-#include "engine/eval_report.hpp"
-#include "engine/eval_robust.hpp"
-#include "engine/eval_truth.hpp"
+#include "eval/calibrate.hpp"
+#include "eval/eval_baselines.hpp"
+#include "eval/eval_methods.hpp"
+#include "eval/eval_fabmap.hpp"
+#include "eval/eval_report.hpp"
+#include "eval/eval_robust.hpp"
+#include "eval/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
 #include "engine/query_stream.hpp"
 #include "features/describer.hpp"
@@ -558,7 +558,7 @@ void run_eval(const EvalArgs& a) {
       runs.push_back(run_fabmap_words(map, f.map_words, f.query_words, f.model, c));
       runs.back().name = m;
     } else {
-      // graph, exact, fi, ablem, seqslam (engine/eval_methods.hpp, shared with Python).
+      // graph, exact, fi, ablem, seqslam (eval/eval_methods.hpp, shared with Python).
       MethodOptions o;
       o.sweep = !a.no_sweep;
       o.sweep_points = a.sweep_points;

@@ -1,5 +1,5 @@
-// Ground-truth matching-set CSVs (the Corridor format, engine/eval_truth.hpp).
-#include "engine/eval_truth.hpp"
+// Ground-truth matching-set CSVs (the Corridor format, eval/eval_truth.hpp).
+#include "eval/eval_truth.hpp"
 #include "fuzz_util.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

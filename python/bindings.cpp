@@ -10,7 +10,7 @@
 #include <cstring>
 
 #include "api/convert.hpp"
-#include "engine/eval_methods.hpp"
+#include "eval/eval_methods.hpp"
 #include "engine/query_stream.hpp"
 #include "engine/results.hpp"
 #include "seqloc/seqloc.hpp"

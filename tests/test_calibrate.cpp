@@ -1,4 +1,4 @@
-// Choosing the non-match cost (engine/calibrate.hpp, `seqloc calibrate`): the blind choice
+// Choosing the non-match cost (eval/calibrate.hpp, `seqloc calibrate`): the blind choice
 // on hand-made cost samples whose answers are worked out here, the sweep with ground truth
 // against independent runs of the search, and the command end to end.
 #include <gtest/gtest.h>
@@ -11,8 +11,8 @@
 #include <random>
 #include <sstream>
 
-#include "engine/calibrate.hpp"
-#include "engine/eval_baselines.hpp"
+#include "eval/calibrate.hpp"
+#include "eval/eval_baselines.hpp"
 #include "engine/localizer_config.hpp"
 #include "features/error.hpp"
 #include "test_util.hpp"

@@ -9,7 +9,7 @@
 #include <limits>
 #include <random>
 
-#include "engine/eval_baselines.hpp"
+#include "eval/eval_baselines.hpp"
 #include "features/error.hpp"
 #include "features/sequence_distance.hpp"
 

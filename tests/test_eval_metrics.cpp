@@ -4,8 +4,8 @@
 
 #include <fstream>
 
-#include "engine/eval_metrics.hpp"
-#include "engine/eval_truth.hpp"
+#include "eval/eval_metrics.hpp"
+#include "eval/eval_truth.hpp"
 #include "features/error.hpp"
 #include "test_util.hpp"
 

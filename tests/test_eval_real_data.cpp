@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "engine/eval_baselines.hpp"
-#include "engine/eval_report.hpp"
+#include "eval/eval_baselines.hpp"
+#include "eval/eval_report.hpp"
 #include "features/describer.hpp"
 #include "features/image_list.hpp"
 #include "test_util.hpp"

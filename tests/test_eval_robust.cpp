@@ -1,4 +1,4 @@
-// Derived robustness streams of `seqloc eval` (engine/eval_robust.hpp): the frames a speed
+// Derived robustness streams of `seqloc eval` (eval/eval_robust.hpp): the frames a speed
 // or a detour picks, the truth carried along, the descriptors and matrix rows they copy,
 // the errors of bad options, and the robustness metrics (queries to recover, off-map "no
 // match", on-map right, PR by confidence) on hand-made answers.
@@ -6,8 +6,8 @@
 
 #include <cmath>
 
-#include "engine/eval_report.hpp"
-#include "engine/eval_robust.hpp"
+#include "eval/eval_report.hpp"
+#include "eval/eval_robust.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -9,7 +9,7 @@
 #include <random>
 #include <set>
 
-#include "engine/eval_fabmap.hpp"
+#include "eval/eval_fabmap.hpp"
 #include "engine/localizer.hpp"
 #include "fabmap/chow_liu.hpp"
 #include "fabmap/config.hpp"

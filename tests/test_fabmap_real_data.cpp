@@ -7,9 +7,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "engine/eval_fabmap.hpp"
-#include "engine/eval_metrics.hpp"
-#include "engine/eval_truth.hpp"
+#include "eval/eval_fabmap.hpp"
+#include "eval/eval_metrics.hpp"
+#include "eval/eval_truth.hpp"
 #include "fabmap/model.hpp"
 #include "features/describer.hpp"
 #include "features/image_list.hpp"

@@ -9,8 +9,8 @@
 #include <regex>
 #include <sstream>
 
-#include "engine/eval_baselines.hpp"
-#include "engine/eval_truth.hpp"
+#include "eval/eval_baselines.hpp"
+#include "eval/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
 #include "engine/query_stream.hpp"
 #include "fabmap/model.hpp"

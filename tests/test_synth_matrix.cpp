@@ -6,7 +6,7 @@
 #include <cmath>
 #include <fstream>
 
-#include "engine/eval_truth.hpp"
+#include "eval/eval_truth.hpp"
 #include "features/npy.hpp"
 #include "features/synth_matrix.hpp"
 #include "test_util.hpp"

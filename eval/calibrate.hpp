@@ -21,9 +21,9 @@
 #include <string>
 #include <vector>
 
-#include "engine/eval_baselines.hpp"
-#include "engine/eval_metrics.hpp"
-#include "engine/eval_truth.hpp"
+#include "eval/eval_baselines.hpp"
+#include "eval/eval_metrics.hpp"
+#include "eval/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
 #include "features/descriptor_matrix.hpp"
 #include "maps/map.hpp"

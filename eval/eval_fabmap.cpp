@@ -1,4 +1,4 @@
-#include "engine/eval_fabmap.hpp"
+#include "eval/eval_fabmap.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -1,4 +1,4 @@
-#include "engine/eval_truth.hpp"
+#include "eval/eval_truth.hpp"
 
 #include <algorithm>
 #include <filesystem>

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/eval_truth.hpp"
+#include "eval/eval_truth.hpp"
 
 namespace seqloc {
 

@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/eval_metrics.hpp"
+#include "eval/eval_metrics.hpp"
 #include "engine/localizer_config.hpp"
 #include "features/descriptor_matrix.hpp"
 #include "features/distance.hpp"

@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "engine/eval_baselines.hpp"
-#include "engine/eval_metrics.hpp"
-#include "engine/eval_robust.hpp"
+#include "eval/eval_baselines.hpp"
+#include "eval/eval_metrics.hpp"
+#include "eval/eval_robust.hpp"
 
 namespace seqloc {
 

@@ -1,8 +1,8 @@
-#include "engine/eval_methods.hpp"
+#include "eval/eval_methods.hpp"
 
 #include <algorithm>
 
-#include "engine/calibrate.hpp"
+#include "eval/calibrate.hpp"
 #include "features/error.hpp"
 
 namespace seqloc {

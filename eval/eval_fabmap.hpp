@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/eval_baselines.hpp"
+#include "eval/eval_baselines.hpp"
 #include "fabmap/bags.hpp"
 #include "fabmap/config.hpp"
 #include "fabmap/model.hpp"

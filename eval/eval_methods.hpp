@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "engine/eval_baselines.hpp"
-#include "engine/eval_report.hpp"
-#include "engine/eval_truth.hpp"
+#include "eval/eval_baselines.hpp"
+#include "eval/eval_report.hpp"
+#include "eval/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
 #include "maps/map.hpp"
 

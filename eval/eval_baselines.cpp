@@ -1,4 +1,4 @@
-#include "engine/eval_baselines.hpp"
+#include "eval/eval_baselines.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -1,4 +1,4 @@
-#include "engine/eval_report.hpp"
+#include "eval/eval_report.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "engine/eval_metrics.hpp"
+#include "eval/eval_metrics.hpp"
 
 #include <algorithm>
 #include <cmath>

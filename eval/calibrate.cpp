@@ -1,10 +1,10 @@
-#include "engine/calibrate.hpp"
+#include "eval/calibrate.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 
-#include "engine/eval_baselines.hpp"
+#include "eval/eval_baselines.hpp"
 #include "features/error.hpp"
 
 namespace seqloc {

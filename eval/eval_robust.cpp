@@ -1,4 +1,4 @@
-#include "engine/eval_robust.hpp"
+#include "eval/eval_robust.hpp"
 
 #include <cmath>
 #include <cstdlib>
