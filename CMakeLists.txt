@@ -47,8 +47,9 @@ configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/seqloc/version
 
 # One library per module; dependencies point one way:
 # apps -> eval -> engine -> graph / hashing / maps -> features; eval -> fabmap -> features;
-# api (the public C++ API) -> engine; python -> api, eval.
+# api (the public C++ API) -> engine; python -> api, eval; synth (the synthetic world) -> features.
 add_subdirectory(features)
+add_subdirectory(synth)
 add_subdirectory(maps)
 add_subdirectory(fabmap)
 add_subdirectory(hashing)

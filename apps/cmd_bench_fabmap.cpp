@@ -15,7 +15,7 @@
 #include "apps/bench_harness.hpp"
 #include "fabmap/chow_liu.hpp"
 #include "fabmap/inference.hpp"
-#include "features/vocabulary.hpp"
+#include "fabmap/vocabulary.hpp"
 
 namespace seqloc::app {
 namespace {

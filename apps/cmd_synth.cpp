@@ -1,6 +1,6 @@
-// `seqloc synth`: renders synthetic drives (features/synth.hpp) so that tests and the
+// `seqloc synth`: renders synthetic drives (synth/synth.hpp) so that tests and the
 // README's default run need no downloaded data; `seqloc synth matrix` writes a synthetic
-// similarity matrix with speed changes and a detour (features/synth_matrix.hpp).
+// similarity matrix with speed changes and a detour (synth/synth_matrix.hpp).
 #include <unistd.h>
 
 #include <chrono>
@@ -15,8 +15,8 @@
 
 #include "apps/command_registry.hpp"
 #include "features/error.hpp"
-#include "features/synth.hpp"
-#include "features/synth_matrix.hpp"
+#include "synth/synth.hpp"
+#include "synth/synth_matrix.hpp"
 
 namespace {
 

@@ -12,8 +12,8 @@
 #include "fabmap/chow_liu.hpp"
 #include "fabmap/inference.hpp"
 #include "features/image_prep.hpp"
-#include "features/local_features.hpp"
-#include "features/vocabulary.hpp"
+#include "fabmap/local_features.hpp"
+#include "fabmap/vocabulary.hpp"
 
 namespace seqloc::fabmap {
 

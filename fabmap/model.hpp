@@ -20,7 +20,7 @@
 #include "fabmap/bags.hpp"
 #include "fabmap/chow_liu.hpp"
 #include "fabmap/config.hpp"
-#include "features/vocabulary.hpp"
+#include "fabmap/vocabulary.hpp"
 
 namespace seqloc::fabmap {
 

@@ -19,7 +19,7 @@
 #include "features/describer.hpp"
 #include "features/error.hpp"
 #include "features/image_list.hpp"
-#include "features/vocabulary.hpp"
+#include "fabmap/vocabulary.hpp"
 #include "maps/map_io.hpp"
 #include "test_util.hpp"
 

@@ -8,7 +8,7 @@
 #include "engine/localizer.hpp"
 #include "engine/localizer_config.hpp"
 #include "features/error.hpp"
-#include "features/synth.hpp"
+#include "synth/synth.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -1,5 +1,5 @@
 // Maps built from real images (../shared/data: Nordland summer/winter, the Corridor) and
-// from synthetic drives (features/synth) straight from their poses.csv. The real-data
+// from synthetic drives (synth/synth) straight from their poses.csv. The real-data
 // tests skip with a message when ../shared is absent (a fresh clone has none).
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "features/error.hpp"
-#include "features/synth.hpp"
+#include "synth/synth.hpp"
 #include "maps/build.hpp"
 #include "maps/map_io.hpp"
 #include "maps/topology.hpp"

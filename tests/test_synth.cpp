@@ -1,4 +1,4 @@
-#include "features/synth.hpp"
+#include "synth/synth.hpp"
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>

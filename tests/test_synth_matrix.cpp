@@ -1,4 +1,4 @@
-// The synthetic similarity matrix of `seqloc synth matrix` (features/synth_matrix.hpp): its
+// The synthetic similarity matrix of `seqloc synth matrix` (synth/synth_matrix.hpp): its
 // shape, determinism, the values on and beside the path and elsewhere, the detour rows
 // (background only), the speed segments and the jump, the truth and the files.
 #include <gtest/gtest.h>
@@ -8,7 +8,7 @@
 
 #include "eval/eval_truth.hpp"
 #include "features/npy.hpp"
-#include "features/synth_matrix.hpp"
+#include "synth/synth_matrix.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -1,4 +1,4 @@
-#include "features/local_features.hpp"
+#include "fabmap/local_features.hpp"
 
 #include <algorithm>
 #include <cmath>

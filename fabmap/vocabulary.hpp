@@ -1,6 +1,6 @@
 #pragma once
 // A visual vocabulary for bag-of-words methods (FAB-MAP, issue 7): cluster centres of local
-// descriptors (features/local_features.hpp), trained by k-means (float descriptors, OpenCV's
+// descriptors (fabmap/local_features.hpp), trained by k-means (float descriptors, OpenCV's
 // cv::kmeans, k-means++ seeding) or k-majority (binary descriptors: Hamming assignment,
 // per-bit majority update), and the lookup of each descriptor's word.
 //
@@ -23,7 +23,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
 
-#include "features/local_features.hpp"
+#include "fabmap/local_features.hpp"
 
 namespace seqloc {
 

@@ -1,4 +1,4 @@
-#include "features/vocabulary.hpp"
+#include "fabmap/vocabulary.hpp"
 
 #include <algorithm>
 #include <cstring>

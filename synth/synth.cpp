@@ -1,4 +1,4 @@
-#include "features/synth.hpp"
+#include "synth/synth.hpp"
 
 #include <stdlib.h>  // mkdtemp, mkstemp
 #include <unistd.h>  // close

@@ -1,4 +1,4 @@
-#include "features/synth_matrix.hpp"
+#include "synth/synth_matrix.hpp"
 
 #include <cmath>
 #include <cstdio>
