@@ -22,8 +22,8 @@
 #include <sstream>
 #include <thread>
 
-#include "apps/bench_harness.hpp"
-#include "apps/bench_worlds.hpp"
+#include "bench/bench_harness.hpp"
+#include "bench/bench_worlds.hpp"
 #include "features/error.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/index_spec.hpp"

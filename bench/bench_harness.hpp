@@ -86,7 +86,7 @@ struct BenchSuite {
   std::function<void(const Results&, std::ostream&)> json;
 };
 
-// The machine a run measured, as every suite states it (apps/cmd_bench.cpp).
+// The machine a run measured, as every suite states it (bench/cmd_bench.cpp).
 struct MachineInfo {
   std::string cpu_model;          // /proc/cpuinfo "model name"
   unsigned hardware_threads = 0;  // std::thread::hardware_concurrency()

@@ -9,8 +9,8 @@
 #include <chrono>
 #include <cstdio>
 
-#include "apps/bench_harness.hpp"
-#include "apps/bench_worlds.hpp"
+#include "bench/bench_harness.hpp"
+#include "bench/bench_worlds.hpp"
 #include "engine/localizer.hpp"
 #include "graph/exact_search.hpp"
 
@@ -22,7 +22,7 @@ constexpr std::size_t kWindow = 2'000;
 
 // A map of random codes and a query stream that drives along it at a speed drawn from
 // U(0.8, 1.2) (held 20-100 queries), each query its map frame with a quarter of the bits
-// flipped, wrapping at the end of the map (apps/bench_worlds.hpp).
+// flipped, wrapping at the end of the map (bench/bench_worlds.hpp).
 DriveWorld make_world(std::size_t refs, std::size_t queries, std::uint64_t seed) {
   DriveWorldParams p;
   p.frames = refs;

@@ -10,7 +10,7 @@
 // process and - for the targets - in a fresh child process (`bench map --measure-load`),
 // whose resident growth is not hidden by memory the allocator kept from earlier steps.
 //
-// Hung under `bench` (apps/cmd_bench.cpp registers it with order 90; this registers later).
+// Hung under `bench` (bench/cmd_bench.cpp registers it with order 90; this registers later).
 #include <malloc.h>
 #include <unistd.h>
 
@@ -26,7 +26,7 @@
 #include <string>
 #include <vector>
 
-#include "apps/bench_harness.hpp"
+#include "bench/bench_harness.hpp"
 #include "apps/command_registry.hpp"
 #include "features/error.hpp"
 #include "maps/correspondences.hpp"
@@ -378,7 +378,7 @@ void run_bench_map(const BenchMapArgs& a) {
 }
 
 const RegisterCommand bench_map_command("bench-map", 91, [](CLI::App& app) {
-  CLI::App* bench = app.get_subcommand("bench");  // apps/cmd_bench.cpp, order 90
+  CLI::App* bench = app.get_subcommand("bench");  // bench/cmd_bench.cpp, order 90
   auto a = std::make_shared<BenchMapArgs>();
   auto* cmd = bench->add_subcommand(
       "map", "Maps: build, save and load 10k / 100k / 1M frames; memory per frame; spatial index");

@@ -30,7 +30,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 
-#include "apps/bench_harness.hpp"
+#include "bench/bench_harness.hpp"
 #include "apps/command_registry.hpp"
 #include "features/distance.hpp"
 #include "features/error.hpp"

@@ -12,7 +12,7 @@
 #include <fstream>
 #include <random>
 
-#include "apps/bench_harness.hpp"
+#include "bench/bench_harness.hpp"
 #include "fabmap/chow_liu.hpp"
 #include "fabmap/inference.hpp"
 #include "fabmap/vocabulary.hpp"

@@ -12,8 +12,8 @@
 #include <cstdio>
 #include <random>
 
-#include "apps/bench_harness.hpp"
-#include "apps/bench_worlds.hpp"
+#include "bench/bench_harness.hpp"
+#include "bench/bench_worlds.hpp"
 #include "hashing/candidate_index.hpp"
 
 namespace seqloc::app {

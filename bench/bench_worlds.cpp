@@ -1,4 +1,4 @@
-#include "apps/bench_worlds.hpp"
+#include "bench/bench_worlds.hpp"
 
 #include <malloc.h>
 #include <unistd.h>

@@ -10,8 +10,8 @@
 #include <filesystem>
 #include <random>
 
-#include "apps/bench_harness.hpp"
-#include "apps/bench_worlds.hpp"
+#include "bench/bench_harness.hpp"
+#include "bench/bench_worlds.hpp"
 #include "engine/localizer.hpp"
 #include "engine/online_run.hpp"
 #include "engine/run_picture.hpp"

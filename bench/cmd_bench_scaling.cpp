@@ -1,7 +1,7 @@
 // `seqloc bench scaling`: how the online search scales with the map. Synthetic maps of 1k,
 // 10k, 100k and 1M frames (--sizes), of binary 256-bit codes (as LDB gives) and of unit
 // float vectors of 256 dims (as NetVLAD after PCA gives), and a query stream that drives
-// along each map with noise (apps/bench_worlds.hpp). Per map size and kind, in one run:
+// along each map with noise (bench/bench_worlds.hpp). Per map size and kind, in one run:
 //   - the graph search while tracking: time per query of Localizer::localize (median, p95,
 //     p99) over the stream's queries that asked the candidate index nothing, and the
 //     accuracy over the whole stream: of the online answers (within 2 frames of the truth)
@@ -31,8 +31,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "apps/bench_harness.hpp"
-#include "apps/bench_worlds.hpp"
+#include "bench/bench_harness.hpp"
+#include "bench/bench_worlds.hpp"
 #include "engine/localizer.hpp"
 #include "features/distance.hpp"
 #include "features/error.hpp"
