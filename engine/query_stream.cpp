@@ -163,8 +163,7 @@ std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::ist
                            "for paths on standard input)");
   const std::string ext = lower_extension(spec);
   if (ext == ".npy") return std::make_unique<DescriptorStream>(read_npy_descriptors(spec), spec);
-  static const char* kVideo[] = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".mpg", ".mpeg", ".m4v"};
-  if (std::any_of(std::begin(kVideo), std::end(kVideo), [&](const char* e) { return ext == e; })) {
+  if (is_video_file(spec)) {
     cv::VideoCapture cap(spec);
     if (!cap.isOpened()) throw make_error(spec, "cannot open video (unsupported or corrupt)");
     return std::make_unique<CaptureStream>(std::move(cap), spec, every, false);

@@ -17,6 +17,10 @@ std::vector<std::string> list_images(const std::string& folder);
 // One path per line; blank lines and lines starting with '#' skipped.
 std::vector<std::string> read_image_list(const std::string& list_file);
 
+// A video file by its extension (.mp4 .avi .mkv .mov .webm .mpg .mpeg .m4v .wmv .mjpeg .mjpg
+// .ogv, any case): the one list `build-map` drives and `localize` query streams both use.
+bool is_video_file(const std::string& path);
+
 // A folder -> list_images, a file -> read_image_list.
 std::vector<std::string> resolve_images(const std::string& folder_or_list);
 

@@ -33,10 +33,7 @@ bool has_extension(const std::string& path, std::initializer_list<const char*> e
   return false;
 }
 
-bool is_video_path(const std::string& p) {
-  return has_extension(p, {".mp4", ".avi", ".mkv", ".mov", ".webm", ".mpg", ".mpeg", ".m4v", ".wmv",
-                           ".mjpeg", ".mjpg", ".ogv"});
-}
+bool is_video_path(const std::string& p) { return is_video_file(p); }
 
 std::string absolute(const std::string& p) {
   std::error_code ec;

@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <sstream>
 
+#include "engine/query_stream.hpp"
 #include "features/error.hpp"
 #include "features/image_list.hpp"
+#include "maps/build.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {
@@ -52,3 +55,23 @@ TEST(ImageList, MissingOrEmptyInputsAreErrors) {
 
 }  // namespace
 }  // namespace seqloc
+
+// build-map's drives and localize's query streams took videos by two extension lists that
+// disagreed: a .wmv drive was a video to build-map and an image list to localize.
+TEST(VideoFiles, OneListForDrivesAndQueryStreams) {
+  for (const char* v : {"a.mp4", "b/c.WMV", "d.ogv", "e.MJPEG", "f.mkv", "g.m4v"})
+    EXPECT_TRUE(seqloc::is_video_file(v)) << v;
+  for (const char* n : {"list.txt", "x.png", "video", "mp4", "q.npy"})
+    EXPECT_FALSE(seqloc::is_video_file(n)) << n;
+  seqloc::test::TempDir d;
+  for (const char* name : {"clip.wmv", "clip.ogv", "clip.mjpg"}) {
+    const std::string p = d.file(name);
+    std::ofstream(p) << "not a video\n";
+    EXPECT_EQ(seqloc::drive_input_kind(p), "video") << name;
+    const std::string msg = seqloc::test::error_message([&] {
+      std::istringstream in;
+      seqloc::open_query_stream(p, in);
+    });
+    EXPECT_EQ(msg, p + ": cannot open video (unsupported or corrupt)");
+  }
+}
