@@ -308,14 +308,16 @@ PYBIND11_MODULE(_seqloc, m) {
       .def(
           "localize",
           [](api::Localizer& l, py::object x) {
+            // Arrays first: the per-call path of a stream of descriptors (a failed hasattr
+            // lookup on an array costs about half a microsecond).
+            if (py::isinstance<py::array>(x))
+              return PyAnswer{localize_array(l, py::reinterpret_borrow<py::array>(x))};
             if (py::isinstance<py::str>(x) || py::hasattr(x, "__fspath__")) {
               const std::string path = py::str(py::module_::import("os").attr("fspath")(x));
               py::gil_scoped_release nogil;
               return PyAnswer{l.localize_file(path)};
             }
-            if (!py::isinstance<py::array>(x))
-              throw seqloc::Error("localizer: expected a numpy array (code, vector or image) or an image path");
-            return PyAnswer{localize_array(l, py::reinterpret_borrow<py::array>(x))};
+            throw seqloc::Error("localizer: expected a numpy array (code, vector or image) or an image path");
           },
           py::arg("query"),
           "One query: a uint8 1-D packed code, a float32 1-D vector, a uint8 H x W (grey) or "
