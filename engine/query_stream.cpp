@@ -17,9 +17,7 @@ namespace fs = std::filesystem;
 
 namespace seqloc {
 
-namespace {
-
-cv::Mat read_image(std::size_t index, const std::string& path) {
+cv::Mat read_frame_image(std::size_t index, const std::string& path) {
   std::error_code ec;
   const auto st = fs::status(path, ec);
   if (ec || !fs::exists(st)) throw FrameError(index, path + ": no such file");
@@ -36,6 +34,8 @@ cv::Mat read_image(std::size_t index, const std::string& path) {
   return img;
 }
 
+namespace {
+
 class ImageListStream : public QueryStream {
  public:
   explicit ImageListStream(std::vector<std::string> paths) : paths_(std::move(paths)) {}
@@ -45,7 +45,7 @@ class ImageListStream : public QueryStream {
     f.index = pos_;
     f.name = paths_[pos_];
     ++pos_;
-    f.image = read_image(f.index, f.name);
+    f.image = read_frame_image(f.index, f.name);
     return true;
   }
   std::size_t size_hint() const override { return paths_.size(); }
@@ -66,7 +66,7 @@ class StdinStream : public QueryStream {
       f = QueryFrame{};
       f.index = pos_++;
       f.name = line;
-      f.image = read_image(f.index, line);
+      f.image = read_frame_image(f.index, line);
       return true;
     }
     return false;
@@ -192,8 +192,7 @@ std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::ist
                            "for paths on standard input)");
   const std::string ext = lower_extension(spec);
   if (ext == ".npy") return std::make_unique<DescriptorStream>(read_npy_descriptors(spec), spec);
-  static const char* kVideo[] = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".mpg", ".mpeg", ".m4v"};
-  if (std::any_of(std::begin(kVideo), std::end(kVideo), [&](const char* e) { return ext == e; })) {
+  if (is_video_file(spec)) {
     cv::VideoCapture cap(spec);
     if (!cap.isOpened()) throw make_error(spec, "cannot open video (unsupported or corrupt)");
     return std::make_unique<CaptureStream>(std::move(cap), spec, every, false);

@@ -131,14 +131,19 @@ target_link_libraries(seqloc_ros PUBLIC seqloc_engine PRIVATE seqloc_ros_deps se
 add_executable(seqloc_node node/seqloc_node.cpp)
 target_link_libraries(seqloc_node PRIVATE seqloc_ros seqloc_ros_deps seqloc_warnings)
 
-# The `seqloc` program reads bag drives and has `seqloc bench ros` when ROS is built.
-target_sources(seqloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli/register_bag.cpp
-                              ${CMAKE_CURRENT_SOURCE_DIR}/cli/cmd_bench_ros.cpp)
+# The `seqloc` program reads bag drives when ROS is built, and the benchmark program
+# (seqloc-bench, which `seqloc bench` runs) has `seqloc bench ros`.
+target_sources(seqloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli/register_bag.cpp)
 target_link_libraries(seqloc PRIVATE seqloc_ros)
+target_sources(seqloc-bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli/register_bag.cpp
+                                    ${CMAKE_CURRENT_SOURCE_DIR}/cli/cmd_bench_ros.cpp)
+target_link_libraries(seqloc-bench PRIVATE seqloc_ros)
 # (on that one file only, so the program's other files compile exactly as without ROS)
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cli/cmd_bench_ros.cpp TARGET_DIRECTORY seqloc
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cli/cmd_bench_ros.cpp
+  TARGET_DIRECTORY seqloc-bench
   PROPERTIES COMPILE_DEFINITIONS "SEQLOC_NODE_BINARY=\"$<TARGET_FILE:seqloc_node>\"")
 add_dependencies(seqloc seqloc_node)
+add_dependencies(seqloc-bench seqloc_node)
 
 if(SEQLOC_BUILD_TESTS)
   add_subdirectory(tests)

@@ -18,7 +18,7 @@ export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$(cd .. && pwd)}
 LAUNCHER=()
 if command -v ccache >/dev/null; then LAUNCHER=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 
-ASAN_TESTS=(test_candidate_index test_describer test_descriptor_config test_distance
+ASAN_TESTS=(test_api test_candidate_index test_describer test_descriptor_config test_distance
   test_eval_baselines test_eval_metrics test_eval_robust test_fabmap test_graph_search
   test_graph_synthetic test_hostile_inputs
   test_hashing test_hashing_float test_hashing_localizer test_image_list test_image_prep test_ldb

@@ -15,6 +15,11 @@ stage "set-up and Release build"
 scripts/setup.sh
 BUILD_DIR=${BUILD_DIR:-build}
 stage "ctest on $BUILD_DIR"
+# The installed Python package imports from any folder (setup.sh installed it).
+if [ "${SEQLOC_PYTHON_INSTALL:-1}" = 1 ]; then
+  (cd / && env -u PYTHONPATH /usr/bin/python3 -c "import seqloc; print('python package:', seqloc.__file__)")
+fi
+# ctest runs the pytest tests too (python_tests: /usr/bin/python3 -m pytest python/tests).
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"
 if [ "${SEQLOC_QUICK:-0}" = 1 ]; then
   stage "done (SEQLOC_QUICK=1: sanitizers and fuzzing skipped)"

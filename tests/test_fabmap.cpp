@@ -9,7 +9,7 @@
 #include <random>
 #include <set>
 
-#include "engine/eval_fabmap.hpp"
+#include "eval/eval_fabmap.hpp"
 #include "engine/localizer.hpp"
 #include "fabmap/chow_liu.hpp"
 #include "fabmap/config.hpp"
@@ -19,7 +19,7 @@
 #include "features/describer.hpp"
 #include "features/error.hpp"
 #include "features/image_list.hpp"
-#include "features/vocabulary.hpp"
+#include "fabmap/vocabulary.hpp"
 #include "maps/map_io.hpp"
 #include "test_util.hpp"
 

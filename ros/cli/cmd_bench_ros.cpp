@@ -9,7 +9,7 @@
 #include <fstream>
 #include <random>
 
-#include "apps/bench_harness.hpp"
+#include "bench/bench_harness.hpp"
 #include "apps/command_registry.hpp"
 #include "features/describer.hpp"
 #include "features/descriptor_config.hpp"
