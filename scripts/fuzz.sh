@@ -15,7 +15,9 @@ RUNS=${1:-100000}
 JOBS=${JOBS:-$(nproc)}
 SEQLOC=${SEQLOC:-$PWD/build/apps/seqloc}
 B=build-asan
-TARGETS=(npy text_matrix text_descriptor pose_csv truth_csv config fabmap_model image
+# The slowest first (config: ~300 s for 10^5 on one core; the others 6-70 s), so the rest
+# fill the other cores meanwhile.
+TARGETS=(config fabmap_model npy text_matrix text_descriptor pose_csv truth_csv image
   map_manifest map_frames_csv map_correspondences_csv)
 # FUZZ_TARGETS="config npy" runs only those.
 ALL_TARGETS=("${TARGETS[@]}")
