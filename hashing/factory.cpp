@@ -6,10 +6,23 @@
 #ifdef SEQLOC_HAVE_REDIS
 #include "hashing/redis/index.hpp"
 #endif
+#ifdef SEQLOC_HAVE_FAISS
+#include "hashing/faiss_index.hpp"
+#endif
 
 namespace seqloc {
 
 std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& text, FloatMetric metric) {
+  // FAISS factory strings have commas of their own ("IVF4096,PQ64"): parsed apart.
+  if (text == "faiss" || text.rfind("faiss:", 0) == 0) {
+#ifdef SEQLOC_HAVE_FAISS
+    return std::make_unique<FaissIndex>(parse_faiss_spec(text), metric);
+#else
+    throw Error("candidate index '" + text +
+                "': this build has no FAISS support (Debian's libfaiss-dev was not found when it "
+                "was configured)");
+#endif
+  }
   const IndexSpec spec = parse_index_spec(text);
   if (spec.name == "exact") {
     spec.allow_only({});
@@ -45,7 +58,7 @@ std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& text, Fl
 #endif
   }
   throw Error("candidate index '" + text + "': unknown index '" + spec.name +
-              "' (available: exact, lsh, kdtree, redis)");
+              "' (available: exact, lsh, kdtree, faiss, redis)");
 }
 
 }  // namespace seqloc

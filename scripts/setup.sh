@@ -11,6 +11,7 @@ PACKAGES=(
   libopencv-dev libeigen3-dev libflann-dev liblz4-dev zlib1g-dev libboost-graph-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libspdlog-dev
   libhiredis-dev redis-server redis-tools
+  libfaiss-dev
   python3 python3-numpy
   clang-14 libclang-rt-14-dev ccache
 )
