@@ -110,6 +110,7 @@ void run_localize(const LocalizeArgs& a) {
     stream = open_query_stream(a.query, std::cin, a.every);
     std::printf("localizing %s against %s (%zu sequences, %zu frames)\n", a.query.c_str(),
                 a.map.c_str(), map->sequence_count(), map->frame_count());
+    std::printf("candidate index: %s\n", loc->candidate_index_name().c_str());
   }
   std::fflush(stdout);
   Truth truth{{}, a.truth_radius};

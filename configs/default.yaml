@@ -100,18 +100,27 @@ localizer:
   relocalization_candidates: 10
   relocalization_cost: 12.0
   relocalization_interval: 2
+  # Those periodic candidates only while the last answer's confidence is below this
+  # (0 = the fixed schedule above; being lost or starting asks the index whatever it says).
+  # Measured in `seqloc bench scaling` (docs/scale.md); the default keeps the schedule,
+  # whose answers on Nordland and Corridor the tests check.
+  relocalization_confidence: 0.0
   # Queries back a candidate's path is traced (along its speed, each past node costed as the
   # search costed it then) and joined to the best node of the query where that is cheapest:
   # the candidate enters with a sequence's evidence, not one frame's. 0 = not traced (the
   # candidate joins the current best node). configs/speeds.yaml uses 32.
   relocalization_trace: 0
-  # Candidate index (hashing/factory.cpp), a FAISS-style string: exact (every frame);
+  # Candidate index (hashing/factory.cpp), a FAISS-style string: auto (chosen by the map:
+  # exact for small maps, LSH for binary maps over 20k frames, kd-trees for float maps over
+  # 2^24 floats; hashing/auto_index.hpp; `seqloc localize` prints the choice); exact (every frame);
   # lsh:tables=6,key=12,probe=1 (multi-probe LSH, binary codes; key ~ log2(frames) - 4);
   # kdtree:trees=4,checks=256 (randomized kd-trees, float descriptors);
+  # faiss:HNSW32,ef=64 / faiss:IVF1024,Flat,nprobe=16 / faiss:RR256,HNSW32,rerank=4 (FAISS
+  # index_factory strings, float descriptors, re-ranked exactly; hashing/faiss_index.hpp);
   # redis:nodes=HOST:PORT+HOST:PORT,... (the LSH tables in a Redis Cluster, published by
   # `seqloc map publish`; README "Redis"). Seeded: the same
   # map and string give the same candidates in every run. Hashed indices build on load.
-  candidate_index: exact
+  candidate_index: auto
   # Rows kept before the oldest answer is made final even if hypotheses disagree.
   max_lag: 500
   # Cost of float descriptors: l2, cosine or l1.

@@ -106,6 +106,7 @@ localizer:
   relocalization_candidates: 10
   relocalization_cost: 12.0
   relocalization_interval: 2
+  relocalization_confidence: 0.0
   # Queries back a candidate's path is traced (configs/default.yaml explains it).
   relocalization_trace: 32
   # Candidate index (hashing/factory.cpp), a FAISS-style string: exact (every frame);

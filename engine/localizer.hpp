@@ -80,6 +80,8 @@ class Localizer {
   std::size_t queries() const { return search_->queries(); }
   // The search's k best hypotheses after the last query, best first (the answer first).
   void ranked(std::size_t k, std::vector<Hypothesis>& out) const { search_->ranked(k, out); }
+  // The candidate index in use, by its own name ("auto -> ..." says what auto chose).
+  std::string candidate_index_name() const { return index_->name(); }
   // Queries whose candidate search found the index unavailable, so far.
   std::size_t index_unavailable() const { return index_unavailable_; }
   std::size_t matrix_rows() const { return matrix_ ? matrix_->rows() : 0; }

@@ -45,6 +45,7 @@ const std::vector<std::string> kLocalizerKeys = {"non_match_cost",
                                                  "relocalization_candidates",
                                                  "relocalization_cost",
                                                  "relocalization_interval",
+                                                 "relocalization_confidence",
                                                  "relocalization_trace",
                                                  "max_lag",
                                                  "float_metric",
@@ -106,6 +107,7 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
       get<std::size_t>(node, "relocalization_interval", where, "a whole number");
   s.relocalization_trace =
       get<std::size_t>(node, "relocalization_trace", where, "a whole number");
+  s.relocalization_confidence = get<float>(node, "relocalization_confidence", where, "a number");
   s.max_lag = get<std::size_t>(node, "max_lag", where, "a whole number");
   try {
     config.float_metric =

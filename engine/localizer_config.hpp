@@ -15,9 +15,9 @@ struct LocalizerConfig {
   DescriptorConfig descriptor;  // how query images are described (must match the map)
   SearchConfig search;          // the graph search
   FloatMetric float_metric = FloatMetric::L2;  // cost of float descriptors
-  // The candidate search behind relocalization: "exact" scans every map frame (the
-  // relocalization issue adds hashed indices behind the same key).
-  std::string candidate_index = "exact";
+  // The candidate search behind relocalization (hashing/factory.cpp): "auto" chooses by
+  // the map (exact for small maps: hashing/auto_index.hpp), "exact" scans every map frame.
+  std::string candidate_index = "auto";
 };
 
 // The `localizer:` section.

@@ -50,7 +50,9 @@ bool LazySearch::is_lost(const Node& n) const {
 
 bool LazySearch::needs_candidates() const {
   if (rows_.empty()) return true;
-  if (config_.relocalization_interval > 0 && next_query_ % config_.relocalization_interval == 0)
+  if (config_.relocalization_interval > 0 && next_query_ % config_.relocalization_interval == 0 &&
+      (config_.relocalization_confidence <= 0 ||
+       last_confidence_ < config_.relocalization_confidence))
     return true;
   // Recently lost: one real node by chance (a random frame off the map that happens to look
   // alike) ends "lost", so candidates keep coming until lost_window queries in a row were
@@ -519,6 +521,7 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     const float on = on_map_confidence(last.margin, config_);
     answer.confidence = answer.real ? on : 1.0f - on;
   }
+  last_confidence_ = answer.confidence;
   answer.lost = is_lost(head);
   answer.relocalized = was_lost_ && !answer.lost;
   answer.evaluations = evaluations_ + background_.size() + backfill_evaluations;

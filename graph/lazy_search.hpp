@@ -144,6 +144,7 @@ class LazySearch {
   bool sigma_known_ = false;
   bool was_lost_ = false;
   std::size_t since_lost_ = 1000;  // queries since the best path was last lost
+  float last_confidence_ = 0;      // of the last answer (relocalization_confidence)
   float junction_ = 0;
   bool fixed_ = false;  // the stream has had a clear fix (off-map answers only after one)
   std::deque<Past> past_;  // the best node of the last relocalization_trace + 1 queries, newest first

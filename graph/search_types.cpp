@@ -177,6 +177,8 @@ void SearchConfig::validate() const {
   if (!(lost_fraction >= 0 && lost_fraction <= 1)) bad("lost_fraction", "must be in [0, 1]");
   if (!std::isfinite(relocalization_cost) || relocalization_cost < 0)
     bad("relocalization_cost", "must be >= 0");
+  if (!(relocalization_confidence >= 0 && relocalization_confidence <= 1))
+    bad("relocalization_confidence", "must be in [0, 1]");
   if (max_lag < 2) bad("max_lag", "must be at least 2");
   if (relocalization_trace > kMaxRelocalizationTrace)
     bad("relocalization_trace", "must be at most " + std::to_string(kMaxRelocalizationTrace));

@@ -187,6 +187,10 @@ struct SearchConfig {
   // on weak descriptors a wrong start is never "lost" (its costs look ordinary), and
   // fresh candidates beside the current paths let the costs correct it.
   std::size_t relocalization_interval = 2;
+  // Those periodic candidates only while the last answer's confidence is below this value
+  // (0 = on the fixed schedule): the index is asked when the search is unsure, not every
+  // few queries of a confident track. Being lost or starting asks it whatever this says.
+  float relocalization_confidence = 0.0f;
   // Queries back a candidate's path is traced along its speed (0 = not traced): with a
   // QueryHistory the search costs those past nodes as it costed them then and joins the
   // path to the best node of the query where that is cheapest (LazySearch::step).

@@ -76,6 +76,7 @@ class ExactScanIndex : public CandidateIndex {
 };
 
 // From a short config string in the style of FAISS's index factory (hashing/factory.cpp):
+//   "auto"                                        chosen by the map (hashing/auto_index.hpp)
 //   "exact"                                       every frame (binary or float)
 //   "lsh:tables=6,key=12,probe=1,seed=1,scan=2000" multi-probe LSH (binary codes; floats
 //                                                 through sign random projections)
@@ -83,6 +84,8 @@ class ExactScanIndex : public CandidateIndex {
 //   "redis:nodes=HOST:PORT+HOST:PORT,prefix=seqloc,tables=6,key=12,probe=1,seed=1,scan=2000,
 //    timeout=2000,retry=10000"  the lsh tables kept in a Redis Cluster (hashing/redis/index.hpp;
 //    only in builds with hiredis; nodes required)
+//   "faiss:HNSW32,ef=64"  FAISS index_factory strings (hashing/faiss_index.hpp; float maps;
+//    only in builds with FAISS)
 // Parameters may be left out (the values shown are the defaults). Throws seqloc::Error
 // naming the string and the problem.
 std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& spec, FloatMetric metric);

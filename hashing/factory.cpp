@@ -1,4 +1,5 @@
 #include "features/error.hpp"
+#include "hashing/auto_index.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/index_spec.hpp"
 #include "hashing/kdtree_index.hpp"
@@ -24,6 +25,10 @@ std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& text, Fl
 #endif
   }
   const IndexSpec spec = parse_index_spec(text);
+  if (spec.name == "auto") {
+    spec.allow_only({});
+    return std::make_unique<AutoIndex>(metric);
+  }
   if (spec.name == "exact") {
     spec.allow_only({});
     return std::make_unique<ExactScanIndex>(metric);
@@ -58,7 +63,7 @@ std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& text, Fl
 #endif
   }
   throw Error("candidate index '" + text + "': unknown index '" + spec.name +
-              "' (available: exact, lsh, kdtree, faiss, redis)");
+              "' (available: auto, exact, lsh, kdtree, faiss, redis)");
 }
 
 }  // namespace seqloc

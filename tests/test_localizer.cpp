@@ -50,7 +50,9 @@ TEST(LocalizerConfig, ShippedDefaultLoadsAndMatchesTheSearchDefaults) {
   EXPECT_EQ(c.search.max_nodes, d.max_nodes);
   EXPECT_EQ(c.search.relocalization_interval, d.relocalization_interval);
   EXPECT_EQ(c.search.normalisation, CostNormalisation::LocalContrast);
-  EXPECT_EQ(c.candidate_index, "exact");
+  EXPECT_EQ(c.candidate_index, "auto");
+  EXPECT_EQ(c.candidate_index, LocalizerConfig{}.candidate_index);
+  EXPECT_EQ(c.search.relocalization_confidence, d.relocalization_confidence);
 }
 
 TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
@@ -82,7 +84,9 @@ TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
   expect(replace("  off_map_margin: 0.0\n", "  off_map_margin: .nan\n"), "off_map_margin");
   expect(replace("  decay: 0.98\n", "  decay: 1.5\n"), "decay");
   expect(replace("  normalisation: local_contrast\n", "  normalisation: zscore\n"), "zscore");
-  expect(replace("  candidate_index: exact\n", "  candidate_index: magic\n"), "magic");
+  expect(replace("  candidate_index: auto\n", "  candidate_index: magic\n"), "magic");
+  expect(replace("  relocalization_confidence: 0.0\n", "  relocalization_confidence: 2\n"),
+         "relocalization_confidence must be in [0, 1]");
   expect(replace("  max_nodes: 32\n", "  max_nodes: lots\n"), "max_nodes");
   expect(replace("  relocalization_trace: 0\n", "  relocalization_trace: 1000\n"),
          "relocalization_trace must be at most 256");

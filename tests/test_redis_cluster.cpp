@@ -337,9 +337,9 @@ TEST(RedisIndex, CommandLinePublishAddAndLocalize) {
   write_npy(dir.file("q.npy"), q);
   const std::string def = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
   std::string config = test::slurp(def);
-  const auto at = config.find("candidate_index: exact");
+  const auto at = config.find("candidate_index: auto");
   ASSERT_NE(at, std::string::npos);
-  config.replace(at, 22, "candidate_index: redis:nodes=" + cluster.plus_nodes() + ",tables=6,key=9,scan=0");
+  config.replace(at, 20, "candidate_index: redis:nodes=" + cluster.plus_nodes() + ",tables=6,key=9,scan=0");
   {
     std::ofstream(dir.file("redis.yaml")) << config;
   }
