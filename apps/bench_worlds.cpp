@@ -110,6 +110,7 @@ LocalizerConfig tracking_localizer_config() {
   LocalizerConfig c;
   c.search.relocalization_interval = 0;
   c.search.non_match_cost = -1.0f;
+  c.candidate_index = "exact";  // the shipped default is auto; these suites measure the scan
   return c;
 }
 

@@ -9,12 +9,17 @@
 //   - relocalization: one candidate index query (the k nearest frames, as the Localizer
 //     asks when lost) with the exact scan and with the approximate index (LSH for binary
 //     codes, kd-trees for floats), its time and whether the true place is among the k;
-//   - the shipped config (candidates every 2 queries) with the approximate index: the mean
+//   - the shipped config (candidates every 2 queries, candidate_index auto): the mean
 //     and p99 time over all queries and the final-path accuracy;
 //   - the exhaustive search (FI of paper 001: every frame costed, the nearest taken), its
 //     time per query and accuracy;
 //   - memory: map bytes per frame, the approximate index, resident memory growth while
 //     building and over the stream, and the peak.
+//   - float kinds of other sizes (float512, float4096: NetVLAD-sized vectors), and for every
+//     case the shipped config as shipped (candidate_index auto, whatever it chose), the same
+//     with the exact scan (the accuracy the index must keep) and with
+//     relocalization_confidence 0.9 (the index asked only when the search is unsure): time
+//     per query, accuracy and the share of queries that asked the index.
 // Ratios against the exhaustive search come from the same run. Every case runs once (one
 // Google Benchmark iteration); the times are per-query wall-clock percentiles measured
 // inside it (on a loaded machine a p99 of a query longer than ~0.1 ms includes preemption).
@@ -37,6 +42,7 @@
 #include "features/distance.hpp"
 #include "features/error.hpp"
 #include "features/json_text.hpp"
+#include "hashing/auto_index.hpp"
 #include "hashing/candidate_index.hpp"
 
 namespace seqloc::app {
@@ -48,8 +54,11 @@ double us_since(Clock::time_point t0) {
 }
 
 constexpr std::size_t kDims = 256;             // bits of a binary code, floats of a vector
+                                               // (float512 / float4096: other sizes)
 constexpr std::size_t kMinFrames = 100;        // smaller maps leave no room for the stream
 constexpr std::size_t kMaxFrames = 2'000'000;  // 2M floats of 256 dims: 2 GB of descriptors
+constexpr double kMaxMapBytes = 8e9;           // map descriptors a case may hold (24 GB machine)
+constexpr float kGate = 0.9f;                  // relocalization_confidence of the gated run
 constexpr std::size_t kCandidates = 10;        // the shipped relocalization_candidates
 constexpr int kFlipAnds = 3;                   // binary queries: each bit flipped with p = 1/8
 constexpr float kFloatNoise = 0.3f;            // float queries: noise of 0.3 of the norm
@@ -109,16 +118,27 @@ std::vector<std::size_t> parse_sizes(const std::string& text) {
   return sizes;
 }
 
-std::vector<DescriptorKind> parse_kinds(const std::string& text) {
-  std::vector<DescriptorKind> kinds;
+struct KindDims {
+  DescriptorKind kind;
+  std::size_t dims;
+  bool operator==(const KindDims& o) const { return kind == o.kind && dims == o.dims; }
+};
+
+std::vector<KindDims> parse_kinds(const std::string& text) {
+  std::vector<KindDims> kinds;
   for (const std::string& token : split_list(text)) {
-    DescriptorKind k;
+    KindDims k{DescriptorKind::Float, kDims};
     if (token == "binary")
-      k = DescriptorKind::Binary;
-    else if (token == "float")
-      k = DescriptorKind::Float;
+      k.kind = DescriptorKind::Binary;
+    else if (token == "float" || token == "float256")
+      k.dims = kDims;
+    else if (token == "float512")
+      k.dims = 512;
+    else if (token == "float4096")
+      k.dims = 4096;
     else
-      throw Error("'" + token + "' is not a descriptor kind (binary, float)");
+      throw Error("'" + token +
+                  "' is not a descriptor kind (binary, float = float256, float512, float4096)");
     if (std::find(kinds.begin(), kinds.end(), k) == kinds.end()) kinds.push_back(k);
   }
   if (kinds.empty()) throw Error("no descriptor kinds given (binary, float)");
@@ -145,11 +165,11 @@ std::string size_label(std::size_t frames) {
   if (frames % 1'000 == 0) return std::to_string(frames / 1'000) + "k";
   return std::to_string(frames);
 }
-std::string kind_label(DescriptorKind kind) {
-  return kind == DescriptorKind::Binary ? "binary256" : "float256";
+std::string kind_label(DescriptorKind kind, std::size_t dims = kDims) {
+  return kind == DescriptorKind::Binary ? "binary256" : "float" + std::to_string(dims);
 }
-std::string case_name(DescriptorKind kind, std::size_t frames) {
-  return "scaling/" + kind_label(kind) + "/" + size_label(frames);
+std::string case_name(DescriptorKind kind, std::size_t frames, std::size_t dims = kDims) {
+  return "scaling/" + kind_label(kind, dims) + "/" + size_label(frames);
 }
 
 // The approximate candidate index of a kind and size: LSH keys grow with the map (the
@@ -236,7 +256,7 @@ double mean(const std::vector<double>& v) {
 }
 
 void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t frames,
-                  std::size_t queries) {
+                  std::size_t dims, std::size_t queries, std::string* shipped_index) {
   for (auto _ : state) {
     release_free_memory();
     const bool peak_known = reset_peak_rss();
@@ -245,13 +265,13 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
 
     DriveWorldParams p;
     p.kind = kind;
-    p.dims = kDims;
+    p.dims = dims;
     p.frames = frames;
     p.queries = queries;
     p.start = frames / 20;
     p.flip_ands = kFlipAnds;
     p.noise_norm = kFloatNoise;
-    p.seed = 1000 + frames + (kind == DescriptorKind::Float ? 1 : 0);
+    p.seed = 1000 + frames + (kind == DescriptorKind::Float ? 1 : 0) + (dims == kDims ? 0 : dims);
     DriveWorld w = make_drive_world(p);
     const Map map = single_sequence_map(std::move(w.map));
     const DescriptorMatrix& refs = map.sequence(0).descriptors();
@@ -309,10 +329,25 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     }
     // The shipped config (configs/default.yaml: candidates every 2 queries, m = 1.5) with the
     // approximate index instead of the exact scan, which at 1M frames would take minutes.
+    // The shipped config as shipped (candidate_index auto): what it chose for this map.
     LocalizerConfig shipped;
-    shipped.candidate_index = spec;
+    *shipped_index = Localizer(map, shipped).candidate_index_name();
     const StreamRun shipped_run = run_stream(map, shipped, w);
     const Percentiles shipped_times = percentiles(shipped_run.all_us);
+    // The same with the exact scan: the accuracy the chosen index must keep.
+    LocalizerConfig shipped_exact = shipped;
+    shipped_exact.candidate_index = "exact";
+    const StreamRun exact_run = run_stream(map, shipped_exact, w);
+    const Percentiles exact_times = percentiles(exact_run.all_us);
+    // The index asked only when the search is unsure (relocalization_confidence), with the
+    // chosen index and with the exact scan.
+    LocalizerConfig gated = shipped;
+    gated.search.relocalization_confidence = kGate;
+    const StreamRun gated_run = run_stream(map, gated, w);
+    const Percentiles gated_times = percentiles(gated_run.all_us);
+    LocalizerConfig gated_exact = gated;
+    gated_exact.candidate_index = "exact";
+    const StreamRun gated_exact_run = run_stream(map, gated_exact, w);
     const double peak = peak_rss_mb();
 
     const Percentiles ex = percentiles(exhaustive_us), ex_scan = percentiles(exact_us),
@@ -321,7 +356,7 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     const double nf = static_cast<double>(frames);
     auto& c = state.counters;
     c["frames"] = nf;
-    c["dims"] = static_cast<double>(kDims);
+    c["dims"] = static_cast<double>(dims);
     c["binary"] = kind == DescriptorKind::Binary ? 1 : 0;
     c["stream_queries"] = nq;
     c["tracking_queries"] = static_cast<double>(tracking.tracking_us.size());
@@ -342,6 +377,20 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     c["shipped_first_query_ms"] = shipped_run.first_us / 1e3;
     c["shipped_accuracy_online_2"] = static_cast<double>(shipped_run.online) / nq;
     c["shipped_accuracy_2"] = static_cast<double>(shipped_run.within2) / nq;
+    c["shipped_asked_share"] = static_cast<double>(shipped_run.searched) / nq;
+    c["shipped_exact_median_us"] = exact_times.median;
+    c["shipped_exact_p99_us"] = exact_times.p99;
+    c["shipped_exact_accuracy_2"] = static_cast<double>(exact_run.within2) / nq;
+    c["shipped_exact_accuracy_online_2"] = static_cast<double>(exact_run.online) / nq;
+    c["shipped_accuracy_loss"] = c["shipped_exact_accuracy_2"] - c["shipped_accuracy_2"];
+    c["gated_median_us"] = gated_times.median;
+    c["gated_p99_us"] = gated_times.p99;
+    c["gated_accuracy_2"] = static_cast<double>(gated_run.within2) / nq;
+    c["gated_accuracy_online_2"] = static_cast<double>(gated_run.online) / nq;
+    c["gated_asked_share"] = static_cast<double>(gated_run.searched) / nq;
+    c["gated_exact_accuracy_2"] = static_cast<double>(gated_exact_run.within2) / nq;
+    c["gated_exact_asked_share"] = static_cast<double>(gated_exact_run.searched) / nq;
+    c["gated_accuracy_loss"] = c["shipped_exact_accuracy_2"] - c["gated_accuracy_2"];
     c["exhaustive_median_us"] = ex.median;
     c["exhaustive_p95_us"] = ex.p95;
     c["exhaustive_queries"] = static_cast<double>(scan_rows.size());
@@ -375,6 +424,8 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
 struct Case {
   DescriptorKind kind;
   std::size_t frames;
+  std::size_t dims = kDims;
+  std::shared_ptr<std::string> shipped_index = std::make_shared<std::string>();
 };
 
 double counter(const Measurement& m, const char* key) {
@@ -386,7 +437,7 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
                      std::ostream& os) {
   std::vector<std::pair<Case, const Measurement*>> rows;
   for (const Case& cs : cases)
-    if (const Measurement* m = r.find(case_name(cs.kind, cs.frames))) rows.push_back({cs, m});
+    if (const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims))) rows.push_back({cs, m});
   std::stable_sort(rows.begin(), rows.end(),
                    [](const auto& a, const auto& b) { return a.first.frames < b.first.frames; });
   char line[400];
@@ -402,7 +453,7 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
   for (const auto& [cs, m] : rows) {
     auto v = [&](const char* k) { return counter(*m, k); };
     print("  %-6s %-9s | %8.2f %8.2f %8.2f | %9.1f %9.1f | %10.1f %10.1f | %10.1f %8.0fx\n",
-          size_label(cs.frames).c_str(), kind_label(cs.kind).c_str(), v("graph_median_us"),
+          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims).c_str(), v("graph_median_us"),
           v("graph_p95_us"), v("graph_p99_us"), v("reloc_exact_median_us"),
           v("reloc_approx_median_us"), v("shipped_mean_us"), v("shipped_p99_us"),
           v("exhaustive_median_us"), v("speedup_vs_exhaustive"));
@@ -412,7 +463,7 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
         "  reloc ex / ap: the exact scan / the approximate index (lsh for binary, kdtree for "
         "float, as below);\n"
         "  shipped / p99: mean and p99 over all queries but the first (which builds the index) "
-        "with the shipped config (candidates every 2 queries, m = 1.5) and the approximate index;"
+        "with the shipped config (candidates every 2 queries, m = 1.5) and the index auto chose;"
         "\n  exhaustive: every frame costed, the nearest taken (FI); speedup = exhaustive / graph "
         "median.\n";
 
@@ -426,7 +477,7 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
         "  %-6s %-9s | %6.3f %6.3f %6.3f %7.3f %6.3f | %6.2f %6.2f | %7.0f %8.1f %8.2f %+7.1f "
         "%7.0f "
         "| %s\n",
-        size_label(cs.frames).c_str(), kind_label(cs.kind).c_str(), v("accuracy_online_2"),
+        size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims).c_str(), v("accuracy_online_2"),
         v("accuracy_1"), v("accuracy_2"), v("shipped_accuracy_2"), v("exhaustive_accuracy_2"),
         v("reloc_exact_found"), v("reloc_approx_found"), v("map_bytes_per_frame"),
         v("approx_index_mb"), v("approx_build_s"), v("rss_stream_growth_mb"),
@@ -440,6 +491,28 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
         "approximate index; stream: resident MB growth over the tracking stream; peak: peak\n"
         "  resident MB above the case's start. Queries: binary = the map frame with each bit "
         "flipped with p = 1/8; float = the map vector + noise of 0.3 of its norm, renormalised.\n";
+
+  os << "\nScaling: the shipped config (candidate_index auto) vs the exact scan, and the index "
+        "asked only when unsure (relocalization_confidence "
+     << kGate << ")\n";
+  print("  %-6s %-9s | %8s %8s %6s %6s | %8s %8s %6s | %8s %8s %6s %6s %6s | %s\n", "frames",
+        "kind", "median", "p99", "asked", "acc2", "ex med", "ex p99", "ex acc", "gated", "p99",
+        "asked", "acc2", "ex acc", "chosen index");
+  for (const auto& [cs, m] : rows) {
+    auto v = [&](const char* k) { return counter(*m, k); };
+    print("  %-6s %-9s | %8.1f %8.1f %6.3f %6.3f | %8.1f %8.1f %6.3f | %8.1f %8.1f %6.3f %6.3f "
+          "%6.3f | %s\n",
+          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims).c_str(),
+          v("shipped_median_us"), v("shipped_p99_us"), v("shipped_asked_share"),
+          v("shipped_accuracy_2"), v("shipped_exact_median_us"), v("shipped_exact_p99_us"),
+          v("shipped_exact_accuracy_2"), v("gated_median_us"), v("gated_p99_us"),
+          v("gated_asked_share"), v("gated_accuracy_2"), v("gated_exact_accuracy_2"),
+          cs.shipped_index->c_str());
+  }
+  os << "  median / p99: us a query over all but the first; asked: share of queries that asked "
+        "the candidate index; acc2: final path within 2 frames;\n"
+        "  ex: the same config with candidate_index exact; gated: relocalization_confidence "
+        "set, with the chosen index (ex acc: with the exact scan).\n";
 }
 
 void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Results& r,
@@ -450,14 +523,15 @@ void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Res
       << "\"float_queries\": \"unit map vector + normal noise of norm 0.3, renormalised\",\n"
       << "    \"graph_config\": \"shipped defaults, relocalization_interval 0, non_match_cost "
          "-1, candidate_index exact\", \"shipped_config\": \"shipped defaults, candidate_index "
-         "= approx_index\",\n    \"rows\": [\n";
+         "auto (shipped_index)\",\n    \"rows\": [\n";
   bool first = true;
   for (const Case& cs : cases) {
-    const Measurement* m = r.find(case_name(cs.kind, cs.frames));
+    const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims));
     if (m == nullptr) continue;
     out << (first ? "" : ",\n") << "      {\"frames\": " << cs.frames << ", \"kind\": \""
         << (cs.kind == DescriptorKind::Binary ? "binary" : "float")
-        << "\", \"approx_index\": " << json::string(m->label);
+        << "\", \"approx_index\": " << json::string(m->label)
+        << ", \"shipped_index\": " << json::string(*cs.shipped_index);
     for (const auto& [key, value] : m->counters)
       if (key != "frames" && key != "binary")  // written above
         out << ", " << json::string(key) << ": " << json::number(value);
@@ -479,7 +553,9 @@ BenchSuite make_scaling_suite() {
     sub.add_option("--sizes", opts->sizes,
                    "Map sizes in frames, comma-separated, k and M allowed (default 1k,10k,100k,1M)")
         ->check(parses_with(parse_sizes, "SIZES"));
-    sub.add_option("--kinds", opts->kinds, "Descriptor kinds: binary,float (default both)")
+    sub.add_option("--kinds", opts->kinds,
+                   "Descriptor kinds: binary, float (256-d), float512, float4096 (default "
+                   "binary,float)")
         ->check(parses_with(parse_kinds, "KINDS"));
     sub.add_option("--queries", opts->queries, "Queries in each stream (default 20000)")
         ->check(CLI::Range(static_cast<std::size_t>(100), static_cast<std::size_t>(1'000'000)));
@@ -487,13 +563,23 @@ BenchSuite make_scaling_suite() {
   s.register_benchmarks = [opts, cases] {
     cases->clear();
     const std::vector<std::size_t> sizes = parse_sizes(opts->sizes);
-    for (DescriptorKind kind : parse_kinds(opts->kinds))
+    for (const KindDims kd : parse_kinds(opts->kinds))
       for (std::size_t frames : sizes) {
-        cases->push_back({kind, frames});
+        const DescriptorKind kind = kd.kind;
+        const std::size_t dims = kd.dims;
+        const double bytes = static_cast<double>(frames) *
+                             (kind == DescriptorKind::Binary ? dims / 8.0 : dims * 4.0);
+        if (bytes > kMaxMapBytes)
+          throw Error(size_label(frames) + " frames of " + kind_label(kind, dims) + " is " +
+                      std::to_string(static_cast<long long>(bytes / 1e9)) +
+                      " GB of descriptors, more than this suite holds (8 GB)");
+        Case cs{kind, frames, dims};
+        cases->push_back(cs);
         const std::size_t queries = opts->queries;
-        benchmark::RegisterBenchmark(case_name(kind, frames).c_str(),
-                                     [kind, frames, queries](benchmark::State& st) {
-                                       scaling_case(st, kind, frames, queries);
+        benchmark::RegisterBenchmark(case_name(kind, frames, dims).c_str(),
+                                     [kind, frames, dims, queries, cs](benchmark::State& st) {
+                                       scaling_case(st, kind, frames, dims, queries,
+                                                    cs.shipped_index.get());
                                      })
             ->Iterations(1)
             ->UseManualTime()
@@ -510,7 +596,9 @@ BenchSuite make_scaling_suite() {
   const std::string b1k = case_name(DescriptorKind::Binary, 1'000),
                     b1m = case_name(DescriptorKind::Binary, 1'000'000),
                     f1k = case_name(DescriptorKind::Float, 1'000),
-                    f1m = case_name(DescriptorKind::Float, 1'000'000);
+                    f1m = case_name(DescriptorKind::Float, 1'000'000),
+                    f4k100k = case_name(DescriptorKind::Float, 100'000, 4096),
+                    f512_1m = case_name(DescriptorKind::Float, 1'000'000, 512);
   s.targets = {
       {"graph tracking vs exhaustive, 1M binary (speed-up)", K::AtLeast, b1m,
        "speedup_vs_exhaustive", 100.0, "x"},
@@ -531,6 +619,19 @@ BenchSuite make_scaling_suite() {
        "reloc_approx_speedup", 10.0, "x"},
       {"relocalization, kd-tree vs exact scan, 1M float (speed-up)", K::AtLeast, f1m,
        "reloc_approx_speedup", 10.0, "x"},
+      // Issue 15: the shipped config on NetVLAD-sized floats.
+      {"shipped median, 100k float4096", K::AtMost, f4k100k, "shipped_median_us", 100.0, "us"},
+      {"shipped p99, 100k float4096", K::AtMost, f4k100k, "shipped_p99_us", 1000.0, "us"},
+      {"shipped accuracy loss vs exact scan, 100k float4096", K::AtMost, f4k100k,
+       "shipped_accuracy_loss", 0.005, ""},
+      {"shipped median, 1M float512", K::AtMost, f512_1m, "shipped_median_us", 100.0, "us"},
+      {"shipped p99, 1M float512", K::AtMost, f512_1m, "shipped_p99_us", 1000.0, "us"},
+      {"shipped accuracy loss vs exact scan, 1M float512", K::AtMost, f512_1m,
+       "shipped_accuracy_loss", 0.005, ""},
+      {"gated (relocalization_confidence) p99, 100k float4096", K::AtMost, f4k100k,
+       "gated_p99_us", 1000.0, "us"},
+      {"gated accuracy loss vs exact scan, 100k float4096", K::AtMost, f4k100k,
+       "gated_accuracy_loss", 0.005, ""},
   };
   return s;
 }
