@@ -19,11 +19,11 @@
 namespace seqloc {
 namespace {
 
-struct Run {
+struct ScheduleResult {
   double accuracy = 0, asked = 0;
 };
 
-Run run(const DescriptorMatrix& summer, const DescriptorMatrix& winter, float gate) {
+ScheduleResult run(const DescriptorMatrix& summer, const DescriptorMatrix& winter, float gate) {
   DescriptorCosts costs({&summer});
   PlainLayout layout({static_cast<std::uint32_t>(summer.rows())});
   SearchConfig cfg;  // the defaults
@@ -56,7 +56,7 @@ TEST(RealData, NordlandRelocalizationWhenUnsureKeepsTheAccuracy) {
     const Describer d{dc};
     const auto summer = describe_images(d, list_images(base + "/summer")).descriptors;
     const auto winter = describe_images(d, list_images(base + "/winter")).descriptors;
-    const Run fixed = run(summer, winter, 0.0f), gated = run(summer, winter, 0.9f);
+    const ScheduleResult fixed = run(summer, winter, 0.0f), gated = run(summer, winter, 0.9f);
     std::printf("Nordland %s: fixed schedule %.4f (asked %.3f), confidence < 0.9 %.4f (asked %.3f)\n",
                 dc.method.c_str(), fixed.accuracy, fixed.asked, gated.accuracy, gated.asked);
     EXPECT_LT(gated.asked, fixed.asked) << dc.method;
