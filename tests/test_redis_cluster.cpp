@@ -339,7 +339,7 @@ TEST(RedisIndex, CommandLinePublishAddAndLocalize) {
   std::string config = test::slurp(def);
   const auto at = config.find("candidate_index: auto");
   ASSERT_NE(at, std::string::npos);
-  config.replace(at, 20, "candidate_index: redis:nodes=" + cluster.plus_nodes() + ",tables=6,key=9,scan=0");
+  config.replace(at, 21, "candidate_index: redis:nodes=" + cluster.plus_nodes() + ",tables=6,key=9,scan=0");
   {
     std::ofstream(dir.file("redis.yaml")) << config;
   }
