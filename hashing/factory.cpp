@@ -1,4 +1,5 @@
 #include "features/error.hpp"
+#include "hashing/auto_index.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/index_spec.hpp"
 #include "hashing/kdtree_index.hpp"
@@ -6,11 +7,28 @@
 #ifdef SEQLOC_HAVE_REDIS
 #include "hashing/redis/index.hpp"
 #endif
+#ifdef SEQLOC_HAVE_FAISS
+#include "hashing/faiss_index.hpp"
+#endif
 
 namespace seqloc {
 
 std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& text, FloatMetric metric) {
+  // FAISS factory strings have commas of their own ("IVF4096,PQ64"): parsed apart.
+  if (text == "faiss" || text.rfind("faiss:", 0) == 0) {
+#ifdef SEQLOC_HAVE_FAISS
+    return std::make_unique<FaissIndex>(parse_faiss_spec(text), metric);
+#else
+    throw Error("candidate index '" + text +
+                "': this build has no FAISS support (Debian's libfaiss-dev was not found when it "
+                "was configured)");
+#endif
+  }
   const IndexSpec spec = parse_index_spec(text);
+  if (spec.name == "auto") {
+    spec.allow_only({});
+    return std::make_unique<AutoIndex>(metric);
+  }
   if (spec.name == "exact") {
     spec.allow_only({});
     return std::make_unique<ExactScanIndex>(metric);
@@ -45,7 +63,7 @@ std::unique_ptr<CandidateIndex> make_candidate_index(const std::string& text, Fl
 #endif
   }
   throw Error("candidate index '" + text + "': unknown index '" + spec.name +
-              "' (available: exact, lsh, kdtree, redis)");
+              "' (available: auto, exact, lsh, kdtree, faiss, redis)");
 }
 
 }  // namespace seqloc

@@ -16,6 +16,7 @@ PACKAGES=(
   libopencv-dev libeigen3-dev libflann-dev liblz4-dev zlib1g-dev libboost-graph-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libspdlog-dev
   libhiredis-dev redis-server redis-tools
+  libfaiss-dev
   python3 python3-numpy python3-dev python3-pytest pybind11-dev
   clang-14 libclang-rt-14-dev ccache
   # ROS 1 (optional targets in ros/; the tests use all of it): roscpp, bags, cv_bridge,
