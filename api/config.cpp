@@ -90,6 +90,7 @@ LocalizerConfig to_engine(const Config& c, const std::string& where) {
   o.relocalization_candidates = s.relocalization_candidates;
   o.relocalization_cost = s.relocalization_cost;
   o.relocalization_interval = s.relocalization_interval;
+  o.relocalization_confidence = s.relocalization_confidence;
   o.relocalization_trace = s.relocalization_trace;
   o.max_lag = s.max_lag;
   try {
@@ -154,6 +155,7 @@ Config from_engine(const LocalizerConfig& e, const MapConfig& map) {
   s.relocalization_candidates = o.relocalization_candidates;
   s.relocalization_cost = o.relocalization_cost;
   s.relocalization_interval = o.relocalization_interval;
+  s.relocalization_confidence = o.relocalization_confidence;
   s.relocalization_trace = o.relocalization_trace;
   s.max_lag = o.max_lag;
   c.float_metric = to_string(e.float_metric);

@@ -141,7 +141,7 @@ PYBIND11_MODULE(_seqloc, m) {
   FIELD(distinct_radius); FIELD(margin_window); FIELD(off_map_margin); FIELD(confidence_center);
   FIELD(confidence_slope); FIELD(decay); FIELD(expansion_rate); FIELD(max_nodes);
   FIELD(hypothesis_radius); FIELD(switch_cost); FIELD(lost_window); FIELD(lost_fraction);
-  FIELD(relocalization_candidates); FIELD(relocalization_cost); FIELD(relocalization_interval);
+  FIELD(relocalization_candidates); FIELD(relocalization_cost); FIELD(relocalization_interval); FIELD(relocalization_confidence);
   FIELD(relocalization_trace); FIELD(max_lag);
 #undef FIELD
 

@@ -57,6 +57,7 @@ struct SearchSettings {
   std::size_t relocalization_candidates = 10;
   float relocalization_cost = 12.0f;
   std::size_t relocalization_interval = 2;
+  float relocalization_confidence = 0.0f;  // 0: every relocalization_interval queries
   std::size_t relocalization_trace = 0;
   std::size_t max_lag = 500;
 };
@@ -65,7 +66,7 @@ struct Config {
   DescriptorSettings descriptor;
   SearchSettings search;
   std::string float_metric = "l2";      // "l2" | "cosine" | "l1": cost of float descriptors
-  std::string candidate_index = "exact";  // "exact", "lsh:tables=8,key=20", "kdtree", "redis:..."
+  std::string candidate_index = "auto";  // "auto" (by the map), "exact", "lsh:...", "kdtree:...", "faiss:...", "redis:..."
   double correspondence_radius_m = 25.0;  // `map:` section: building maps by positions
 };
 

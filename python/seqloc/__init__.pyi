@@ -50,6 +50,7 @@ class SearchSettings:
     relocalization_candidates: int
     relocalization_cost: float
     relocalization_interval: int
+    relocalization_confidence: float
     relocalization_trace: int
     max_lag: int
     def __init__(self) -> None: ...
