@@ -66,7 +66,11 @@ status=0
 if [ "$WHAT" = asan ] || [ "$WHAT" = all ]; then
   configure build-asan address,undefined -DSEQLOC_FUZZ=ON
   cmake --build build-asan -j "$JOBS" --target "${ASAN_TESTS[@]}"
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  # OpenCV's VideoCapture asks libgphoto2 for cameras on every open, and libgphoto2 leaves
+  # libusb's device lists behind (LeakSanitizer reports them; a suppression cannot name the
+  # frames with the fast unwinder): the gphoto2 backend is off in these runs.
+  OPENCV_VIDEOIO_PRIORITY_GPHOTO2=0 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     run_tests build-asan "${ASAN_TESTS[@]}" || status=1
 fi
 if [ "$WHAT" = tsan ] || [ "$WHAT" = all ]; then
