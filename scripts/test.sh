@@ -6,7 +6,8 @@
 #   2. scripts/sanitize.sh all: the unit tests under ASan + UBSan (build-asan), the threaded
 #      parts under TSan (build-tsan);
 #   3. scripts/fuzz.sh: every libFuzzer target FUZZ_RUNS times (10^5) on the ASan build.
-# Measured on 2 idle cores from a cold clone: about 8 + 6 + 5 minutes.
+# Measured on 2 idle cores from a cold clone (packages installed, no ccache): Release build
+# 8 min, ctest 4, sanitizers 10, fuzzing 5: about 27 minutes.
 # SEQLOC_QUICK=1 stops after step 1 (the loop while developing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
