@@ -24,26 +24,9 @@ int main(int argc, char** argv) {
   app.name("seqloc");
   app.set_version_flag("--version", std::string("seqloc ") + SEQLOC_VERSION_STRING);
   app.require_subcommand(1);
-  auto& commands = seqloc::app::command_registry();
-  std::sort(commands.begin(), commands.end(),
-            [](const auto& a, const auto& b) { return a.order < b.order; });
-  for (auto& c : commands) c.add(app);
   // `seqloc-bench scaling ...` is `seqloc bench scaling ...`; CLI11 takes arguments reversed.
   std::vector<std::string> args;
   for (int i = argc - 1; i >= 1; --i) args.emplace_back(argv[i]);
   args.emplace_back("bench");
-  try {
-    app.parse(args);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const seqloc::Error& e) {
-    std::string where;
-    for (auto* sub : app.get_subcommands()) where += " " + sub->get_name();
-    std::cerr << "seqloc" << where << ": error: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "seqloc: internal error: " << e.what() << "\n";
-    return 2;
-  }
-  return 0;
+  return seqloc::app::run_commands(app, [&] { app.parse(args); });
 }
