@@ -149,7 +149,10 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
 }
 
 LocalizerConfig load_localizer_config(const std::string& path) {
-  const YAML::Node root = load_yaml_file(path, "config file");
+  return localizer_config_from_root(load_yaml_file(path, "config file"), path);
+}
+
+LocalizerConfig localizer_config_from_root(const YAML::Node& root, const std::string& path) {
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   for (const auto& kv : root) {
     // A section name that is a list or mapping is no name (found by fuzzing).
@@ -159,7 +162,7 @@ LocalizerConfig load_localizer_config(const std::string& path) {
       throw make_error(path, "unknown section '" + key + "' (known: descriptor, localizer, map)");
   }
   LocalizerConfig config;
-  config.descriptor = load_descriptor_config(path);
+  config.descriptor = descriptor_config_from_root(root, path);
   if (!root["localizer"]) throw make_error(path, "missing section 'localizer'");
   parse_localizer_section(root["localizer"], path + ": localizer", config);
   return config;

@@ -29,5 +29,7 @@ void check_localizer_config(const LocalizerConfig& config, const std::string& wh
 // A whole config file: `descriptor:` and `localizer:` sections are required; `map:` may
 // be present (read by maps/); any other top-level key is an error.
 LocalizerConfig load_localizer_config(const std::string& path);
+// The same from the file's parsed root (load_yaml_file); `path` names it in messages.
+LocalizerConfig localizer_config_from_root(const YAML::Node& root, const std::string& path);
 
 }  // namespace seqloc

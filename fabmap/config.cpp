@@ -148,7 +148,10 @@ FabMapConfig parse_fabmap_config(const YAML::Node& node, const std::string& wher
 }
 
 FabMapConfig load_fabmap_config(const std::string& path) {
-  const YAML::Node root = load_yaml_file(path, "config file");
+  return fabmap_config_from_root(load_yaml_file(path, "config file"), path);
+}
+
+FabMapConfig fabmap_config_from_root(const YAML::Node& root, const std::string& path) {
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   if (!root["fabmap"]) throw make_error(path, "missing section 'fabmap'");
   return parse_fabmap_config(root["fabmap"], path + ": fabmap");

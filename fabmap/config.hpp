@@ -46,5 +46,7 @@ struct FabMapConfig {
 FabMapConfig parse_fabmap_config(const YAML::Node& node, const std::string& where);
 // The `fabmap` section of a config file (other sections are ignored; it must be there).
 FabMapConfig load_fabmap_config(const std::string& path);
+// The same from the file's parsed root (load_yaml_file); `path` names it in messages.
+FabMapConfig fabmap_config_from_root(const YAML::Node& root, const std::string& path);
 
 }  // namespace seqloc::fabmap

@@ -129,7 +129,10 @@ YAML::Node load_yaml_file(const std::string& path, const std::string& what) {
 }
 
 DescriptorConfig load_descriptor_config(const std::string& path) {
-  const YAML::Node root = load_yaml_file(path, "config file");
+  return descriptor_config_from_root(load_yaml_file(path, "config file"), path);
+}
+
+DescriptorConfig descriptor_config_from_root(const YAML::Node& root, const std::string& path) {
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   if (!root["descriptor"]) throw make_error(path, "missing section 'descriptor'");
   return parse_descriptor_config(root["descriptor"], path + ": descriptor",
@@ -137,7 +140,10 @@ DescriptorConfig load_descriptor_config(const std::string& path) {
 }
 
 LdbSelection read_ldb_selection(const std::string& path) {
-  const YAML::Node root = load_yaml_file(path, "LDB selection file");
+  return ldb_selection_from_root(load_yaml_file(path, "LDB selection file"), path);
+}
+
+LdbSelection ldb_selection_from_root(const YAML::Node& root, const std::string& path) {
   check_keys(root, path, {"name", "bits"});
   const std::string name = scalar<std::string>(root, "name", path, "a name");
   const YAML::Node bits = require(root, "bits", path);

@@ -24,9 +24,14 @@ void check_thumbnail_params(const ThumbnailParams& thumbnail, const std::string&
 // Reads the `descriptor` section of a config file (other top-level sections belong to
 // other modules and are not read here).
 DescriptorConfig load_descriptor_config(const std::string& path);
+// The same from the file's parsed root (load_yaml_file): `path` names it in messages and
+// resolves a relative ldb_bits file. The load_* functions of every section are
+// load_yaml_file + *_from_root, so one parse can feed every section reader.
+DescriptorConfig descriptor_config_from_root(const YAML::Node& root, const std::string& path);
 
 // Selection file: YAML with `name` and `bits` (a list of indices into the full string).
 LdbSelection read_ldb_selection(const std::string& path);
+LdbSelection ldb_selection_from_root(const YAML::Node& root, const std::string& path);
 // Written atomically (temporary file, then rename).
 void write_ldb_selection(const std::string& path, const LdbSelection& selection);
 

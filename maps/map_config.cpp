@@ -34,7 +34,10 @@ MapConfig parse_map_config(const YAML::Node& node, const std::string& where) {
 }
 
 MapConfig load_map_config(const std::string& path) {
-  const YAML::Node root = load_yaml_file(path, "config file");
+  return map_config_from_root(load_yaml_file(path, "config file"), path);
+}
+
+MapConfig map_config_from_root(const YAML::Node& root, const std::string& path) {
   if (!root.IsMap()) throw make_error(path, "expected a mapping at the top level");
   if (!root["map"]) throw make_error(path, "missing section 'map'");
   return parse_map_config(root["map"], path + ": map");

@@ -17,5 +17,7 @@ struct MapConfig {
 MapConfig parse_map_config(const YAML::Node& node, const std::string& where);
 // Reads the `map` section of a config file.
 MapConfig load_map_config(const std::string& path);
+// The same from the file's parsed root (load_yaml_file); `path` names it in messages.
+MapConfig map_config_from_root(const YAML::Node& root, const std::string& path);
 
 }  // namespace seqloc

@@ -15,8 +15,8 @@ RUNS=${1:-100000}
 JOBS=${JOBS:-$(nproc)}
 SEQLOC=${SEQLOC:-$PWD/build/apps/seqloc}
 B=build-asan
-# The slowest first (config: ~300 s for 10^5 on one core; the others 6-70 s), so the rest
-# fill the other cores meanwhile.
+# The slowest first (10^5 executions on one core, loaded machine: config 48 s since it parses
+# once per input, fabmap_model ~50 s, npy 30-69 s, ...), so the rest fill the other cores.
 TARGETS=(config fabmap_model npy text_matrix text_descriptor pose_csv truth_csv image
   map_manifest map_frames_csv map_correspondences_csv)
 # FUZZ_TARGETS="config npy" runs only those.
@@ -90,16 +90,20 @@ run_target() {  # target: runs it, prints one line, exit status 1 on a finding
   fi
 }
 
-# JOBS targets at a time (one core each).
+# JOBS targets at a time (one core each): the next starts when any one ends (wait -n), so
+# the short targets fill the other cores while the slowest runs.
 status=0
-pids=()
+running=0
 for t in "${TARGETS[@]}"; do
   run_target "$t" &
-  pids+=($!)
-  if [ ${#pids[@]} -ge "$JOBS" ]; then
-    wait "${pids[0]}" || status=1
-    pids=("${pids[@]:1}")
+  running=$((running + 1))
+  if [ "$running" -ge "$JOBS" ]; then
+    wait -n || status=1
+    running=$((running - 1))
   fi
 done
-for p in "${pids[@]}"; do wait "$p" || status=1; done
+while [ "$running" -gt 0 ]; do
+  wait -n || status=1
+  running=$((running - 1))
+done
 exit $status

@@ -16,6 +16,7 @@
 #include "eval/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
 #include "engine/query_stream.hpp"
+#include "fabmap/config.hpp"
 #include "fabmap/model.hpp"
 #include "features/descriptor_config.hpp"
 #include "features/describer.hpp"
@@ -230,6 +231,54 @@ TEST(FuzzRegressions, AManifestValueYamlCannotConvert) {
                 dir.file("map/manifest.yaml"));
   const std::string msg = error_message([&] { load_map(dir.file("map")); });
   EXPECT_EQ(msg.rfind(dir.file("map/manifest.yaml") + ": ", 0), 0u) << msg;
+}
+
+
+// The config fuzz target parses each input once and feeds the root to every section
+// reader (fuzz/fuzz_config.cpp); that covers the load_* functions only while each one is
+// load_yaml_file + its *_from_root. Both paths must give the same config or the same error.
+TEST(FuzzRegressions, ConfigFromOneParseEqualsEachLoad) {
+  TempDir dir;
+  std::vector<std::string> files;
+  for (const char* c : {"default.yaml", "speeds.yaml", "fabmap.yaml", "fabmap-stack.yaml"})
+    files.push_back(std::string(SEQLOC_SOURCE_DIR) + "/configs/" + c);
+  for (const auto& e : fs::directory_iterator(kRegressions + "config")) files.push_back(e.path());
+  for (const auto& [key, value] : {std::pair<const char*, const char*>{"max_nodes", "1000000000000"},
+                                   {"ldb_bits", "/etc"}, {"method", "thumbnail"}}) {
+    files.push_back(dir.file(std::string(key) + ".yaml"));
+    fs::rename(config_with(dir, key, value), files.back());
+  }
+  const auto outcome = [](auto&& read) -> std::string {
+    try {
+      return "ok " + read();
+    } catch (const Error& e) {
+      return std::string("error ") + e.what();
+    }
+  };
+  std::size_t loaded = 0;
+  for (const auto& f : files) {
+    SCOPED_TRACE(f);
+    YAML::Node root;
+    try {
+      root = load_yaml_file(f, "config file");
+    } catch (const Error&) {
+      continue;  // neither path gets further than load_yaml_file
+    }
+    const auto localizer = [](const LocalizerConfig& c) {
+      return c.descriptor.method + " " + std::to_string(c.search.max_nodes) + " " +
+             std::to_string(c.search.normalisation_window) + " " + c.candidate_index;
+    };
+    EXPECT_EQ(outcome([&] { return localizer(load_localizer_config(f)); }),
+              outcome([&] { return localizer(localizer_config_from_root(root, f)); }));
+    EXPECT_EQ(outcome([&] { return load_descriptor_config(f).method; }),
+              outcome([&] { return descriptor_config_from_root(root, f).method; }));
+    EXPECT_EQ(outcome([&] { return std::to_string(load_map_config(f).correspondence_radius_m); }),
+              outcome([&] { return std::to_string(map_config_from_root(root, f).correspondence_radius_m); }));
+    EXPECT_EQ(outcome([&] { return std::to_string(fabmap::load_fabmap_config(f).vocabulary.words); }),
+              outcome([&] { return std::to_string(fabmap::fabmap_config_from_root(root, f).vocabulary.words); }));
+    ++loaded;
+  }
+  EXPECT_GE(loaded, 6u);
 }
 
 }  // namespace
