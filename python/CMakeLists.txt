@@ -14,7 +14,9 @@ endif()
 set(SEQLOC_HAVE_PYTHON ON PARENT_SCOPE)
 
 set(pkg ${CMAKE_BINARY_DIR}/python/seqloc)
-pybind11_add_module(seqloc_python MODULE bindings.cpp)
+# NO_EXTRAS: without pybind11's link-time optimisation, whose serial LTO link alone took 13 s
+# of every build (CI builds from scratch); the bindings are glue around libseqloc's calls.
+pybind11_add_module(seqloc_python MODULE NO_EXTRAS bindings.cpp)
 set_target_properties(seqloc_python PROPERTIES OUTPUT_NAME _seqloc LIBRARY_OUTPUT_DIRECTORY ${pkg})
 target_link_libraries(seqloc_python PRIVATE seqloc_api seqloc_eval seqloc_warnings)
 foreach(f __init__.py __init__.pyi py.typed)

@@ -49,16 +49,19 @@ run_tests() {  # folder tests...: JOBS at a time
   local dir=$1
   shift
   /usr/bin/python3 tests/fixtures/make_fixtures.py "$dir/tests/fixtures" >/dev/null
-  local failed=0 pids=()
+  local failed=0 running=0
   for t in "$@"; do
     run_one "$dir" "$t" &
-    pids+=($!)
-    if [ ${#pids[@]} -ge "$JOBS" ]; then
-      wait "${pids[0]}" || failed=1
-      pids=("${pids[@]:1}")
+    running=$((running + 1))
+    if [ "$running" -ge "$JOBS" ]; then  # the next starts when any one ends
+      wait -n || failed=1
+      running=$((running - 1))
     fi
   done
-  for p in "${pids[@]}"; do wait "$p" || failed=1; done
+  while [ "$running" -gt 0 ]; do
+    wait -n || failed=1
+    running=$((running - 1))
+  done
   return $failed
 }
 
