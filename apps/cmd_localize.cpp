@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <limits>
 
 #include <opencv2/core.hpp>
 
@@ -16,6 +15,7 @@
 #include "engine/run_picture.hpp"
 #include "engine/query_stream.hpp"
 #include "engine/results.hpp"
+#include "eval/eval_truth.hpp"
 #include "features/error.hpp"
 #include "maps/map_io.hpp"
 #include "maps/positions.hpp"
@@ -40,33 +40,6 @@ std::string default_final(const std::string& out) {
          ".final.csv";
 }
 
-// Ground truth from the query's poses: a map frame within `radius` metres is the place;
-// a query with no map frame that near has no match (then only "hidden" is right). Poses are
-// kept sorted by frame (memory of the file's rows, whatever frame numbers it names).
-struct Truth {
-  std::vector<std::pair<std::size_t, Position>> query;  // (stream index, position), sorted
-  double radius;
-  const Position* find(std::size_t q) const {
-    const auto it = std::lower_bound(query.begin(), query.end(), q,
-                                     [](const auto& e, std::size_t k) { return e.first < k; });
-    return it != query.end() && it->first == q ? &it->second : nullptr;
-  }
-  bool correct(const Map& map, std::size_t q, const LocalizeResult& r) const {
-    const Position* at = find(q);
-    if (!at || !at->known()) return false;
-    double nearest = std::numeric_limits<double>::infinity();
-    for (std::size_t t = 0; t < map.sequence_count(); ++t)
-      for (std::size_t j = 0; j < map.sequence(t).size(); ++j) {
-        const Position p = map.sequence(t).position(j);
-        if (p.known()) nearest = std::min(nearest, std::hypot(p.x - at->x, p.y - at->y));
-      }
-    if (nearest > radius) return !r.matched;
-    if (!r.matched) return false;
-    const Position p = map.sequence(r.match.sequence).position(r.match.frame);
-    return p.known() && std::hypot(p.x - at->x, p.y - at->y) <= radius;
-  }
-};
-
 bool same_output(const std::string& a, const std::string& b) {
   if (a == b) return true;
   if (a == "-" || b == "-") return false;
@@ -76,9 +49,9 @@ bool same_output(const std::string& a, const std::string& b) {
 
 void run_localize(const LocalizeArgs& a) {
   // Everything that can be checked before the run is checked before it.
-  if (!(a.truth_radius >= 0) || !std::isfinite(a.truth_radius))
+  if (!(a.truth_radius > 0) || !std::isfinite(a.truth_radius))
     throw Error("--truth-radius " + std::to_string(a.truth_radius) +
-                ": expected a finite number of metres >= 0");
+                ": expected a finite number of metres > 0");
   const std::string final_file = a.final_path.empty() ? default_final(a.out) : a.final_path;
   if (same_output(a.out, final_file))
     throw Error("--final " + final_file + " is the --out file; the final path needs a file of its own");
@@ -114,14 +87,11 @@ void run_localize(const LocalizeArgs& a) {
     std::printf("candidate index: %s\n", loc->candidate_index_name().c_str());
   }
   std::fflush(stdout);
-  Truth truth{{}, a.truth_radius};
+  // The same ground truth by positions as `seqloc eval` (eval/eval_truth.hpp).
+  std::unique_ptr<StreamPositionTruth> truth;
   if (!a.truth.empty()) {
     if (!map) throw Error("--truth-poses needs a map with positions");
-    const PoseTable table = read_pose_table(a.truth);
-    for (const PoseRow& r : table.rows)
-      truth.query.emplace_back(table.has_frame ? r.frame : truth.query.size(), r.value);
-    std::stable_sort(truth.query.begin(), truth.query.end(),
-                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    truth = std::make_unique<StreamPositionTruth>(a.truth, *map, a.truth_radius);
   }
   OnlineRun run(a.out, final_file, names);
   std::unique_ptr<RunPicture> picture;
@@ -133,7 +103,7 @@ void run_localize(const LocalizeArgs& a) {
   auto account = [&](const LocalizeResult& r, double us) {
     std::vector<PathEntry> committed = loc->take_final_path();
     const std::size_t q = run.answered(r, us, committed);
-    if (!a.truth.empty()) correct += truth.correct(*map, q, r);
+    if (truth) correct += truth->correct(q, r.matched, r.match);
     if (picture) {
       picture->add_query(q, loc->last_costs(), loc->last_explored());
       for (const PathEntry& e : committed) picture->add_path(e);

@@ -120,50 +120,89 @@ GroundTruth truth_from_csv(const std::string& path, std::uint32_t sequence,
   return gt;
 }
 
-std::vector<Position> read_query_positions(const std::string& path, const Map& map,
-                                           std::size_t queries) {
+std::vector<std::pair<std::size_t, Position>> read_query_position_rows(const std::string& path,
+                                                                       const Map& map) {
   const PoseTable table = read_pose_table(path);
   const PositionFrame& frame = map.position_frame();
   if (frame.kind == PositionKind::None) throw make_error(path, "the map has no positions");
   if (table.kind != frame.kind)
     throw make_error(path, "poses are " + to_string(table.kind) + " but the map's positions are " +
                                to_string(frame.kind));
-  std::vector<Position> out(queries);
   std::optional<LocalProjection> proj;
   if (frame.kind == PositionKind::LatLon) proj.emplace(frame.origin_lat, frame.origin_lon);
+  std::vector<std::pair<std::size_t, Position>> rows;
   for (std::size_t i = 0; i < table.rows.size(); ++i) {
     const PoseRow& r = table.rows[i];
-    const std::size_t q = table.has_frame ? r.frame : i;
-    if (q >= queries) continue;
-    out[q] = proj && r.value.known() ? proj->to_local(r.value.x, r.value.y) : r.value;
+    rows.emplace_back(table.has_frame ? r.frame : i,
+                      proj && r.value.known() ? proj->to_local(r.value.x, r.value.y) : r.value);
+  }
+  // read_pose_table refuses a frame listed twice.
+  std::sort(rows.begin(), rows.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::vector<std::pair<std::size_t, Position>> out;
+  for (const auto& r : rows)
+    if (r.second.known()) out.push_back(r);
+  return out;
+}
+
+std::vector<Position> read_query_positions(const std::string& path, const Map& map,
+                                           std::size_t queries) {
+  std::vector<Position> out(queries);
+  for (const auto& [q, p] : read_query_position_rows(path, map))
+    if (q < queries) out[q] = p;
+  return out;
+}
+
+namespace {
+void check_position_truth(const Map& map, double radius) {
+  if (!(radius > 0) || !std::isfinite(radius))
+    throw Error("ground truth: radius must be a positive number of metres");
+  bool any = false;
+  for (const auto& s : map.sequences()) any = any || s.known_positions() > 0;
+  if (!any) throw Error("ground truth by positions: the map's sequences have no positions");
+}
+}  // namespace
+
+std::vector<FrameRef> frames_within(const Map& map, const Position& at, double radius) {
+  std::vector<FrameRef> out;
+  if (!at.known()) return out;
+  for (std::size_t t = 0; t < map.sequence_count(); ++t) {
+    const Sequence& s = map.sequence(t);
+    for (std::size_t j = 0; j < s.size(); ++j) {
+      const Position r = s.position(j);
+      if (r.known() && std::hypot(r.x - at.x, r.y - at.y) <= radius)
+        out.push_back({static_cast<std::uint32_t>(t), static_cast<std::uint32_t>(j)});
+    }
   }
   return out;
 }
 
 GroundTruth truth_by_positions(const std::vector<Position>& query_positions, const Map& map,
                                double radius) {
-  if (!(radius > 0)) throw Error("ground truth: radius must be > 0 metres");
-  bool any = false;
-  for (const auto& s : map.sequences()) any = any || s.known_positions() > 0;
-  if (!any) throw Error("ground truth by positions: the map's sequences have no positions");
+  check_position_truth(map, radius);
   GroundTruth gt;
   std::ostringstream rule;
   rule << "positions: map frames within " << radius << " m of the query";
   gt.rule = rule.str();
   gt.matches.resize(query_positions.size());
-  for (std::size_t q = 0; q < query_positions.size(); ++q) {
-    const Position& p = query_positions[q];
-    if (!p.known()) continue;
-    for (std::size_t t = 0; t < map.sequence_count(); ++t) {
-      const Sequence& s = map.sequence(t);
-      for (std::size_t j = 0; j < s.size(); ++j) {
-        const Position r = s.position(j);
-        if (r.known() && std::hypot(r.x - p.x, r.y - p.y) <= radius)
-          gt.matches[q].push_back({static_cast<std::uint32_t>(t), static_cast<std::uint32_t>(j)});
-      }
-    }
-  }
+  for (std::size_t q = 0; q < query_positions.size(); ++q)
+    gt.matches[q] = frames_within(map, query_positions[q], radius);
   return gt;
+}
+
+StreamPositionTruth::StreamPositionTruth(const std::string& path, const Map& map, double radius)
+    : map_(map), radius_(radius) {
+  check_position_truth(map, radius);
+  rows_ = read_query_position_rows(path, map);
+}
+
+bool StreamPositionTruth::correct(std::size_t q, bool matched, FrameRef answer) const {
+  const auto it = std::lower_bound(rows_.begin(), rows_.end(), q,
+                                   [](const auto& e, std::size_t k) { return e.first < k; });
+  const std::vector<FrameRef> set =
+      it != rows_.end() && it->first == q ? frames_within(map_, it->second, radius_)
+                                          : std::vector<FrameRef>{};
+  if (set.empty()) return !matched;
+  return matched && std::binary_search(set.begin(), set.end(), answer);
 }
 
 GroundTruth widen_by_places(const GroundTruth& truth, const Map& map) {

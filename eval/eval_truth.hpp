@@ -14,6 +14,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "features/frame_ref.hpp"
@@ -53,10 +54,35 @@ GroundTruth truth_from_csv(const std::string& path, std::uint32_t sequence,
 std::vector<Position> read_query_positions(const std::string& path, const Map& map,
                                            std::size_t queries);
 
+// The rows of such a pose CSV as (query index, position in the map's frame), ascending by
+// query, unknown positions left out; the same checks and projection as read_query_positions,
+// for a stream whose length is not known ahead (memory grows with the file's rows, not with
+// its largest frame number).
+std::vector<std::pair<std::size_t, Position>> read_query_position_rows(const std::string& path,
+                                                                       const Map& map);
+
 // Every map frame (any sequence) within `radius` metres of the query's position. A query
 // of unknown position gets an empty set (no match). Throws when the map has no positions.
 GroundTruth truth_by_positions(const std::vector<Position>& query_positions, const Map& map,
                                double radius);
+// One query's set of truth_by_positions (empty for an unknown position), ascending.
+std::vector<FrameRef> frames_within(const Map& map, const Position& at, double radius);
+
+// Ground truth by positions for an online stream of unknown length (`seqloc localize
+// --truth-poses`): query q's set is the one truth_by_positions gives it, made when asked.
+class StreamPositionTruth {
+ public:
+  // Reads the pose CSV (read_query_position_rows); throws as truth_by_positions does.
+  StreamPositionTruth(const std::string& path, const Map& map, double radius);
+  // GroundTruth semantics: a real answer inside the set, or no answer where the set is
+  // empty (a query the file has no known position for included).
+  bool correct(std::size_t q, bool matched, FrameRef answer) const;
+
+ private:
+  const Map& map_;
+  double radius_;
+  std::vector<std::pair<std::size_t, Position>> rows_;
+};
 
 // Widens every set to the places of its frames: all (sequence, frame) of the same place.
 GroundTruth widen_by_places(const GroundTruth& truth, const Map& map);

@@ -7,6 +7,7 @@
 #include "eval/eval_metrics.hpp"
 #include "eval/eval_truth.hpp"
 #include "features/error.hpp"
+#include "maps/positions.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {
@@ -113,6 +114,59 @@ TEST(EvalTruth, PositionsWithinRadiusAndPlaces) {
   EXPECT_TRUE(by_name.matches[1].empty());
   EXPECT_THROW(load_ground_truth(names, map, 2, {"/q/a.jpg", "/q/b.jpg"}), Error);
   EXPECT_THROW(load_ground_truth(names, map, 2), Error);  // descriptors: no names
+}
+
+// `seqloc localize --truth-poses` judges a stream of unknown length by StreamPositionTruth:
+// for every query and every answer it must say what the dense truth of `seqloc eval` says
+// (rows out of order, gaps, an unknown position).
+TEST(EvalTruth, StreamTruthIsTheDenseTruth) {
+  const Map map = two_sequence_map();
+  test::TempDir dir;
+  std::ofstream(dir.file("q.csv")) << "frame,x,y\n3,21,0\n1,100,0\n0,0.5,0\n5,,\n6,11,0\n";
+  const std::size_t queries = 8;
+  const GroundTruth dense =
+      truth_by_positions(read_query_positions(dir.file("q.csv"), map, queries), map, 2.0);
+  const StreamPositionTruth stream(dir.file("q.csv"), map, 2.0);
+  std::size_t with_match = 0;
+  for (std::size_t q = 0; q < queries; ++q) {
+    with_match += dense.has_match(q);
+    EXPECT_EQ(stream.correct(q, false, {}), !dense.has_match(q)) << q;
+    for (std::uint32_t t = 0; t < 2; ++t)
+      for (std::uint32_t j = 0; j < 3; ++j)
+        EXPECT_EQ(stream.correct(q, true, f(j, t)), dense.correct(q, f(j, t))) << q << " " << t << j;
+  }
+  EXPECT_EQ(with_match, 3u);  // q0 (x = 0.5: a:0, b:0), q3 (a:2, b:2), q6 (b:1, a:1)
+  EXPECT_TRUE(stream.correct(0, true, f(0)));
+  EXPECT_FALSE(stream.correct(0, true, f(1)));
+  EXPECT_TRUE(stream.correct(1, false, {}));  // x = 100: no map frame that near
+  EXPECT_THROW(StreamPositionTruth(dir.file("q.csv"), map, 0.0), Error);
+}
+
+// Lat/lon poses against a map whose positions are lat/lon: both are projected about the
+// map's origin before metres are compared (localize once compared degrees with metres).
+TEST(EvalTruth, StreamTruthProjectsLatLonAsTheMap) {
+  DescriptorSpec spec;
+  spec.kind = DescriptorKind::Binary;
+  spec.dims = 64;
+  spec.method = "external";
+  const PositionFrame frame{PositionKind::LatLon, 59.9, 10.75};
+  Map map(spec, frame);
+  const LocalProjection proj(frame.origin_lat, frame.origin_lon);
+  SequenceParts p;
+  p.name = "a";
+  p.descriptors = DescriptorMatrix::binary(3, 64);
+  for (int j = 0; j < 3; ++j) p.positions.push_back(proj.to_local(59.9 + 0.001 * j, 10.75));
+  map.add_sequence(Sequence(std::move(p)));
+  test::TempDir dir;
+  // 0.001 degrees of latitude is about 111 m: query 0 is at frame 1, query 1 near frame 2.
+  std::ofstream(dir.file("q.csv")) << "frame,lat,lon\n0,59.901,10.75\n1,59.90205,10.75\n";
+  const StreamPositionTruth stream(dir.file("q.csv"), map, 10.0);
+  EXPECT_TRUE(stream.correct(0, true, f(1)));
+  EXPECT_FALSE(stream.correct(0, true, f(0)));
+  EXPECT_TRUE(stream.correct(1, true, f(2)));
+  EXPECT_FALSE(stream.correct(1, false, {}));
+  std::ofstream(dir.file("xy.csv")) << "frame,x,y\n0,1,1\n";
+  EXPECT_THROW(StreamPositionTruth(dir.file("xy.csv"), map, 10.0), Error);  // metres vs lat/lon
 }
 
 // Paper 001's rule: q0 right (TP 1), q1 wrong where truth exists (0.5 FP + 0.5 FN), q2 an
