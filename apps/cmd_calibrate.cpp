@@ -20,6 +20,8 @@
 #include "engine/query_stream.hpp"
 #include "features/error.hpp"
 #include "features/json_text.hpp"
+
+#include <nlohmann/json.hpp>
 #include "features/npy.hpp"
 #include "maps/map_io.hpp"
 
@@ -70,9 +72,8 @@ void run_calibrate(CalibrateArgs& a) {
   std::printf("%zu queries against %zu frames; configured m = %s\n", queries.rows(),
               map.frame_count(), num(cfg.search.non_match_cost).c_str());
 
-  std::ostringstream js;
-  js << "{\n  \"map\": " << json::string(a.map) << ",\n  \"query\": " << json::string(a.query) << ",\n"
-     << "  \"configured_m\": " << num(cfg.search.non_match_cost) << ",\n";
+  nlohmann::ordered_json js = {
+      {"map", a.map}, {"query", a.query}, {"configured_m", cfg.search.non_match_cost}};
   double chosen = 0;
 
   // Without truth (always computed: with truth it shows what the blind choice would give).
@@ -96,14 +97,14 @@ void run_calibrate(CalibrateArgs& a) {
               "off-map nodes are hidden\n",
               blind.at.objective, num(blind.m).c_str(), 100 * blind.at.answered_on,
               100 * blind.at.hidden_off);
-  js << "  \"without_truth\": {\"m\": " << num(blind.m) << ", \"off_map_share\": "
-     << num(a.off_map_share) << ", \"objective\": " << num(blind.at.objective)
-     << ", \"separation\": " << num(blind.separation)
-     << ", \"on_map_answered\": " << num(blind.at.answered_on)
-     << ", \"off_map_hidden\": " << num(blind.at.hidden_off) << ", \"on_map_cost\": {\"p5\": "
-     << num(on.p5) << ", \"median\": " << num(on.median) << ", \"p95\": " << num(on.p95)
-     << "}, \"off_map_cost\": {\"p5\": " << num(off.p5) << ", \"median\": " << num(off.median)
-     << ", \"p95\": " << num(off.p95) << "}}";
+  js["without_truth"] = {{"m", blind.m},
+                         {"off_map_share", a.off_map_share},
+                         {"objective", blind.at.objective},
+                         {"separation", blind.separation},
+                         {"on_map_answered", blind.at.answered_on},
+                         {"off_map_hidden", blind.at.hidden_off},
+                         {"on_map_cost", {{"p5", on.p5}, {"median", on.median}, {"p95", on.p95}}},
+                         {"off_map_cost", {{"p5", off.p5}, {"median", off.median}, {"p95", off.p95}}}};
   chosen = blind.m;
 
   if (a.has_truth) {
@@ -134,26 +135,27 @@ void run_calibrate(CalibrateArgs& a) {
                 num(t.range.low).c_str(), num(t.range.high).c_str());
     std::printf("  the configured m = %s gives %.4f; the choice without truth (m = %s) gives %.4f\n",
                 num(t.configured_m).c_str(), t.configured_accuracy, num(blind.m).c_str(), blind_acc);
-    js << ",\n  \"with_truth\": {\"truth\": " << json::string(gt.rule)
-       << ", \"search\": " << json::string(a.search) << ", \"m\": " << num(t.range.best_m) << ", \"accuracy\": " << num(t.range.best_accuracy)
-       << ", \"range\": [" << num(t.range.low) << ", " << num(t.range.high)
-       << "], \"tolerance\": " << num(t.tolerance)
-       << ", \"configured_accuracy\": " << num(t.configured_accuracy)
-       << ", \"without_truth_accuracy\": " << num(blind_acc) << ", \"runs\": " << t.runs
-       << ", \"curve\": [";
-    for (std::size_t i = 0; i < t.curve.points.size(); ++i)
-      js << (i ? ", " : "") << "[" << num(t.curve.points[i].m) << ", "
-         << num(t.curve.points[i].counts.accuracy()) << "]";
-    js << "]}";
+    nlohmann::ordered_json curve = nlohmann::ordered_json::array();
+    for (const auto& p : t.curve.points) curve.push_back({p.m, p.counts.accuracy()});
+    js["with_truth"] = {{"truth", gt.rule},
+                        {"search", a.search},
+                        {"m", t.range.best_m},
+                        {"accuracy", t.range.best_accuracy},
+                        {"range", {t.range.low, t.range.high}},
+                        {"tolerance", t.tolerance},
+                        {"configured_accuracy", t.configured_accuracy},
+                        {"without_truth_accuracy", blind_acc},
+                        {"runs", t.runs},
+                        {"curve", curve}};
     chosen = t.range.best_m;
   }
-  js << ",\n  \"chosen_m\": " << num(chosen) << ",\n  \"chosen_by\": \""
-     << (a.has_truth ? "ground truth" : "head costs without truth") << "\"\n}\n";
+  js["chosen_m"] = chosen;
+  js["chosen_by"] = a.has_truth ? "ground truth" : "head costs without truth";
   std::printf("\nchosen m = %s (%s)\n", num(chosen).c_str(),
               a.has_truth ? "the best accuracy on the ground truth"
                           : "the largest expected accuracy without ground truth");
   if (!a.json.empty()) {
-    write_file_atomically(a.json, js.str());
+    write_file_atomically(a.json, js.dump(2) + "\n");
     std::printf("wrote %s\n", a.json.c_str());
   }
   if (!a.write_config.empty()) {

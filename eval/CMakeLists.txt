@@ -4,4 +4,5 @@
 # the harness. Uses the engine; the engine knows nothing of it.
 file(GLOB SEQLOC_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(seqloc_eval ${SEQLOC_EVAL_SOURCES})
-target_link_libraries(seqloc_eval PUBLIC seqloc_engine seqloc_fabmap PRIVATE seqloc_warnings)
+target_link_libraries(seqloc_eval PUBLIC seqloc_engine seqloc_fabmap nlohmann_json::nlohmann_json
+                                   PRIVATE seqloc_warnings)

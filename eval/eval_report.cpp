@@ -8,6 +8,8 @@
 #include "features/error.hpp"
 #include "features/json_text.hpp"
 
+#include <nlohmann/json.hpp>
+
 namespace seqloc {
 
 MethodReport make_report(const GroundTruth& truth, const MethodRun& run,
@@ -69,18 +71,14 @@ LazyVsExact compare_lazy_exact(const MethodRun& lazy, const MethodRun& exact,
 
 namespace {
 std::string num(double v) { return json::number(v); }
-std::string str(const std::string& s) { return json::string(s); }
-std::string counts_json(const AccuracyCounts& c) {
-  return "{\"accuracy\": " + num(c.accuracy()) + ", \"tp\": " + num(c.tp) + ", \"tn\": " + num(c.tn) +
-         ", \"fp\": " + num(c.fp) + ", \"fn\": " + num(c.fn) + "}";
+// NaN and infinities are null (nlohmann::json writes null for them too).
+nlohmann::ordered_json counts_json(const AccuracyCounts& c) {
+  return {{"accuracy", c.accuracy()}, {"tp", c.tp}, {"tn", c.tn}, {"fp", c.fp}, {"fn", c.fn}};
 }
-std::string pr_json(const PRCurve& c) {
-  std::string o = "{\"auc\": " + num(c.auc) + ", \"recall_at_100_precision\": " +
-                  num(c.recall_at_full_precision) + ", \"points\": [";
-  for (std::size_t i = 0; i < c.points.size(); ++i)
-    o += (i ? ", " : "") + std::string("[") + num(c.points[i].threshold) + ", " +
-         num(c.points[i].precision) + ", " + num(c.points[i].recall) + "]";
-  return o + "]}";
+nlohmann::ordered_json pr_json(const PRCurve& c) {
+  nlohmann::ordered_json points = nlohmann::ordered_json::array();
+  for (const auto& p : c.points) points.push_back({p.threshold, p.precision, p.recall});
+  return {{"auc", c.auc}, {"recall_at_100_precision", c.recall_at_full_precision}, {"points", points}};
 }
 std::string fmt(double v, int digits = 3) {
   if (!std::isfinite(v)) return "-";
@@ -91,63 +89,66 @@ std::string fmt(double v, int digits = 3) {
 }  // namespace
 
 std::string report_json(const EvalContext& ctx, const std::vector<MethodReport>& reports) {
-  std::ostringstream o;
-  o << "{\n  \"map\": " << str(ctx.map) << ",\n  \"map_sequences\": " << ctx.map_sequences
-    << ",\n  \"map_frames\": " << ctx.map_frames << ",\n  \"query\": " << str(ctx.query)
-    << ",\n  \"queries\": " << ctx.queries
-    << ",\n  \"queries_with_truth\": " << ctx.queries_with_truth
-    << ",\n  \"ground_truth\": " << str(ctx.truth_rule)
-    << ",\n  \"descriptor\": " << str(ctx.descriptor) << ",\n  \"config\": " << str(ctx.config)
-    << ",\n  \"machine\": " << str(ctx.machine)
-    << ",\n  \"definitions\": {\"accuracy\": \"paper 001, wrong answer = 0.5 FP + 0.5 FN\", "
-       "\"pr\": \"single best match per query, threshold on score (lower = better); graph, exact "
-       "and graph-fabmap score by confidence: 1 - confidence for a real answer, 1 + confidence "
-       "for a hidden one\", "
-       "\"auc\": \"trapezoids over (recall, precision) from recall 0\", "
-       "\"recall_at_n_drop\": \"queries without ground truth dropped (VPR_Tutorial)\", "
-       "\"recall_at_n_miss\": \"queries without ground truth counted as misses "
-       "(VPR-methods-evaluation)\", "
-       "\"at_least_one\": \"paper 002: recalled if one accepted match of the query is correct; "
-       "precision over matches\", "
-       "\"time\": \"seconds per query, percentiles by linear interpolation\"}";
+  nlohmann::ordered_json o;
+  o["map"] = ctx.map;
+  o["map_sequences"] = ctx.map_sequences;
+  o["map_frames"] = ctx.map_frames;
+  o["query"] = ctx.query;
+  o["queries"] = ctx.queries;
+  o["queries_with_truth"] = ctx.queries_with_truth;
+  o["ground_truth"] = ctx.truth_rule;
+  o["descriptor"] = ctx.descriptor;
+  o["config"] = ctx.config;
+  o["machine"] = ctx.machine;
+  o["definitions"] = {
+      {"accuracy", "paper 001, wrong answer = 0.5 FP + 0.5 FN"},
+      {"pr",
+       "single best match per query, threshold on score (lower = better); graph, exact and "
+       "graph-fabmap score by confidence: 1 - confidence for a real answer, 1 + confidence for a "
+       "hidden one"},
+      {"auc", "trapezoids over (recall, precision) from recall 0"},
+      {"recall_at_n_drop", "queries without ground truth dropped (VPR_Tutorial)"},
+      {"recall_at_n_miss", "queries without ground truth counted as misses (VPR-methods-evaluation)"},
+      {"at_least_one",
+       "paper 002: recalled if one accepted match of the query is correct; precision over matches"},
+      {"time", "seconds per query, percentiles by linear interpolation"}};
   if (ctx.has_lazy_vs_exact)
-    o << ",\n  \"lazy_vs_exact\": {\"agreement\": " << num(ctx.lazy_vs_exact.agreement)
-      << ", \"accuracy_ratio\": " << num(ctx.lazy_vs_exact.accuracy_ratio)
-      << ", \"evaluation_fraction\": " << num(ctx.lazy_vs_exact.evaluation_fraction)
-      << ", \"search_evaluation_fraction\": " << num(ctx.lazy_vs_exact.search_evaluation_fraction) << "}";
-  o << ",\n  \"methods\": {";
-  for (std::size_t k = 0; k < reports.size(); ++k) {
-    const MethodReport& r = reports[k];
-    o << (k ? "," : "") << "\n    " << str(r.name) << ": {\n      \"best_accuracy\": "
-      << num(r.accuracy.best_accuracy()) << ", \"best_m\": " << num(r.accuracy.best_m());
+    o["lazy_vs_exact"] = {{"agreement", ctx.lazy_vs_exact.agreement},
+                          {"accuracy_ratio", ctx.lazy_vs_exact.accuracy_ratio},
+                          {"evaluation_fraction", ctx.lazy_vs_exact.evaluation_fraction},
+                          {"search_evaluation_fraction", ctx.lazy_vs_exact.search_evaluation_fraction}};
+  nlohmann::ordered_json methods = nlohmann::ordered_json::object();
+  for (const MethodReport& r : reports) {
+    nlohmann::ordered_json m;
+    m["best_accuracy"] = r.accuracy.best_accuracy();
+    m["best_m"] = r.accuracy.best_m();
     if (!r.accuracy.points.empty()) {
       const MRange g = good_m_range(r.accuracy, 0.01);
-      o << ", \"best_counts\": " << counts_json(r.accuracy.points[r.accuracy.best].counts)
-        << ", \"m_range_within_0.01\": [" << num(g.low) << ", " << num(g.high) << "]";
+      m["best_counts"] = counts_json(r.accuracy.points[r.accuracy.best].counts);
+      m["m_range_within_0.01"] = {g.low, g.high};
     }
-    if (r.decides)
-      o << ",\n      \"configured_m\": " << num(r.configured_m)
-        << ", \"at_configured_m\": " << counts_json(r.decided);
-    o << ",\n      \"accuracy_curve\": [";
-    for (std::size_t i = 0; i < r.accuracy.points.size(); ++i)
-      o << (i ? ", " : "") << "[" << num(r.accuracy.points[i].m) << ", "
-        << num(r.accuracy.points[i].counts.accuracy()) << "]";
-    o << "],\n      \"pr\": " << pr_json(r.pr) << ",\n      \"at_least_one\": " << pr_json(r.at_least_one)
-      << ",\n      \"recall_at_n\": {";
+    if (r.decides) {
+      m["configured_m"] = r.configured_m;
+      m["at_configured_m"] = counts_json(r.decided);
+    }
+    nlohmann::ordered_json curve = nlohmann::ordered_json::array();
+    for (const auto& p : r.accuracy.points) curve.push_back({p.m, p.counts.accuracy()});
+    m["accuracy_curve"] = curve;
+    m["pr"] = pr_json(r.pr);
+    m["at_least_one"] = pr_json(r.at_least_one);
+    nlohmann::ordered_json at_n;
     for (std::size_t i = 0; i < kRecallNs.size(); ++i)
-      o << (i ? ", " : "") << "\"" << kRecallNs[i] << "\": {\"drop\": " << num(r.recall_drop[i])
-        << ", \"miss\": " << num(r.recall_miss[i]) << "}";
-    o << "},\n      \"time_per_query_s\": {\"count\": " << r.time.count << ", \"mean\": " << num(r.time.mean)
-      << ", \"median\": " << num(r.time.median) << ", \"p95\": " << num(r.time.p95)
-      << ", \"p99\": " << num(r.time.p99) << "},\n      \"evaluations_per_query\": "
-      << num(r.evaluations_per_query) << ",\n      \"candidate_evaluations_per_query\": "
-      << num(r.candidate_evaluations_per_query) << "\n    }";
+      at_n[std::to_string(kRecallNs[i])] = {{"drop", r.recall_drop[i]}, {"miss", r.recall_miss[i]}};
+    m["recall_at_n"] = at_n;
+    m["time_per_query_s"] = {{"count", r.time.count}, {"mean", r.time.mean}, {"median", r.time.median},
+                             {"p95", r.time.p95},     {"p99", r.time.p99}};
+    m["evaluations_per_query"] = r.evaluations_per_query;
+    m["candidate_evaluations_per_query"] = r.candidate_evaluations_per_query;
+    methods[r.name] = std::move(m);
   }
-  o << "\n  }";
-  if (!ctx.robustness.empty())
-    o << ",\n  \"robustness\": " << robustness_json(ctx.robustness, "  ");
-  o << "\n}\n";
-  return o.str();
+  o["methods"] = std::move(methods);
+  if (!ctx.robustness.empty()) o["robustness"] = robustness_json(ctx.robustness);
+  return o.dump(2) + "\n";
 }
 
 std::string report_metrics_csv(const std::vector<MethodReport>& reports) {

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "features/error.hpp"
-#include "features/json_text.hpp"
+#include <nlohmann/json.hpp>
 
 namespace seqloc {
 
@@ -238,28 +238,27 @@ std::string robustness_csv(const std::vector<RobustnessRow>& rows) {
   return o.str();
 }
 
-std::string robustness_json(const std::vector<RobustnessRow>& rows, const std::string& indent) {
-  std::ostringstream o;
-  o << "[";
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const RobustnessRow& r = rows[i];
+nlohmann::ordered_json robustness_json(const std::vector<RobustnessRow>& rows) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const RobustnessRow& r : rows) {
     const bool rec = r.recovery.returns > 0;
-    o << (i ? "," : "") << "\n"
-      << indent << "  {\"stream\": " << json::string(r.stream)
-      << ", \"method\": " << json::string(r.method) << ", \"queries\": " << r.queries
-      << ", \"off_map\": " << r.off_map << ", \"on_map\": " << r.on_map
-      << ", \"configured_m\": " << json::number(r.configured_m)
-      << ", \"accuracy\": " << json::number(r.accuracy)
-      << ", \"off_map_no_match\": " << json::number(r.off_map_no_match)
-      << ", \"on_map_right\": " << json::number(r.on_map_right)
-      << ", \"returns\": " << r.recovery.returns << ", \"unrecovered\": " << r.recovery.unrecovered
-      << ", \"recover_mean\": " << json::number(r.recovery.mean)
-      << ", \"recover_max\": " << (rec ? std::to_string(r.recovery.max) : "null")
-      << ", \"pr_auc\": " << json::number(r.pr_auc)
-      << ", \"recall_at_100_precision\": " << json::number(r.recall_at_full_precision) << "}";
+    out.push_back({{"stream", r.stream},
+                   {"method", r.method},
+                   {"queries", r.queries},
+                   {"off_map", r.off_map},
+                   {"on_map", r.on_map},
+                   {"configured_m", r.configured_m},
+                   {"accuracy", r.accuracy},
+                   {"off_map_no_match", r.off_map_no_match},  // NaN is written as null
+                   {"on_map_right", r.on_map_right},
+                   {"returns", r.recovery.returns},
+                   {"unrecovered", r.recovery.unrecovered},
+                   {"recover_mean", r.recovery.mean},
+                   {"recover_max", rec ? nlohmann::ordered_json(r.recovery.max) : nlohmann::ordered_json()},
+                   {"pr_auc", r.pr_auc},
+                   {"recall_at_100_precision", r.recall_at_full_precision}});
   }
-  o << "\n" << indent << "]";
-  return o.str();
+  return out;
 }
 
 std::string robustness_markdown(const std::vector<RobustnessRow>& rows) {

@@ -15,6 +15,8 @@
 #include "eval/eval_metrics.hpp"
 #include "eval/eval_truth.hpp"
 #include "features/descriptor_matrix.hpp"
+
+#include <nlohmann/json_fwd.hpp>
 #include "graph/cost_sources.hpp"
 
 namespace seqloc {
@@ -106,7 +108,7 @@ RobustnessRow robustness_row(const std::string& stream, const GroundTruth& truth
 // (empty cells where a share or the recovery is undefined).
 std::string robustness_csv(const std::vector<RobustnessRow>& rows);
 // A JSON array of objects with the same keys (null where undefined).
-std::string robustness_json(const std::vector<RobustnessRow>& rows, const std::string& indent);
+nlohmann::ordered_json robustness_json(const std::vector<RobustnessRow>& rows);
 // A Markdown section "## Robustness" with the table and the definitions in short.
 std::string robustness_markdown(const std::vector<RobustnessRow>& rows);
 

@@ -1,8 +1,8 @@
 #pragma once
-// The two pieces of JSON text every report writer needs (eval, calibrate, bench): a quoted,
-// escaped string and a number (null when not finite, since JSON has no NaN or infinity).
-// Reports are written by hand because they are flat and small; a JSON library would add a
-// dependency for no measured gain.
+// A quoted, escaped JSON string and a JSON number (null when not finite, since JSON has no
+// NaN or infinity), for the report writers that still join JSON text by hand (bench/ and
+// ros/cli's benchmark reports) and for the CSV cells of eval's reports. The eval, calibrate
+// and synth-matrix reports are built with nlohmann::json (nlohmann-json3-dev).
 #include <cmath>
 #include <cstdio>
 #include <string>

@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 PACKAGES=(
   build-essential cmake pkg-config
   libopencv-dev libeigen3-dev libflann-dev liblz4-dev zlib1g-dev libboost-graph-dev libyaml-cpp-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libspdlog-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libspdlog-dev nlohmann-json3-dev
   libhiredis-dev redis-server redis-tools
   libfaiss-dev
   python3 python3-numpy python3-dev python3-pytest pybind11-dev

@@ -6,8 +6,9 @@
 #include <limits>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "features/error.hpp"
-#include "features/json_text.hpp"
 #include "features/npy.hpp"
 
 namespace seqloc {
@@ -242,29 +243,29 @@ SynthMatrixFiles write_synth_matrix(const std::string& out_dir, const SynthMatri
   }
   write_file_atomically(f.segments, s.str());
 
-  std::ostringstream j;
-  j << "{\n  \"queries\": " << o.queries << ",\n  \"references\": " << o.references
-    << ",\n  \"seed\": " << o.seed
-    << ",\n  \"values\": \"similarity (higher = more alike), float32, rows = queries\""
-    << ",\n  \"background\": [" << json::number(o.background_mean) << ", "
-    << json::number(o.background_sigma) << "],\n  \"path\": [" << json::number(o.path_mean) << ", "
-    << json::number(o.path_sigma) << "],\n  \"neighbours\": [" << json::number(o.neighbour_mean)
-    << ", " << json::number(o.neighbour_sigma) << "],\n  \"speeds\": [" << json::number(o.speed_min)
-    << ", " << json::number(o.speed_max) << "],\n  \"segment_queries\": [" << o.segment_min << ", "
-    << o.segment_max << "],\n  \"start_reference\": " << json::number(o.start_reference)
-    << ",\n  \"detour\": {\"start\": " << o.detour_start << ", \"length\": " << o.detour_length
-    << "},\n  \"resume_reference\": " << json::number(o.resume_reference)
-    << ",\n  \"truth\": \"true reference round(position), tolerance +-1; off the map: none\""
-    << ",\n  \"segments\": [";
-  for (std::size_t i = 0; i < m.segments.size(); ++i) {
-    const SynthMatrixSegment& g = m.segments[i];
-    j << (i ? "," : "") << "\n    {\"first_query\": " << g.first_query
-      << ", \"queries\": " << g.queries << ", \"kind\": " << json::string(to_string(g.kind))
-      << ", \"speed\": " << json::number(g.speed)
-      << ", \"start_position\": " << json::number(g.start_position) << "}";
-  }
-  j << "\n  ]\n}\n";
-  write_file_atomically(f.manifest, j.str());
+  nlohmann::ordered_json segments = nlohmann::ordered_json::array();
+  for (const SynthMatrixSegment& g : m.segments)
+    segments.push_back({{"first_query", g.first_query},
+                        {"queries", g.queries},
+                        {"kind", to_string(g.kind)},
+                        {"speed", g.speed},
+                        {"start_position", g.start_position}});
+  const nlohmann::ordered_json j = {
+      {"queries", o.queries},
+      {"references", o.references},
+      {"seed", o.seed},
+      {"values", "similarity (higher = more alike), float32, rows = queries"},
+      {"background", {o.background_mean, o.background_sigma}},
+      {"path", {o.path_mean, o.path_sigma}},
+      {"neighbours", {o.neighbour_mean, o.neighbour_sigma}},
+      {"speeds", {o.speed_min, o.speed_max}},
+      {"segment_queries", {o.segment_min, o.segment_max}},
+      {"start_reference", o.start_reference},
+      {"detour", {{"start", o.detour_start}, {"length", o.detour_length}}},
+      {"resume_reference", o.resume_reference},
+      {"truth", "true reference round(position), tolerance +-1; off the map: none"},
+      {"segments", segments}};
+  write_file_atomically(f.manifest, j.dump(2) + "\n");
   return f;
 }
 

@@ -3,6 +3,8 @@
 // against independent runs of the search, and the command end to end.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -176,13 +178,14 @@ TEST(CalibrateCli, WithAndWithoutTruth) {
   ASSERT_EQ(t.code, 0) << t.out;
   EXPECT_NE(t.out.find("best accuracy"), std::string::npos) << t.out;
   EXPECT_NE(t.out.find("off-map head cost"), std::string::npos) << t.out;
-  const std::string js = test::slurp(dir.file("cal.json"));
-  for (const char* k : {"\"with_truth\"", "\"without_truth\"", "\"chosen_m\"", "\"curve\"", "\"separation\""})
-    EXPECT_NE(js.find(k), std::string::npos) << k;
+  const auto js = nlohmann::json::parse(test::slurp(dir.file("cal.json")));
+  EXPECT_EQ(js["chosen_by"], "ground truth");
+  EXPECT_GT(js["without_truth"]["separation"].get<double>(), 0.0);
+  EXPECT_GE(js["with_truth"]["curve"].size(), 5u);  // --points 5 (and the refinement)
+  EXPECT_EQ(js["with_truth"]["m"], js["chosen_m"]);
   // The written config loads and carries the chosen m.
   const LocalizerConfig c = load_localizer_config(dir.file("m.yaml"));
-  const std::string chosen = js.substr(js.find("\"chosen_m\": ") + 12);
-  EXPECT_NEAR(c.search.non_match_cost, std::stod(chosen), 1e-4);
+  EXPECT_NEAR(c.search.non_match_cost, js["chosen_m"].get<double>(), 1e-4);
 
   const test::CommandRun blind = test::run_seqloc("calibrate --map map --query d/rain --off-map-share 0.3", dir);
   ASSERT_EQ(blind.code, 0) << blind.out;

@@ -4,6 +4,8 @@
 // match", on-map right, PR by confidence) on hand-made answers.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 
 #include "eval/eval_report.hpp"
@@ -239,7 +241,9 @@ TEST(EvalRobust, RobustnessRowAndConfidenceScores) {
             "stream,method,queries,off_map,on_map,accuracy,off_map_no_match,on_map_right,returns,"
             "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision");
   EXPECT_NE(csv.find("\ndetour 2:4,graph,6,2,4,0.5,0.5,0.5,1,0,1,1,"), std::string::npos) << csv;
-  EXPECT_NE(robustness_json({r}, "").find("\"off_map_no_match\": 0.5"), std::string::npos);
+  const nlohmann::ordered_json js = robustness_json({r});
+  ASSERT_EQ(js.size(), 1u);
+  EXPECT_EQ(js[0]["off_map_no_match"].get<double>(), 0.5);
   EXPECT_NE(robustness_markdown({r}).find("| detour 2:4 | graph | 6 | 2 |"), std::string::npos);
   // Without confidences (fi, ablem, ...) the scores are the method's own.
   MethodRun fi = run;

@@ -3,6 +3,8 @@
 // (background only), the speed segments and the jump, the truth and the files.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <fstream>
 
@@ -195,7 +197,9 @@ TEST(SynthMatrix, FilesReadBackAsMatrixAndTruth) {
   EXPECT_EQ(seg.substr(0, seg.find('\n')), "first_query,queries,kind,speed,start_position");
   EXPECT_NE(seg.find("\n160,40,detour,,\n"), std::string::npos) << seg;
   EXPECT_NE(test::slurp(f.positions).find("\n170,,,0\n"), std::string::npos);
-  EXPECT_NE(test::slurp(f.manifest).find("\"resume_reference\": 1200"), std::string::npos);
+  const auto manifest = nlohmann::json::parse(test::slurp(f.manifest));
+  EXPECT_EQ(manifest["resume_reference"].get<double>(), 1200.0);
+  EXPECT_EQ(manifest["segments"].size(), m.segments.size());
 }
 
 }  // namespace
