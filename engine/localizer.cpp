@@ -6,18 +6,6 @@
 
 namespace seqloc {
 
-namespace {
-std::vector<std::uint32_t> map_lengths(const Map& map) {
-  std::vector<std::uint32_t> l;
-  for (const auto& s : map.sequences()) l.push_back(static_cast<std::uint32_t>(s.size()));
-  return l;
-}
-std::vector<std::pair<FrameRef, FrameRef>> map_links(const Map& map) {
-  std::vector<std::pair<FrameRef, FrameRef>> links;
-  for (const Correspondence& c : map.correspondences()) links.push_back({c.a, c.b});
-  return links;
-}
-}  // namespace
 
 // A precomputed cost matrix has no descriptors to hash: its candidates come from the exact
 // scan of the query's row, behind the same CandidateIndex interface (`row` is the matrix
@@ -50,8 +38,6 @@ class MatrixRowIndex : public CandidateIndex {
  private:
   const MatrixCosts& m_;
 };
-
-MapLayout::MapLayout(const Map& map) : layout_(map_lengths(map), map_links(map)) {}
 
 Localizer::Localizer(const Map& map, LocalizerConfig config) : config_(std::move(config)) {
   if (map.sequence_count() == 0 || map.frame_count() == 0)

@@ -18,21 +18,12 @@
 
 namespace seqloc {
 
-// The search's view of a map: sequence lengths and M(j, t) as FrameRefs.
+// The search's view of a map: its own table of sequences and M(j, t), read in place (the
+// map must outlive the layout, as it must outlive the Localizer, whose costs read its
+// descriptors).
 class MapLayout : public ReferenceLayout {
  public:
-  explicit MapLayout(const Map& map);
-  std::uint32_t sequence_count() const override { return layout_.sequence_count(); }
-  std::uint32_t sequence_length(std::uint32_t s) const override {
-    return layout_.sequence_length(s);
-  }
-  const FrameRef* correspondences(std::uint32_t s, std::uint32_t f,
-                                  std::size_t* count) const override {
-    return layout_.correspondences(s, f, count);
-  }
-
- private:
-  LinkedLayout layout_;
+  explicit MapLayout(const Map& map) : ReferenceLayout(map.links()) {}
 };
 
 // What the Localizer says about one query frame.

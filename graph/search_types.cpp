@@ -14,63 +14,24 @@ void QueryCosts::costs(std::uint32_t sequence, std::uint32_t first, std::uint32_
   for (std::uint32_t k = 0; k < count; ++k) out[k] = cost(sequence, first + k);
 }
 
-std::size_t ReferenceLayout::total_frames() const {
-  std::size_t n = 0;
-  for (std::uint32_t t = 0; t < sequence_count(); ++t) n += sequence_length(t);
-  return n;
-}
-
-LinkedLayout::LinkedLayout(std::vector<std::uint32_t> lengths,
+LinkedLayout::LinkedLayout(const std::vector<std::uint32_t>& lengths,
                            const std::vector<std::pair<FrameRef, FrameRef>>& links)
-    : lengths_(std::move(lengths)) {
-  std::size_t total = 0;
-  for (auto len : lengths_) {
-    first_frame_.push_back(total);
-    total += len;
-  }
-  auto global = [&](FrameRef r) {
-    if (r.sequence >= lengths_.size() || r.frame >= lengths_[r.sequence])
+    : ReferenceLayout(own_), own_(lengths) {
+  auto id = [&](FrameRef r) {
+    if (r.sequence >= lengths.size() || r.frame >= lengths[r.sequence])
       throw Error("layout: correspondence to (sequence " + std::to_string(r.sequence) + ", frame " +
                   std::to_string(r.frame) + ") outside the map");
-    return first_frame_[r.sequence] + r.frame;
+    return own_.id(r);
   };
-  offsets_.assign(total + 1, 0);
+  std::vector<std::uint64_t> keys;
+  keys.reserve(links.size());
   for (const auto& [a, b] : links) {
-    if (a.sequence == b.sequence && a.frame == b.frame) continue;
-    offsets_[global(a) + 1]++;
-    offsets_[global(b) + 1]++;
+    FrameId x = id(a), y = id(b);
+    if (x == y) continue;
+    if (x > y) std::swap(x, y);
+    keys.push_back((std::uint64_t{x} << 32) | y);
   }
-  for (std::size_t g = 0; g < total; ++g) offsets_[g + 1] += offsets_[g];
-  targets_.resize(offsets_[total]);
-  std::vector<std::size_t> fill(offsets_.begin(), offsets_.end() - 1);
-  for (const auto& [a, b] : links) {
-    if (a.sequence == b.sequence && a.frame == b.frame) continue;
-    targets_[fill[global(a)]++] = b;
-    targets_[fill[global(b)]++] = a;
-  }
-  // A deterministic order per frame, duplicates removed.
-  std::vector<std::size_t> new_offsets(total + 1, 0);
-  std::vector<FrameRef> compact;
-  compact.reserve(targets_.size());
-  for (std::size_t g = 0; g < total; ++g) {
-    auto b = targets_.begin() + static_cast<std::ptrdiff_t>(offsets_[g]);
-    auto e = targets_.begin() + static_cast<std::ptrdiff_t>(offsets_[g + 1]);
-    std::sort(b, e, [](FrameRef x, FrameRef y) {
-      return x.sequence != y.sequence ? x.sequence < y.sequence : x.frame < y.frame;
-    });
-    e = std::unique(b, e);
-    compact.insert(compact.end(), b, e);
-    new_offsets[g + 1] = compact.size();
-  }
-  offsets_.swap(new_offsets);
-  targets_.swap(compact);
-}
-
-const FrameRef* LinkedLayout::correspondences(std::uint32_t sequence, std::uint32_t frame,
-                                              std::size_t* count) const {
-  const std::size_t g = first_frame_.at(sequence) + frame;
-  *count = offsets_[g + 1] - offsets_[g];
-  return *count ? targets_.data() + offsets_[g] : nullptr;
+  own_.set_links(std::move(keys));
 }
 
 std::string to_string(CostNormalisation n) {

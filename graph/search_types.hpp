@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "features/frame_links.hpp"
 #include "features/frame_ref.hpp"
 
 namespace seqloc {
@@ -41,54 +42,55 @@ class QueryHistory {
 };
 
 // What the search needs of a map: how long each sequence is, and which frames of other
-// sequences show the same place as frame j of sequence t (paper 001's M(j, t)).
+// sequences show the same place as frame j of sequence t (paper 001's M(j, t)). A view of
+// a FrameLinks table (features/frame_links.hpp) that someone else owns: the map's own for a
+// map (engine's MapLayout), or the one a PlainLayout or LinkedLayout holds. Not copyable:
+// searches keep a reference to it.
 class ReferenceLayout {
  public:
-  virtual ~ReferenceLayout() = default;
-  virtual std::uint32_t sequence_count() const = 0;
-  virtual std::uint32_t sequence_length(std::uint32_t sequence) const = 0;
-  // Frames of other sequences that show the same place as (sequence, frame); may be empty.
-  // The pointer stays valid while the layout lives.
-  virtual const FrameRef* correspondences(std::uint32_t sequence, std::uint32_t frame,
-                                          std::size_t* count) const = 0;
-  std::size_t total_frames() const;
+  explicit ReferenceLayout(const FrameLinks& links) : links_(&links) {}
+  ReferenceLayout(const ReferenceLayout&) = delete;
+  ReferenceLayout& operator=(const ReferenceLayout&) = delete;
+
+  std::uint32_t sequence_count() const {
+    return static_cast<std::uint32_t>(links_->sequence_count());
+  }
+  std::uint32_t sequence_length(std::uint32_t sequence) const {
+    return links_->sequence_length(sequence);
+  }
+  std::size_t total_frames() const { return links_->frame_count(); }
+  // Frames of other sequences that show the same place as (sequence, frame), as ids;
+  // ref() turns each into (sequence, frame). May be empty.
+  Span<FrameId> correspondences(std::uint32_t sequence, std::uint32_t frame) const {
+    return links_->corresponding(links_->id(sequence, frame));
+  }
+  FrameRef ref(FrameId id) const { return links_->ref(id); }
+  const FrameLinks& links() const { return *links_; }
+
+ protected:
+  const FrameLinks* links_;
 };
 
 // A layout of sequences without correspondences (a single reference drive, a matrix).
 class PlainLayout : public ReferenceLayout {
  public:
-  explicit PlainLayout(std::vector<std::uint32_t> lengths) : lengths_(std::move(lengths)) {}
-  std::uint32_t sequence_count() const override {
-    return static_cast<std::uint32_t>(lengths_.size());
-  }
-  std::uint32_t sequence_length(std::uint32_t s) const override { return lengths_.at(s); }
-  const FrameRef* correspondences(std::uint32_t, std::uint32_t, std::size_t* count) const override {
-    *count = 0;
-    return nullptr;
-  }
+  explicit PlainLayout(const std::vector<std::uint32_t>& lengths)
+      : ReferenceLayout(own_), own_(lengths) {}
 
  private:
-  std::vector<std::uint32_t> lengths_;
+  FrameLinks own_;  // only its address is taken before it is built
 };
 
-// A layout with explicit correspondences, stored compactly (CSR per frame).
+// A layout with explicit correspondences. `links` are symmetric pairs (a frame paired with
+// itself is dropped); each is stored in both directions, duplicates removed. Throws for a
+// frame outside the layout.
 class LinkedLayout : public ReferenceLayout {
  public:
-  // `links` are symmetric pairs; each is stored in both directions.
-  LinkedLayout(std::vector<std::uint32_t> lengths,
+  LinkedLayout(const std::vector<std::uint32_t>& lengths,
                const std::vector<std::pair<FrameRef, FrameRef>>& links);
-  std::uint32_t sequence_count() const override {
-    return static_cast<std::uint32_t>(lengths_.size());
-  }
-  std::uint32_t sequence_length(std::uint32_t s) const override { return lengths_.at(s); }
-  const FrameRef* correspondences(std::uint32_t sequence, std::uint32_t frame,
-                                  std::size_t* count) const override;
 
  private:
-  std::vector<std::uint32_t> lengths_;
-  std::vector<std::size_t> first_frame_;  // global frame index of each sequence's frame 0
-  std::vector<std::size_t> offsets_;      // CSR offsets per global frame (+1)
-  std::vector<FrameRef> targets_;
+  FrameLinks own_;
 };
 
 // How the raw costs of a query row are turned into node costs.

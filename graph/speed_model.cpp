@@ -112,10 +112,8 @@ bool distinct_place(const ReferenceLayout& layout, FrameRef head, FrameRef ref, 
            std::abs(static_cast<long>(a.frame) - static_cast<long>(ref.frame)) <= radius;
   };
   if (near(head)) return false;
-  std::size_t n = 0;
-  const FrameRef* corr = layout.correspondences(head.sequence, head.frame, &n);
-  for (std::size_t k = 0; k < n; ++k)
-    if (near(corr[k])) return false;
+  for (FrameId c : layout.correspondences(head.sequence, head.frame))
+    if (near(layout.ref(c))) return false;
   return true;
 }
 

@@ -93,8 +93,17 @@ void for_each_transition(const ReferenceLayout& layout, const SpeedStates& state
   const std::int64_t len = layout.sequence_length(from.sequence);
   std::size_t nmoves = 0;
   const SpeedStates::Move* moves = states.moves(state, &nmoves);
-  std::size_t ncorr = 0;
-  const FrameRef* corr = layout.correspondences(from.sequence, from.frame, &ncorr);
+  const Span<FrameId> corr_ids = layout.correspondences(from.sequence, from.frame);
+  const std::size_t ncorr = corr_ids.size();
+  // The table's ids as (sequence, frame), once per expansion rather than once per move.
+  FrameRef corr_buf[16];
+  std::vector<FrameRef> corr_big;
+  FrameRef* corr = corr_buf;
+  if (ncorr > 16) {
+    corr_big.resize(ncorr);
+    corr = corr_big.data();
+  }
+  for (std::size_t c = 0; c < ncorr; ++c) corr[c] = layout.ref(corr_ids[c]);
   for (std::size_t mv = 0; mv < nmoves; ++mv) {
     const SpeedStates::Move& move = moves[mv];
     const float change = move.changed ? speed_change : 0.0f;

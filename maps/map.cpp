@@ -205,15 +205,7 @@ void Map::add_sequence(Sequence sequence) {
     throw make_error(where, "descriptors are " + to_string(d.kind()) + " " +
                                 std::to_string(d.dims()) + ", the map's are " +
                                 to_string(spec_.kind) + " " + std::to_string(spec_.dims));
-  if (sequences_.size() >= std::numeric_limits<std::uint16_t>::max())
-    throw make_error(where, "a map holds at most 65535 sequences");
-  const std::size_t total = static_cast<std::size_t>(frame_count()) + sequence.size();
-  if (total >= std::numeric_limits<FrameId>::max())
-    throw make_error(where, "the map would exceed 2^32 - 2 frames");
-  const auto t = static_cast<std::uint16_t>(sequences_.size());
-  sequence_of_.insert(sequence_of_.end(), sequence.size(), t);
-  offsets_.insert(offsets_.end(), sequence.size(), offsets_.back());
-  first_.push_back(static_cast<FrameId>(total));
+  links_.add_sequence(sequence.size(), where.c_str());
   sequences_.push_back(std::move(sequence));
 }
 
@@ -229,11 +221,8 @@ std::vector<Correspondence> Map::correspondences() const {
 void Map::add_correspondences(const std::vector<Correspondence>& pairs) {
   // Pairs as one 64-bit key (low id << 32 | high id): sorting and de-duplicating them is
   // then one std::sort + std::unique, and the CSR rebuild a counting pass.
-  std::vector<std::uint64_t> keys;
-  keys.reserve(correspondence_count() + pairs.size());
-  for (FrameId a = 0; a < frame_count(); ++a)
-    for (FrameId b : corresponding(a))
-      if (a < b) keys.push_back((std::uint64_t{a} << 32) | b);
+  std::vector<std::uint64_t> keys = links_.link_keys();
+  keys.reserve(keys.size() + pairs.size());
   for (const auto& c : pairs) {
     for (const FrameRef& r : {c.a, c.b})
       if (r.sequence >= sequences_.size() || r.frame >= sequences_[r.sequence].size())
@@ -247,42 +236,11 @@ void Map::add_correspondences(const std::vector<Correspondence>& pairs) {
     if (a > b) std::swap(a, b);
     keys.push_back((std::uint64_t{a} << 32) | b);
   }
-  rebuild_correspondences(std::move(keys));
-}
-
-void Map::rebuild_correspondences(std::vector<std::uint64_t> keys) {
-  // A loaded map's pairs arrive sorted (they are written in this order).
-  if (!std::is_sorted(keys.begin(), keys.end())) std::sort(keys.begin(), keys.end());
-  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
-  if (keys.size() > std::numeric_limits<std::uint32_t>::max() / 2)
-    throw Error("more than 2^31 correspondences");
-  const std::size_t n = frame_count();
-  std::vector<std::uint32_t> offsets(n + 1, 0);
-  for (std::uint64_t k : keys) {
-    ++offsets[(k >> 32) + 1];
-    ++offsets[(k & 0xFFFFFFFFu) + 1];
-  }
-  for (std::size_t i = 0; i < n; ++i) offsets[i + 1] += offsets[i];
-  std::vector<FrameId> targets(offsets[n]);
-  std::vector<std::uint32_t> fill(offsets.begin(), offsets.end() - 1);
-  // Keys ascend by (low, high), so every row comes out ascending without a sort: frame x
-  // first receives its smaller partners a (from keys (a, x), which all precede the keys
-  // (x, .)) in ascending order of a, then its larger partners b from the keys (x, b), in
-  // ascending order of b.
-  for (std::uint64_t k : keys) {
-    const auto a = static_cast<FrameId>(k >> 32), b = static_cast<FrameId>(k & 0xFFFFFFFFu);
-    targets[fill[a]++] = b;
-    targets[fill[b]++] = a;
-  }
-  offsets_ = std::move(offsets);
-  targets_ = std::move(targets);
+  links_.set_links(std::move(keys));
 }
 
 std::size_t Map::metadata_bytes() const {
-  std::size_t b = sequences_.capacity() * sizeof(Sequence) + first_.capacity() * sizeof(FrameId) +
-                  sequence_of_.capacity() * sizeof(std::uint16_t) +
-                  offsets_.capacity() * sizeof(std::uint32_t) +
-                  targets_.capacity() * sizeof(FrameId);
+  std::size_t b = sequences_.capacity() * sizeof(Sequence) + links_.memory_bytes();
   for (const auto& s : sequences_) b += s.metadata_bytes();
   for (const auto& [k, v] : metadata_) b += k.capacity() + v.capacity() + 64;
   return b;

@@ -28,14 +28,14 @@
 
 #include "features/describer.hpp"
 #include "features/descriptor_matrix.hpp"
+#include "features/frame_links.hpp"
 #include "features/frame_ref.hpp"
 #include "maps/path_pool.hpp"
 
 namespace seqloc {
 
-// A frame's number within the whole map: the frames of sequence 0, then of sequence 1, ...
-using FrameId = std::uint32_t;
-
+// FrameId (a frame's number within the whole map: the frames of sequence 0, then of
+// sequence 1, ...), Span and the correspondence table are features/frame_links.hpp's.
 // FrameRef (sequence t, row j of that sequence) is features/frame_ref.hpp's, shared with graph/.
 
 // Two frames of different sequences that show the same place.
@@ -48,24 +48,6 @@ struct Correspondence {
   friend bool operator<(const Correspondence& x, const Correspondence& y) {
     return x.a != y.a ? x.a < y.a : x.b < y.b;
   }
-};
-
-// A read-only view of contiguous values (C++17 has no std::span).
-template <typename T>
-class Span {
- public:
-  Span() = default;
-  Span(const T* data, std::size_t size) : data_(data), size_(size) {}
-  const T* begin() const { return data_; }
-  const T* end() const { return data_ + size_; }
-  const T* data() const { return data_; }
-  std::size_t size() const { return size_; }
-  bool empty() const { return size_ == 0; }
-  const T& operator[](std::size_t i) const { return data_[i]; }
-
- private:
-  const T* data_ = nullptr;
-  std::size_t size_ = 0;
 };
 
 // Metres in the map's local frame (see PositionFrame). NaN x and y = unknown.
@@ -215,27 +197,24 @@ class Map {
   const Sequence& sequence(std::size_t t) const { return sequences_.at(t); }
   const std::vector<Sequence>& sequences() const { return sequences_; }
   std::optional<std::size_t> find_sequence(const std::string& name) const;
-  std::size_t frame_count() const { return first_.back(); }
+  std::size_t frame_count() const { return links_.frame_count(); }
 
-  FrameId id(std::size_t t, std::size_t j) const { return first_[t] + static_cast<FrameId>(j); }
-  FrameId id(FrameRef r) const { return id(r.sequence, r.frame); }
-  FrameRef ref(FrameId id) const {
-    const std::uint32_t t = sequence_of_[id];
-    return {t, id - first_[t]};
-  }
+  FrameId id(std::size_t t, std::size_t j) const { return links_.id(t, j); }
+  FrameId id(FrameRef r) const { return links_.id(r); }
+  FrameRef ref(FrameId id) const { return links_.ref(id); }
   // First map-wide id of sequence t (t = sequence_count() gives frame_count()).
-  FrameId first_id(std::size_t t) const { return first_[t]; }
+  FrameId first_id(std::size_t t) const { return links_.first_id(t); }
 
   // M(j, t): ids of the frames of other sequences showing the same place as frame j of
   // sequence t, ascending; ref() turns each into (t', j'). O(1).
   Span<FrameId> corresponding(std::size_t t, std::size_t j) const {
     return corresponding(id(t, j));
   }
-  Span<FrameId> corresponding(FrameId id) const {
-    return {targets_.data() + offsets_[id], offsets_[id + 1] - offsets_[id]};
-  }
+  Span<FrameId> corresponding(FrameId id) const { return links_.corresponding(id); }
+  // The table behind id(), ref() and corresponding(); the search reads it in place.
+  const FrameLinks& links() const { return links_; }
   // Pairs (each once, a < b).
-  std::size_t correspondence_count() const { return targets_.size() / 2; }
+  std::size_t correspondence_count() const { return links_.pair_count(); }
   std::vector<Correspondence> correspondences() const;
 
   // Appends a sequence (its frames have no correspondences yet). Throws when the name is
@@ -251,16 +230,11 @@ class Map {
   std::size_t descriptor_bytes() const;
 
  private:
-  void rebuild_correspondences(std::vector<std::uint64_t> pairs);
-
   DescriptorSpec spec_;
   PositionFrame positions_;
   std::map<std::string, std::string> metadata_;
   std::vector<Sequence> sequences_;
-  std::vector<FrameId> first_{0};           // sequence_count() + 1
-  std::vector<std::uint16_t> sequence_of_;  // per frame id
-  std::vector<std::uint32_t> offsets_{0};   // frame_count() + 1
-  std::vector<FrameId> targets_;            // both directions of every pair
+  FrameLinks links_;  // ids of every sequence's frames and M
 };
 
 }  // namespace seqloc

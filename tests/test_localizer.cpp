@@ -2,6 +2,8 @@
 // (day, dusk) with correspondences from positions, a rain query; and its config.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <fstream>
 
@@ -124,6 +126,24 @@ TEST(Localizer, RainQueryOnADayAndDuskMapEndToEnd) {
     if (arg >= 0) links.push_back({{0, j}, {1, static_cast<std::uint32_t>(arg)}});
   }
   map.add_correspondences(links);
+  // The search reads the map's own correspondence table: the same table, not a copy, and
+  // the same M(j, t) as the map's own pairs.
+  {
+    const MapLayout layout(map);
+    EXPECT_EQ(&layout.links(), &map.links());
+    std::size_t seen = 0;
+    for (std::uint32_t t = 0; t < 2; ++t)
+      for (std::uint32_t j = 0; j < layout.sequence_length(t); ++j)
+        for (FrameId c : layout.correspondences(t, j)) {
+          const FrameRef r = layout.ref(c);
+          EXPECT_NE(r.sequence, t);
+          const Correspondence pair = t == 0 ? Correspondence{{0, j}, r} : Correspondence{r, {1, j}};
+          EXPECT_NE(std::find(links.begin(), links.end(), pair), links.end()) << t << " " << j;
+          ++seen;
+        }
+    EXPECT_EQ(seen, 2 * map.correspondence_count());
+    EXPECT_GT(seen, 0u);
+  }
   Localizer loc(map, cfg);
   std::size_t correct = 0;
   for (std::size_t q = 0; q < night.frames.size(); ++q) {
