@@ -1,18 +1,15 @@
 #include "fabmap/model.hpp"
 
 #include <algorithm>
-#include <atomic>
-#include <chrono>
-#include <mutex>
 #include <numeric>
 #include <random>
-#include <thread>
 
 #include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "features/error.hpp"
 #include "features/file_input.hpp"
+#include "features/parallel.hpp"
 
 namespace seqloc::fabmap {
 
@@ -21,42 +18,24 @@ namespace {
 constexpr const char* kFormat = "seqloc-fabmap-model";
 constexpr int kVersion = 1;
 
-// fn(i) for i in [0, n) on `threads` threads; progress from the calling thread; the error of
-// the lowest failing index is rethrown (deterministic whatever the scheduling).
+// fn(i) for i in [0, n) on up to `threads` threads (0 = all), through the libraries' one
+// parallel loop; progress from the calling thread every 32 tasks; the error of the lowest
+// failing index is rethrown as a seqloc::Error (deterministic whatever the scheduling).
 void parallel_indices(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& fn,
                       const std::string& stage, const TrainProgress& progress) {
-  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
-  threads = static_cast<unsigned>(std::min<std::size_t>(threads, std::max<std::size_t>(n, 1)));
-  std::atomic<std::size_t> next{0}, done{0};
-  std::mutex mu;
-  std::size_t failed_at = n;
-  std::string failure;
-  auto work = [&] {
-    for (std::size_t i = next++; i < n; i = next++) {
-      try {
-        fn(i);
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(mu);
-        if (i < failed_at) failed_at = i, failure = e.what();
-      }
-      ++done;
-    }
-  };
-  // With progress shown, the calling thread reports and all `threads` workers run.
-  const bool report = progress && threads > 1;
-  std::vector<std::thread> pool;
-  for (unsigned t = report ? 0 : 1; t < threads; ++t) pool.emplace_back(work);
-  if (report) {
-    while (done.load() < n) {
-      progress(stage, done.load(), n);
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-  } else {
-    work();
+  ParallelOptions o;
+  o.threads = threads;
+  if (progress) {
+    o.chunk = 32;
+    o.progress = [&](std::size_t done, std::size_t total) { progress(stage, done, total); };
   }
-  for (auto& t : pool) t.join();
-  if (progress) progress(stage, n, n);
-  if (failed_at < n) throw Error(failure);
+  try {
+    parallel_for_index(n, fn, o);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(e.what());
+  }
 }
 
 cv::Mat read_image(const std::string& path) {

@@ -6,7 +6,6 @@
 #include <unistd.h>
 #include <zlib.h>
 
-#include <atomic>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -16,12 +15,12 @@
 #include <initializer_list>
 #include <memory>
 #include <optional>
-#include <thread>
 #include <unordered_map>
 
 
 #include "features/error.hpp"
 #include "features/npy.hpp"
+#include "features/parallel.hpp"
 #include "maps/csv.hpp"
 #include "maps/map_parse.hpp"
 #include "maps/manifest.hpp"
@@ -522,28 +521,10 @@ void save_map(const Map& map, const std::string& dir, const SaveMapOptions& opti
 
 namespace {
 
-// Runs fn(0) .. fn(n - 1) on up to hardware_concurrency() threads. Every task runs; the
-// error of the lowest failing index is rethrown, so messages do not depend on timing.
+// Runs fn(0) .. fn(n - 1) on all cores (features/parallel.hpp). Every task runs; the error
+// of the lowest failing index is rethrown, so messages do not depend on timing.
 void run_tasks(std::size_t n, const std::function<void(std::size_t)>& fn) {
-  std::vector<std::exception_ptr> errors(n);
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (std::size_t i = next++; i < n; i = next++) {
-      try {
-        fn(i);
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
-    }
-  };
-  const std::size_t threads =
-      std::min<std::size_t>(n, std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  parallel_for_index(n, fn);
 }
 
 Sequence load_sequence(const fs::path& root, const fs::path& shown, const ManifestSequence& ms,

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "features/error.hpp"
+#include "features/parallel.hpp"
 
 namespace seqloc {
 namespace fs = std::filesystem;
@@ -1376,25 +1377,9 @@ SynthResult write_synth_drives(const std::string& out_dir, const SynthOptions& o
     const std::size_t chunk = threads == 1 ? 1 : 8 * static_cast<std::size_t>(threads);
     for (std::size_t b = 0; b < frames.size(); b += chunk) {
       const std::size_t e = std::min(frames.size(), b + chunk);
-      if (threads == 1) {
-        work(b);
-      } else {
-        std::vector<std::exception_ptr> errors(static_cast<std::size_t>(threads));
-        std::vector<std::thread> pool;
-        for (int w = 0; w < threads; ++w)
-          pool.emplace_back([&, w] {
-            try {
-              for (std::size_t j = b + static_cast<std::size_t>(w); j < e;
-                   j += static_cast<std::size_t>(threads))
-                work(j);
-            } catch (...) {
-              errors[static_cast<std::size_t>(w)] = std::current_exception();
-            }
-          });
-        for (auto& th : pool) th.join();
-        for (const auto& err : errors)
-          if (err) std::rethrow_exception(err);
-      }
+      ParallelOptions po;
+      po.threads = static_cast<unsigned>(threads);
+      parallel_for_index(e - b, [&](std::size_t k) { work(b + k); }, po);
       for (std::size_t j = b; j < e; ++j) {
         frames[j].path = (out / t.name / frame_file(frames[j].index)).string();
         ++done;

@@ -24,7 +24,7 @@ foreach(src ${SEQLOC_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   # The maps/ tests need maps/ only (a sanitizer build of them compiles two modules).
-  if(name MATCHES "^test_map_(io|build|model|concurrency)$")
+  if(name MATCHES "^test_(map_(io|build|model|concurrency)|parallel)$")
     set(modules seqloc_maps)
   elseif(name STREQUAL "test_api")
     set(modules seqloc_api seqloc_engine)
