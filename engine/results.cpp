@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "features/csv.hpp"
 #include "features/error.hpp"
 #include "features/file_input.hpp"
 
@@ -65,35 +66,33 @@ void ResultsWriter::write_failed(std::size_t query) {
 }
 
 std::vector<ResultRow> read_results(const std::string& path) {
-  require_regular_file(path);
-  std::ifstream in(path);
-  if (!in) throw make_error(path, "cannot open results file");
-  std::string line;
-  if (!std::getline(in, line) || line != kResultsHeader)
+  CsvReader csv(path);  // regular files only; "<path>: cannot open the file"
+  std::vector<std::string_view> f;
+  if (!csv.next(f) || csv.line() != 1 || join_fields(f) != kResultsHeader)
     throw make_error(path, std::string("line 1: expected the header ") + kResultsHeader);
   std::vector<ResultRow> rows;
-  std::size_t n = 1;
-  while (std::getline(in, line)) {
-    ++n;
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    std::string item;
-    while (std::getline(ss, item, ',')) f.push_back(item);
+  while (csv.next(f)) {
+    const std::string line = join_fields(f);
     while (f.size() < 9) f.emplace_back();
+    auto text = [&](std::size_t k) { return std::string(f[k]); };
     try {
+      if (f.size() > 9) throw std::invalid_argument("fields");
       ResultRow r;
-      r.query = std::stoul(f[0]);
-      r.sequence = f[1];
-      r.frame = f[2].empty() ? -1 : std::stoll(f[2]);
+      std::size_t query = 0;
+      if (!parse_size(f[0], query)) throw std::invalid_argument("query");
+      r.query = query;
+      r.sequence = text(1);
+      r.frame = f[2].empty() ? -1 : std::stoll(text(2));
       if (f[3] != "real" && f[3] != "hidden") throw std::invalid_argument("state");
       r.real = f[3] == "real";
       r.failed = f[4].empty();
       if (r.failed && r.real) throw std::invalid_argument("cost");
-      r.cost = r.failed ? 0.0 : std::stod(f[4]);
-      r.confidence = f[8].empty() ? -1.0 : std::stod(f[8]);
+      // std::stod: a cost may be written as inf (printf's %g of an infinite cost).
+      r.cost = r.failed ? 0.0 : std::stod(text(4));
+      r.confidence = f[8].empty() ? -1.0 : std::stod(text(8));
       rows.push_back(r);
     } catch (const std::exception&) {
-      throw make_error(path, "line " + std::to_string(n) + ": not a results row: " + line);
+      throw make_error(path, "line " + std::to_string(csv.line()) + ": not a results row: " + line);
     }
   }
   return rows;

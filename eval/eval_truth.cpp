@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "features/csv.hpp"
 #include "features/error.hpp"
 #include "features/file_input.hpp"
 #include "maps/positions.hpp"
@@ -46,12 +47,6 @@ GroundTruth truth_by_alignment(std::size_t queries, std::uint32_t sequence,
 }
 
 namespace {
-std::string trim(const std::string& s) {
-  const auto a = s.find_first_not_of(" \t\r");
-  if (a == std::string::npos) return "";
-  return s.substr(a, s.find_last_not_of(" \t\r") - a + 1);
-}
-
 std::size_t parse_index(const std::string& text, const std::string& where) {
   std::size_t pos = 0;
   unsigned long long v = 0;
@@ -73,24 +68,19 @@ void sort_unique(std::vector<FrameRef>& v) {
 
 GroundTruth truth_from_csv(const std::string& path, std::uint32_t sequence,
                            std::uint32_t sequence_length, std::size_t queries) {
-  require_regular_file(path);
-  std::ifstream in(path);
-  if (!in) throw make_error(path, "cannot open ground-truth file");
-  std::string line;
-  if (!std::getline(in, line)) throw make_error(path, "empty file (expected a header)");
-  if (trim(line) != "query_index,matching_ref_indices")
-    throw make_error(path + ":1",
-                     "header must be 'query_index,matching_ref_indices', got '" + trim(line) + "'");
+  CsvReader csv(path);  // regular files only; "<path>: cannot open the file"
+  std::vector<std::string_view> f;
+  if (!csv.next(f)) throw make_error(path, "empty file (expected a header)");
+  if (join_fields(f) != "query_index,matching_ref_indices")
+    throw make_error(csv.where(),
+                     "header must be 'query_index,matching_ref_indices', got '" + join_fields(f) + "'");
   GroundTruth gt;
   gt.rule = "matching sets from " + path;
   std::vector<bool> seen;
-  for (std::size_t n = 2; std::getline(in, line); ++n) {
-    const std::string where = path + ":" + std::to_string(n);
-    if (trim(line).empty()) continue;
-    const auto comma = line.find(',');
-    if (comma == std::string::npos)
-      throw make_error(where, "expected 'query_index,matching_ref_indices'");
-    const std::size_t q = parse_index(trim(line.substr(0, comma)), where + ": query_index");
+  while (csv.next(f)) {
+    const std::string where = csv.where();
+    if (f.size() != 2) throw make_error(where, "expected 'query_index,matching_ref_indices'");
+    const std::size_t q = parse_index(std::string(f[0]), where + ": query_index");
     if (queries != 0 && q >= queries)
       throw make_error(where, "query_index " + std::to_string(q) + " beyond the " +
                                   std::to_string(queries) + " queries");
@@ -105,7 +95,7 @@ GroundTruth truth_from_csv(const std::string& path, std::uint32_t sequence,
     }
     if (seen[q]) throw make_error(where, "query_index " + std::to_string(q) + " listed twice");
     seen[q] = true;
-    std::istringstream refs(line.substr(comma + 1));
+    std::istringstream refs{std::string(f[1])};
     std::string tok;
     while (refs >> tok) {
       const std::size_t r = parse_index(tok, where + ": matching_ref_indices");

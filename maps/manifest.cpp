@@ -11,7 +11,7 @@
 #include "features/error.hpp"
 #include "features/file_input.hpp"
 #include "features/yaml_fields.hpp"
-#include "maps/csv.hpp"
+#include "features/csv.hpp"
 #include "maps/map_io.hpp"
 
 namespace fs = std::filesystem;

@@ -21,7 +21,7 @@
 #include "features/error.hpp"
 #include "features/npy.hpp"
 #include "features/parallel.hpp"
-#include "maps/csv.hpp"
+#include "features/csv.hpp"
 #include "maps/map_parse.hpp"
 #include "maps/manifest.hpp"
 #include "maps/map_lock.hpp"

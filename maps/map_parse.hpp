@@ -6,7 +6,7 @@
 #include <utility>
 #include <vector>
 
-#include "maps/csv.hpp"
+#include "features/csv.hpp"
 #include "maps/manifest.hpp"
 #include "maps/map.hpp"
 

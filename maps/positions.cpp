@@ -7,7 +7,7 @@
 #include <unordered_map>
 
 #include "features/error.hpp"
-#include "maps/csv.hpp"
+#include "features/csv.hpp"
 
 namespace seqloc {
 

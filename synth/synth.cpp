@@ -17,6 +17,7 @@
 #include <system_error>
 #include <thread>
 
+#include "features/csv.hpp"
 #include "features/error.hpp"
 #include "features/parallel.hpp"
 
@@ -1435,22 +1436,15 @@ SynthResult write_synth_drives(const std::string& out_dir, const SynthOptions& o
 }
 
 std::vector<SynthFrame> read_synth_poses(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw make_error(path, "cannot open");
-  std::string line;
-  if (std::getline(f, line) && !line.empty() && line.back() == '\r') line.pop_back();
-  if (line != "frame,timestamp,x,y,route_m,on_route")
+  CsvReader csv(path);  // regular files only; "<path>: cannot open the file"
+  std::vector<std::string_view> f;
+  if (!csv.next(f) || csv.line() != 1 || join_fields(f) != "frame,timestamp,x,y,route_m,on_route")
     throw make_error(path, "line 1: expected the header frame,timestamp,x,y,route_m,on_route");
   const fs::path dir = fs::path(path).parent_path();
   std::vector<SynthFrame> frames;
-  for (int n = 2; std::getline(f, line); ++n) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
-    if (!line.empty() && line.back() == ',') cells.push_back("");
-    const std::string where = path + ": line " + std::to_string(n);
+  while (csv.next(f)) {
+    const std::vector<std::string> cells(f.begin(), f.end());
+    const std::string where = path + ": line " + std::to_string(csv.line());
     if (cells.size() != 6)
       throw make_error(where, "expected 6 fields, got " + std::to_string(cells.size()));
     SynthFrame fr;

@@ -53,6 +53,19 @@ TEST(EvalTruth, CorridorCsvAndItsErrors) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("gt.csv:4"), std::string::npos) << e.what();
   }
+  // Read by the libraries' one CSV reader: Windows line ends, a comment line and spaces
+  // around fields give the same sets; line numbers in messages count every line.
+  std::ofstream(p) << "query_index,matching_ref_indices\r\n# from a tool\r\n0, 0 1 2\r\n1,\r\n3,4 3\r\n";
+  const GroundTruth crlf = truth_from_csv(p, 0, 5);
+  EXPECT_EQ(crlf.matches, gt.matches);
+  std::ofstream(p) << "query_index,matching_ref_indices\n# c\n0,0\n0,1\n";
+  try {
+    truth_from_csv(p, 0, 5);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("gt.csv:4: query_index 0 listed twice"), std::string::npos)
+        << e.what();
+  }
   std::ofstream(p) << "query,refs\n";
   EXPECT_THROW(truth_from_csv(p, 0, 5), Error);
   std::ofstream(p) << "query_index,matching_ref_indices\n0,1 x\n";

@@ -11,7 +11,7 @@
 
 #include "features/error.hpp"
 #include "features/npy.hpp"
-#include "maps/csv.hpp"
+#include "features/csv.hpp"
 #include "maps/map_io.hpp"
 #include "maps/map_parse.hpp"
 #include "test_util.hpp"

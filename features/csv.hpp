@@ -1,5 +1,6 @@
 #pragma once
-// Small, fast CSV reading and writing for the map's files and pose files.
+// Small, fast CSV reading and writing: the one CSV reader of the libraries (the map's files,
+// pose files, ground-truth sets, results files, synthetic poses).
 //
 // Reading loads the whole file and splits it in place: a million-frame map's frames file
 // (~60 MB) must parse well inside the one-second load budget, which rules out a
@@ -55,6 +56,9 @@ class CsvReader {
   char separator_ = 0;  // 0 = runs of spaces
   bool detected_ = false;
 };
+
+// The fields joined by ',' (to compare a header or quote a line in a message).
+std::string join_fields(const std::vector<std::string_view>& fields);
 
 // Strict number parsing: the whole field, finite; a leading '+' is allowed.
 bool parse_double(std::string_view text, double& value);

@@ -1,4 +1,4 @@
-#include "maps/csv.hpp"
+#include "features/csv.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -197,6 +197,15 @@ void CsvReader::split_quoted(char* p, char* const stop,
       break;
     }
   }
+}
+
+std::string join_fields(const std::vector<std::string_view>& fields) {
+  std::string line;
+  for (std::size_t k = 0; k < fields.size(); ++k) {
+    if (k) line += ',';
+    line += fields[k];
+  }
+  return line;
 }
 
 bool parse_double(std::string_view s, double& value) {
