@@ -49,6 +49,9 @@ class QueryHistory {
 class ReferenceLayout {
  public:
   explicit ReferenceLayout(const FrameLinks& links) : links_(&links) {}
+  // Virtual: the Localizer owns its layout (a MapLayout or a PlainLayout) as a
+  // unique_ptr<ReferenceLayout>, and the derived ones own tables.
+  virtual ~ReferenceLayout() = default;
   ReferenceLayout(const ReferenceLayout&) = delete;
   ReferenceLayout& operator=(const ReferenceLayout&) = delete;
 
