@@ -235,18 +235,29 @@ struct FabMapInputs {
   std::vector<fabmap::WordCounts> map_words, query_words;
 };
 FabMapInputs& fabmap_inputs(const std::string& model_path, const std::string& config_path,
-                            const Map& map, const std::vector<std::string>& query_images,
+                            const Map& map, const EvalArgs& a, std::size_t queries,
+                            const std::vector<std::string>& query_names,
                             std::unique_ptr<FabMapInputs>& slot) {
   if (slot) return *slot;
-  if (query_images.empty())
+  if (query_names.empty())
     throw make_error("--query", "FAB-MAP needs the query drive as images, not descriptors");
   auto f = std::make_unique<FabMapInputs>();
   f->config = fabmap::load_fabmap_config(config_path);
   f->model = fabmap::FabMapModel::load(model_path, &f->config);
-  std::printf("fabmap: words of %zu map and %zu query images (%s) ...\n", map.frame_count(),
-              query_images.size(), model_path.c_str());
-  f->map_words = fabmap::describe_image_files(f->model, map_image_paths(map));
-  f->query_words = fabmap::describe_image_files(f->model, query_images);
+  std::printf("fabmap: words of %zu map and %zu query frames (%s) ...\n", map.frame_count(),
+              queries, model_path.c_str());
+  f->map_words = fabmap_map_words(f->model, map);
+  // The query frames through the frame source the descriptors were read from (folder, list,
+  // video, bag topic with the same --every / --min-distance).
+  std::istringstream no_input;
+  const auto stream = open_query_stream(a.query, no_input, a.recorded.every, a.recorded);
+  std::vector<std::string> names;
+  f->query_words = fabmap_stream_words(f->model, *stream, a.query, {}, &names);
+  if (names != query_names)
+    throw make_error(a.query, "FAB-MAP read " + std::to_string(names.size()) +
+                                  " query frames, the other methods " +
+                                  std::to_string(query_names.size()) +
+                                  " (did the drive change meanwhile?)");
   slot = std::move(f);
   return *slot;
 }
@@ -535,7 +546,8 @@ void run_eval(const EvalArgs& a) {
     if (m == "graph-fabmap") {
       // The graph search with FAB-MAP's -log p (single frames, plain model) as its costs,
       // re-run per m like the graph.
-      FabMapInputs& f = fabmap_inputs(a.fabmap_model, a.fabmap_config, map, in.query_images, fab_plain);
+      FabMapInputs& f = fabmap_inputs(a.fabmap_model, a.fabmap_config, map, a, queries.rows(),
+                                      in.query_images, fab_plain);
       fabmap::FabMapConfig c = f.config;
       c.grouping = fabmap::Grouping{};
       const MatrixCosts costs = fabmap_matrix_costs(map, f.map_words, f.query_words, f.model, c);
@@ -553,7 +565,8 @@ void run_eval(const EvalArgs& a) {
       const bool colour = m.rfind("fabmap-colour", 0) == 0;
       FabMapInputs& f = fabmap_inputs(colour ? a.fabmap_colour_model : a.fabmap_model,
                                       colour ? a.fabmap_colour_config : a.fabmap_config,
-                                      map, in.query_images, colour ? fab_colour : fab_plain);
+                                      map, a, queries.rows(), in.query_images,
+                                      colour ? fab_colour : fab_plain);
       fabmap::FabMapConfig c = f.config;
       if (m == "fabmap-group" || m == "fabmap-colour-group") c.grouping = group;
       runs.push_back(run_fabmap_words(map, f.map_words, f.query_words, f.model, c));

@@ -6,8 +6,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <sstream>
 
 #include "apps/command_registry.hpp"
+#include "apps/drive_inputs.hpp"
 #include "apps/map_lock_cli.hpp"
 #include "apps/progress.hpp"
 #include "eval/eval_fabmap.hpp"
@@ -89,6 +91,7 @@ struct EvalArgs {
   int group = 0, min_count = 0;
   bool motion = false;
   std::size_t k = 20;
+  RecordedDriveOptions recorded;  // a bag query (drive.bag:/topic)
 };
 
 void run_eval(const EvalArgs& a) {
@@ -99,19 +102,21 @@ void run_eval(const EvalArgs& a) {
   cfg.validate(a.config + ": fabmap");
   const fabmap::FabMapModel model = fabmap::FabMapModel::load(a.model, &cfg);
   const Map map = load_map(a.map);
-  const std::vector<std::string> queries = resolve_images(a.query);
-  if (queries.empty()) throw make_error(a.query, "no query images");
-  const GroundTruth truth = load_ground_truth(a.truth, map, queries.size());
-
   auto progress = std::make_shared<StageProgress>();
   auto report = [progress](const std::string& s, std::size_t d, std::size_t t) {
     (*progress)(s, d, t);
   };
   const auto t0 = Clock::now();
-  const auto map_words = fabmap::describe_image_files(model, map_image_paths(map), report);
+  const auto map_words = fabmap_map_words(model, map, report);
   progress->stage.clear();
-  const auto query_words = fabmap::describe_image_files(model, queries, report);
+  // The query drive through the frame source of every query: folder, list, video, bag topic.
+  std::istringstream no_input;
+  const auto stream = open_query_stream(a.query, no_input, a.recorded.every, a.recorded);
+  std::vector<std::string> queries;
+  const auto query_words = fabmap_stream_words(model, *stream, a.query, report, &queries);
   progress->line.reset();
+  if (queries.empty()) throw make_error(a.query, "no query frames");
+  const GroundTruth truth = load_ground_truth(a.truth, map, queries.size(), queries);
   const double describe = since(t0);
   FabMapRunStats stats;
   const MethodRun run = run_fabmap_words(map, map_words, query_words, model, cfg, a.k, &stats);
@@ -183,8 +188,10 @@ const RegisterCommand fabmap_command("fabmap", 65, [](CLI::App& app) {
   ev->add_option("--model", e->model, "Model file (fabmap train)")
       ->required()
       ->check(CLI::ExistingFile);
-  ev->add_option("--map", e->map, "Map directory built from images")->required();
-  ev->add_option("--query", e->query, "Query image folder or list file")->required();
+  ev->add_option("--map", e->map, "Map directory built from images, a video or a bag")->required();
+  ev->add_option("--query", e->query,
+                 "Query images (folder or list), a video or a ROS bag topic (drive.bag:/topic)")
+      ->required();
   ev->add_option("--config", e->config, "YAML config with a fabmap section")
       ->required()
       ->check(CLI::ExistingFile);
@@ -198,6 +205,7 @@ const RegisterCommand fabmap_command("fabmap", 65, [](CLI::App& app) {
   ev->add_option("--answers", e->answers, "Write the best answer per query to this CSV");
   ev->add_option("--matrix", e->matrix,
                  "Write the -log p cost matrix (.npy) for localize --matrix");
+  add_recording_options(ev, e->recorded);
   ev->callback([e] { run_eval(*e); });
 });
 

@@ -21,7 +21,7 @@ struct DriveInputs {
 
 // Options for a query drive that is a ROS bag topic (drive.bag:/topic).
 inline void add_recording_options(CLI::App* cmd, RecordedDriveOptions& o) {
-  cmd->add_option("--every", o.every, "Bag query: keep every k-th frame (default 1)")
+  cmd->add_option("--every", o.every, "Bag or video query: keep every k-th frame (default 1)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--poses-topic", o.poses_topic,
                   "Bag query: the bag's topic of positions (for --min-distance)");

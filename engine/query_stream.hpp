@@ -14,13 +14,17 @@
 #include "features/describer.hpp"
 #include "features/descriptor_matrix.hpp"
 #include "features/error.hpp"
+#include "maps/map.hpp"
 #include "maps/recorded_drive.hpp"
 
 namespace seqloc {
 
 struct QueryFrame {
-  std::size_t index = 0;  // 0-based position in the stream
-  std::string name;       // image path, "video:frame", "camera:N:frame" or "row N"
+  std::size_t index = 0;         // 0-based position in the stream
+  std::size_t source_index = 0;  // number in its source: list position, video frame,
+                                 // message number on a recording's topic, descriptor row
+  std::string name;  // image path, "video:frame", "camera:N:frame", "drive.bag:/topic#N" or
+                     // "file.npy:row"
   cv::Mat image;          // empty when the stream is of descriptors
   const DescriptorMatrix* descriptors = nullptr;  // descriptor streams: the matrix
   std::size_t row = 0;                            // ... and the row
@@ -63,10 +67,21 @@ std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::ist
                                                std::size_t every = 1,
                                                const RecordedDriveOptions& recorded = {});
 
-// A whole recorded drive as descriptors, for evaluation and calibration: a .npy file is read
-// as it is; anything else is a folder or list of images, described with `config` on every
-// core (features/describer.hpp). `images` (optional) receives the image paths in order
-// (empty for .npy; "drive.bag:/topic#N" for a recording, read with `recorded`).
+// The images of a map sequence's frames in row order (a row's first frame when the map
+// groups frames), read from where the sequence was built: its image files, or the frames
+// `index(row)` of its video or of its recording (a ROS bag topic, through the registered
+// reader). One frame source for the methods that need a map's images (FAB-MAP). A
+// sequence of descriptors only has no images: seqloc::Error naming it. A frame that cannot
+// be read is a FrameError naming it (the stream goes on); a source that is gone or changed
+// (fewer frames than the map holds) is a seqloc::Error naming the sequence and the source.
+std::unique_ptr<QueryStream> open_sequence_frames(const Sequence& sequence);
+
+// A whole recorded drive as descriptors, for evaluation and calibration: a .npy file as it is;
+// a folder or list of images, a video or a recording (read with `recorded`) described with
+// `config` on all cores, its frames those open_query_stream(path, ..., recorded.every,
+// recorded) gives; `images` (optional) gets their names (none for .npy; "video:N";
+// "drive.bag:/topic#N"). Options a drive would ignore (--every of a folder, list or .npy;
+// --poses-topic / --min-distance of anything but a recording) are refused, naming the drive.
 DescriptorMatrix read_query_drive(const std::string& path, const DescriptorConfig& config,
                                   std::vector<std::string>* images = nullptr,
                                   const RecordedDriveOptions& recorded = {});

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numeric>
 
+#include <opencv2/core/utility.hpp>
+
 #include "fabmap/fabmap.hpp"
 #include "features/error.hpp"
 
@@ -90,18 +92,79 @@ void for_blocks(const Map& map, const std::vector<fabmap::WordCounts>& map_words
 
 }  // namespace
 
-std::vector<std::string> map_image_paths(const Map& map) {
-  std::vector<std::string> paths;
-  paths.reserve(map.frame_count());
+std::vector<fabmap::WordCounts> fabmap_stream_words(const fabmap::FabMapModel& model,
+                                                    QueryStream& frames, const std::string& where,
+                                                    const fabmap::TrainProgress& progress,
+                                                    std::vector<std::string>* names) {
+  std::vector<fabmap::WordCounts> out;
+  std::vector<std::string> bad;
+  std::vector<cv::Mat> batch;
+  std::vector<std::string> batch_names;
+  // Batches of 64 frames: memory is one batch of images whatever the drive's length.
+  auto flush = [&] {
+    if (batch.empty()) return;
+    const std::size_t first = out.size();
+    out.resize(first + batch.size());
+    std::vector<std::string> why(batch.size());
+    cv::parallel_for_(cv::Range(0, static_cast<int>(batch.size())), [&](const cv::Range& r) {
+      for (int i = r.start; i < r.end; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        try {
+          out[first + k] = model.describe(batch[k]);
+        } catch (const cv::Exception& e) {
+          why[k] = std::string("cannot describe: ") + e.err;
+        } catch (const std::exception& e) {
+          why[k] = e.what();
+        }
+      }
+    });
+    for (std::size_t k = 0; k < why.size(); ++k)
+      if (!why[k].empty()) bad.push_back(batch_names[k] + ": " + why[k]);
+    batch.clear();
+    batch_names.clear();
+    if (progress) progress("words", out.size(), std::max(out.size(), frames.size_hint()));
+  };
+  while (true) {
+    QueryFrame f;
+    try {
+      if (!frames.next(f)) break;
+    } catch (const FrameError& e) {
+      bad.push_back(e.what());
+      out.emplace_back();  // keeps the frames' positions; the run fails below
+      continue;
+    }
+    if (f.image.empty())
+      throw make_error(where, "FAB-MAP needs images, not descriptors (" + f.name + ")");
+    if (names) names->push_back(f.name);
+    batch.push_back(std::move(f.image));
+    batch_names.push_back(std::move(f.name));
+    if (batch.size() >= 64) flush();
+  }
+  flush();
+  if (!bad.empty()) {
+    std::string msg = std::to_string(bad.size()) + " frames could not be read or described:";
+    for (std::size_t k = 0; k < bad.size() && k < 20; ++k) msg += "\n  " + bad[k];
+    throw make_error(where, msg);
+  }
+  return out;
+}
+
+std::vector<fabmap::WordCounts> fabmap_map_words(const fabmap::FabMapModel& model, const Map& map,
+                                                 const fabmap::TrainProgress& progress) {
+  std::vector<fabmap::WordCounts> words;
+  words.reserve(map.frame_count());
   for (std::size_t t = 0; t < map.sequence_count(); ++t) {
     const Sequence& s = map.sequence(t);
-    if (s.source_kind() != SourceKind::Images)
-      throw make_error("map sequence " + s.name(),
-                       "fabmap needs the map's images, but the sequence was built from " +
-                           to_string(s.source_kind()));
-    for (std::size_t j = 0; j < s.size(); ++j) paths.push_back(s.source(j));
+    const auto frames = open_sequence_frames(s);
+    std::vector<fabmap::WordCounts> w =
+        fabmap_stream_words(model, *frames, "map sequence " + s.name(), progress);
+    if (w.size() != s.size())
+      throw make_error("map sequence " + s.name(), "read " + std::to_string(w.size()) +
+                                                       " frames of its " +
+                                                       std::to_string(s.size()));
+    for (auto& x : w) words.push_back(std::move(x));
   }
-  return paths;
+  return words;
 }
 
 MethodRun run_fabmap_words(const Map& map, const std::vector<fabmap::WordCounts>& map_words,
@@ -143,13 +206,12 @@ MethodRun run_fabmap_words(const Map& map, const std::vector<fabmap::WordCounts>
   return run;
 }
 
-MethodRun run_fabmap(const Map& map, const std::vector<std::string>& query_images,
-                     const fabmap::FabMapModel& model, const fabmap::FabMapConfig& cfg,
-                     std::size_t k, FabMapRunStats* stats) {
+MethodRun run_fabmap(const Map& map, QueryStream& queries, const fabmap::FabMapModel& model,
+                     const fabmap::FabMapConfig& cfg, std::size_t k, FabMapRunStats* stats) {
   model.check_config(cfg, "fabmap");
   const auto t0 = Clock::now();
-  const auto map_words = fabmap::describe_image_files(model, map_image_paths(map));
-  const auto query_words = fabmap::describe_image_files(model, query_images);
+  const auto map_words = fabmap_map_words(model, map);
+  const auto query_words = fabmap_stream_words(model, queries, "the query drive");
   const double describe = std::chrono::duration<double>(Clock::now() - t0).count();
   MethodRun run = run_fabmap_words(map, map_words, query_words, model, cfg, k, stats);
   if (stats && !map_words.empty())

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/query_stream.hpp"
 #include "eval/eval_baselines.hpp"
 #include "fabmap/bags.hpp"
 #include "fabmap/config.hpp"
@@ -41,15 +42,28 @@ struct FabMapRunStats {
   double postings_per_query = 0;  // inverted-index entries visited per query (places + samples)
 };
 
-// Image paths of the map's frames in map order (map_columns); throws seqloc::Error naming
-// the sequence unless every sequence was built from images.
-std::vector<std::string> map_image_paths(const Map& map);
+// FAB-MAP's images come from the frame sources of engine/query_stream.hpp, as the other
+// methods' do: a query drive through open_query_stream (folder, list, video, ROS bag
+// topic), the map's frames through open_sequence_frames (image files, or the frames of the
+// video or recording the map was built from). No method reads images by path on its own.
 
-// Describes the map's images and the query images with the model (all cores), then
+// The word counts of every frame of a stream, in order: frames read in batches, described
+// on all cores (deterministic). Throws seqloc::Error naming `where` and the frames that
+// cannot be read. `names` (optional) receives the frames' names.
+std::vector<fabmap::WordCounts> fabmap_stream_words(const fabmap::FabMapModel& model,
+                                                    QueryStream& frames, const std::string& where,
+                                                    const fabmap::TrainProgress& progress = {},
+                                                    std::vector<std::string>* names = nullptr);
+// The word counts of the map's frames in map order (map_columns); throws seqloc::Error
+// naming a sequence built from descriptors only.
+std::vector<fabmap::WordCounts> fabmap_map_words(const fabmap::FabMapModel& model, const Map& map,
+                                                 const fabmap::TrainProgress& progress = {});
+
+// Describes the map's frames and the query frames with the model (all cores), then
 // run_fabmap_words.
-MethodRun run_fabmap(const Map& map, const std::vector<std::string>& query_images,
-                     const fabmap::FabMapModel& model, const fabmap::FabMapConfig& cfg,
-                     std::size_t k = 20, FabMapRunStats* stats = nullptr);
+MethodRun run_fabmap(const Map& map, QueryStream& queries, const fabmap::FabMapModel& model,
+                     const fabmap::FabMapConfig& cfg, std::size_t k = 20,
+                     FabMapRunStats* stats = nullptr);
 
 // On word counts already computed: one per map frame in map order, one per query.
 MethodRun run_fabmap_words(const Map& map, const std::vector<fabmap::WordCounts>& map_words,

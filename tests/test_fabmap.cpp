@@ -8,6 +8,7 @@
 #include <fstream>
 #include <random>
 #include <set>
+#include <sstream>
 
 #include "eval/eval_fabmap.hpp"
 #include "engine/localizer.hpp"
@@ -588,7 +589,9 @@ TEST(FabMapCli, TrainAndEvalAsAUserRunsThem) {
     const fabmap::FabMapModel model = fabmap::FabMapModel::load(dir.file("m.fabmap"), &c);
     const Map loaded = load_map(dir.file("cmap"));
     FabMapRunStats stats;
-    const MethodRun run = run_fabmap(loaded, list_images(dir.file("query")), model, c, 20, &stats);
+    std::istringstream no_input;
+    const auto queries = open_query_stream(dir.file("query"), no_input);
+    const MethodRun run = run_fabmap(loaded, *queries, model, c, 20, &stats);
     EXPECT_EQ(stats.places, 12u);
     std::ifstream answers(dir.file("a.csv"));
     std::string line;

@@ -4,9 +4,11 @@
 // skipped; the query side (open_query_stream, read_query_drive) reads the same frames.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "engine/query_stream.hpp"
 #include "maps/build.hpp"
@@ -172,6 +174,99 @@ TEST_F(RecordedDrives, QueryStreamsReadTheRecordingsFrames) {
   EXPECT_EQ(codes(q), codes(files));
   ASSERT_EQ(images.size(), 12u);
   EXPECT_EQ(images[4], "mem:/cam#4");
+}
+
+// The codes of every frame a stream gives, described one by one.
+std::string stream_codes(QueryStream& s, std::vector<std::size_t>* source_indices = nullptr) {
+  const Describer d{DescriptorConfig{}};
+  std::string out;
+  QueryFrame f;
+  while (s.next(f)) {
+    out += codes(d.describe(f.image));
+    if (source_indices) source_indices->push_back(f.source_index);
+  }
+  return out;
+}
+
+// open_sequence_frames (FAB-MAP's map images): the frames a map was built from, by its
+// frame numbers, from image files, a video or a recording; their codes are the map's.
+TEST_F(RecordedDrives, ASequencesFramesAreTheImagesItWasBuiltFrom) {
+  const Describer d{DescriptorConfig{}};
+  DriveInput rec;
+  rec.name = "r";
+  rec.path = "mem.rec:/cam";
+  rec.video_step = 3;
+  DriveInput files;
+  files.name = "f";
+  files.path = tmp_.path().string();
+  const std::string video = tmp_.file("drive.avi");
+  {
+    cv::VideoWriter w(video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0, cv::Size(64, 32));
+    ASSERT_TRUE(w.isOpened());
+    for (const cv::Mat& img : images_) w.write(img);
+  }
+  DriveInput vid;
+  vid.name = "v";
+  vid.path = video;
+  vid.video_step = 2;
+  const Map m = build_map(d, {rec, files, vid}, {});
+  for (std::size_t t = 0; t < 3; ++t) {
+    const Sequence& s = m.sequence(t);
+    std::vector<std::size_t> got;
+    const auto frames = open_sequence_frames(s);
+    EXPECT_EQ(stream_codes(*frames, &got), codes(s.descriptors())) << s.name();
+    ASSERT_EQ(got.size(), s.size()) << s.name();
+    for (std::size_t r = 0; r < s.size(); ++r) EXPECT_EQ(got[r], s.index(r)) << s.name();
+  }
+  EXPECT_EQ(m.sequence(0).index(2), 6u);  // frames 0 3 6 9
+  EXPECT_EQ(m.sequence(2).index(2), 4u);  // frames 0 2 4 ...
+  // A map built past a frame that did not decode reads the frames after it.
+  rec.path = "bad.rec:/cam";
+  rec.video_step = 1;
+  BuildOptions skip;
+  skip.skip_unreadable = true;
+  const Map b = build_map(d, {rec}, skip);
+  ASSERT_EQ(b.sequence(0).index(5), 6u);
+  EXPECT_EQ(stream_codes(*open_sequence_frames(b.sequence(0))), codes(b.sequence(0).descriptors()));
+  // A video and an image list as query drives: read_query_drive gives the codes of the frames
+  // open_query_stream gives (a video query is described as a video map is).
+  std::istringstream in;
+  EXPECT_EQ(codes(read_query_drive(video, DescriptorConfig{})),
+            stream_codes(*open_query_stream(video, in)));
+  std::vector<std::string> names;
+  read_query_drive(video, DescriptorConfig{}, &names);
+  ASSERT_EQ(names.size(), 12u);
+  EXPECT_EQ(names[3], video + ":3");
+  RecordedDriveOptions every2;
+  every2.every = 2;
+  read_query_drive(video, DescriptorConfig{}, &names, every2);
+  ASSERT_EQ(names.size(), 6u);
+  EXPECT_EQ(names[1], video + ":2");
+  // ... options a folder would ignore are refused.
+  const std::string folder = error_message(
+      [&] { read_query_drive(tmp_.path().string(), DescriptorConfig{}, nullptr, every2); });
+  EXPECT_NE(folder.find("--every for a bag or a video"), std::string::npos) << folder;
+  RecordedDriveOptions poses;
+  poses.poses_topic = "/gps";
+  EXPECT_NE(error_message([&] { read_query_drive(video, DescriptorConfig{}, nullptr, poses); })
+                .find("--poses-topic and --min-distance are for recorded drives"),
+            std::string::npos);
+  DriveInput all = vid;
+  all.video_step = 1;
+  EXPECT_EQ(codes(read_query_drive(video, DescriptorConfig{})),
+            codes(build_map(d, {all}, {}).sequence(0).descriptors()));
+  // A sequence of descriptors only has no images; a video that is gone is named.
+  SequenceParts p;
+  p.name = "npy";
+  p.descriptors = random_codes(3, 256, 1);
+  const Sequence only(std::move(p));
+  const std::string msg = error_message([&] { open_sequence_frames(only); });
+  EXPECT_NE(msg.find("map sequence npy"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("descriptors only"), std::string::npos) << msg;
+  std::filesystem::remove(video);
+  const std::string gone = error_message([&] { open_sequence_frames(m.sequence(2)); });
+  EXPECT_NE(gone.find("map sequence v"), std::string::npos) << gone;
+  EXPECT_NE(gone.find("drive.avi"), std::string::npos) << gone;
 }
 
 }  // namespace

@@ -260,6 +260,120 @@ TEST_F(BagDrive, LocalizeEvalCalibrateAndMapAddReadABagAsTheFolder) {
   EXPECT_EQ(without_query(bag_json), without_query(slurp(dir.file("folder.json"))));
 }
 
+// FAB-MAP reads its images through the same frame sources as the other methods: with a bag
+// as the query and as the map (built with --every 2, so the map's frames are message
+// numbers 0, 2, 4, ...), every method of `seqloc eval` and `seqloc fabmap eval` gives the
+// answers it gives on the folders of the same images.
+TEST_F(BagDrive, FabMapAndEveryEvalMethodReadBagsAsTheFolders) {
+  const std::vector<std::string> summer = first_images("summer", 200);
+  std::vector<std::string> every2;
+  for (std::size_t k = 0; k < summer.size(); k += 2) every2.push_back(summer[k]);
+  const std::vector<std::string> winter = first_images("winter", 80);
+  std::vector<std::string> train = list_images(nordland("summer"));
+  train = std::vector<std::string>(train.begin() + 1000, train.begin() + 1060);
+  {
+    rosbag::Bag bag(dir.file("m.bag"), rosbag::bagmode::Write);
+    write_images(bag, "/cam", summer, ImageKind::Rgb8);
+  }
+  {
+    rosbag::Bag bag(dir.file("q.bag"), rosbag::bagmode::Write);
+    write_images(bag, "/camera/image_raw", winter, ImageKind::Rgb8);
+  }
+  write_list(dir, "m.txt", every2);
+  write_list(dir, "q.txt", winter);
+  write_list(dir, "train.txt", train);
+  {
+    std::string c = slurp(std::string(SEQLOC_SOURCE_DIR) + "/configs/fabmap.yaml");
+    // Small and quick (upscale 1, 100 words): the point is the same answers, not good ones.
+    c.replace(c.find("words: 1000"), 11, "words: 100");
+    c.replace(c.find("upscale: 2.0"), 12, "upscale: 1.0");
+    std::ofstream(dir.file("fab.yaml")) << c;
+  }
+  CommandRun r = run_seqloc(
+      "fabmap train --images train.txt --config fab.yaml --out fab.model", dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run_seqloc("build-map --config " + kConfig + " --drive summer=m.txt --out fmap", dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run_seqloc(
+      "build-map --config " + kConfig + " --drive summer=m.bag:/cam --every 2 --out bmap", dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(load_map(dir.file("bmap")).sequence(0).index(1), 2u);
+
+  // Every method; the colour ones with the grey model (Nordland has no colour to train a
+  // colour-constant stack on; the harness reads their images the same way).
+  const std::string methods =
+      " --methods graph,exact,fi,ablem,seqslam,fabmap,fabmap-group,fabmap-colour,"
+      "fabmap-colour-group,graph-fabmap --ablem-length 20 --no-sweep --gt align:2"
+      " --fabmap-model fab.model --fabmap-config fab.yaml"
+      " --fabmap-colour-model fab.model --fabmap-colour-config fab.yaml";
+  auto eval = [&](const std::string& map, const std::string& query, const std::string& out) {
+    const CommandRun e = run_seqloc(
+        "eval --map " + map + " --config " + kConfig + " --query " + query + methods + " --out " +
+            out,
+        dir);
+    EXPECT_EQ(e.code, 0) << e.out;
+    return e;
+  };
+  eval("fmap", "q.txt", "ev_folder");
+  eval("bmap", "q.bag:/camera/image_raw", "ev_bags");
+  const std::string answers = slurp(dir.file("ev_folder/answers.csv"));
+  for (const char* m : {"fabmap,", "fabmap-group,", "fabmap-colour,", "fabmap-colour-group,",
+                        "graph-fabmap,", "seqslam,", "ablem,"})
+    EXPECT_NE(answers.find(std::string("\n") + m + "40,1,summer,"), std::string::npos)
+        << m << "\n" << answers.substr(0, 400);
+  EXPECT_EQ(slurp(dir.file("ev_bags/answers.csv")), answers);
+  auto untimed = [](const std::string& text) {  // every metric but the times
+    std::istringstream in(text);
+    std::string line, out;
+    while (std::getline(in, line))
+      if (line.find(",time_") == std::string::npos) out += line + "\n";
+    return out;
+  };
+  const std::string metrics = untimed(slurp(dir.file("ev_folder/metrics.csv")));
+  EXPECT_NE(metrics.find("fabmap-group,"), std::string::npos) << metrics;
+  EXPECT_EQ(untimed(slurp(dir.file("ev_bags/metrics.csv"))), metrics);
+
+  // seqloc fabmap eval: the same answers and cost matrix from the bags.
+  const std::string fe = "fabmap eval --model fab.model --config fab.yaml --gt align:2 ";
+  r = run_seqloc(fe + "--map fmap --query q.txt --answers fa.csv --matrix fa.npy", dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run_seqloc(fe + "--map bmap --query q.bag:/camera/image_raw --answers ba.csv --matrix ba.npy",
+                 dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_GT(slurp(dir.file("fa.csv")).size(), 80u * 10);
+  EXPECT_EQ(slurp(dir.file("ba.csv")), slurp(dir.file("fa.csv")));
+  EXPECT_EQ(slurp(dir.file("ba.npy")), slurp(dir.file("fa.npy")));
+
+  // calibrate on the bag map and bag query: the folder's choice.
+  r = run_seqloc("calibrate --map bmap --config " + kConfig +
+                     " --query q.bag:/camera/image_raw --gt align:2 --json bags.json",
+                 dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run_seqloc("calibrate --map fmap --config " + kConfig + " --query q.txt --gt align:2 --json folder.json",
+                 dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  auto without_paths = [](const std::string& text) {
+    std::istringstream in(text);
+    std::string line, out;
+    while (std::getline(in, line))
+      if (line.find("\"query\"") == std::string::npos && line.find("\"map\"") == std::string::npos)
+        out += line + "\n";
+    return out;
+  };
+  EXPECT_GT(slurp(dir.file("bags.json")).size(), 100u);
+  EXPECT_EQ(without_paths(slurp(dir.file("bags.json"))), without_paths(slurp(dir.file("folder.json"))));
+
+  // The bag a map was built from is gone: FAB-MAP names the sequence and the bag.
+  fs::remove(dir.file("m.bag"));
+  r = run_seqloc("eval --map bmap --config " + kConfig +
+                     " --query q.txt --methods fabmap --fabmap-model fab.model"
+                     " --fabmap-config fab.yaml --gt align:2 --out ev_gone",
+                 dir);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("map sequence summer"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("m.bag"), std::string::npos) << r.out;
+}
+
 TEST_F(BagDrive, BadBagsGiveClearErrors) {
   const std::vector<std::string> images = first_images("summer", 40);
   {
