@@ -56,10 +56,12 @@ class BagDrive : public RecordedDrive {
       throw make_error(spec, "--min-distance: expected a finite number of metres >= 0");
     if (options_.min_distance_m > 0 && options_.poses_topic.empty())
       throw make_error(spec, "--min-distance needs positions: give the bag's --poses-topic");
+    // Errors name the bag and the topic asked for (the bag alone when none was).
+    const std::string asked = bs.topic.empty() ? bs.bag : bs.bag + ":" + bs.topic;
     try {
       bag_.open(bs.bag, rosbag::bagmode::Read);
     } catch (const std::exception& e) {
-      throw make_error(bs.bag, std::string("cannot read the bag (") + e.what() +
+      throw make_error(asked, std::string("cannot read the bag (") + e.what() +
                                    "): not a ROS 1 bag, or truncated or corrupt (an interrupted "
                                    "recording can be repaired with `rosbag reindex`)");
     }
@@ -68,7 +70,7 @@ class BagDrive : public RecordedDrive {
       rosbag::View all(bag_);
       for (const rosbag::ConnectionInfo* c : all.getConnections()) topics[c->topic] = c->datatype;
     } catch (const std::exception& e) {
-      throw make_error(bs.bag, std::string("cannot read the bag's index (") + e.what() + ")");
+      throw make_error(asked, std::string("cannot read the bag's index (") + e.what() + ")");
     }
     topic_ = bs.topic;
     if (topic_.empty()) {

@@ -414,7 +414,7 @@ TEST_F(BagDrive, BadBagsGiveClearErrors) {
   fs::resize_file(cut, fs::file_size(cut) * 6 / 10);
   r = build(cut + ":/camera/image_raw");
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find(cut), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(cut + ":/camera/image_raw"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("truncated"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("terminate"), std::string::npos) << r.out;
   // Not a bag at all.
@@ -450,6 +450,23 @@ TEST_F(BagDrive, BadBagsGiveClearErrors) {
   r = build(dir.file("short.bag") + ":/cam", "--skip-unreadable");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(load_map(dir.file("x")).sequence(0).size(), 5u);
+  // The same errors when a bad bag is the query drive of localize, eval or calibrate.
+  for (const std::string& cmd :
+       {std::string("localize --map x --config ") + kConfig + " --out l.csv",
+        std::string("eval --map x --config ") + kConfig + " --methods graph --out ev",
+        std::string("calibrate --map x --config ") + kConfig}) {
+    r = run_seqloc(cmd + " --query " + cut + ":/camera/image_raw", dir);
+    EXPECT_EQ(r.code, 1) << cmd;
+    EXPECT_NE(r.out.find(cut + ":/camera/image_raw"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("truncated"), std::string::npos) << r.out;
+    r = run_seqloc(cmd + " --query " + bag + ":/camera/nope", dir);
+    EXPECT_EQ(r.code, 1) << cmd;
+    EXPECT_NE(r.out.find("the bag has no topic /camera/nope"), std::string::npos) << r.out;
+    r = run_seqloc(cmd + " --query " + dir.file("enc.bag") + ":/camera/image_raw", dir);
+    EXPECT_EQ(r.code, 1) << cmd;
+    EXPECT_NE(r.out.find("enc.bag:/camera/image_raw"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("weird42"), std::string::npos) << r.out;
+  }
   // Bag options on a drive that is not a bag.
   fs::remove_all(dir.file("x"));
   r = build(nordland("summer"), "--poses-topic /pose");
