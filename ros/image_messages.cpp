@@ -10,7 +10,12 @@ namespace seqloc::ros1 {
 
 namespace enc = sensor_msgs::image_encodings;
 
-cv::Mat image_from_message(const sensor_msgs::Image& msg, std::string& problem) {
+namespace {
+
+// The checks and the target encoding of image_from_message; then `convert(target)` makes the
+// image (cv_bridge's copy or share).
+template <class Convert>
+cv::Mat image_of(const sensor_msgs::Image& msg, std::string& problem, Convert&& convert) {
   problem.clear();
   const std::string& e = msg.encoding;
   int channels = 0, depth = 0;
@@ -42,13 +47,27 @@ cv::Mat image_from_message(const sensor_msgs::Image& msg, std::string& problem) 
     target = depth == 16 ? (alpha ? enc::BGRA16 : enc::BGR16) : (alpha ? enc::BGRA8 : enc::BGR8);
   }
   try {
-    return cv_bridge::toCvCopy(msg, target)->image;
+    return convert(target);
   } catch (const cv_bridge::Exception& ex) {
     throw UnknownEncoding("encoding '" + e + "': " + ex.what());
   } catch (const cv::Exception& ex) {
     problem = "cannot convert the image (" + std::string(ex.err) + ")";
     return {};
   }
+}
+
+}  // namespace
+
+cv::Mat image_from_message(const sensor_msgs::Image& msg, std::string& problem) {
+  return image_of(msg, problem,
+                  [&](const std::string& target) { return cv_bridge::toCvCopy(msg, target)->image; });
+}
+
+cv::Mat image_from_message(const sensor_msgs::Image::ConstPtr& msg, std::string& problem) {
+  return image_of(*msg, problem, [&](const std::string& target) {
+    // (toCvShare copies only when the encoding must change, e.g. rgb8 -> bgr8)
+    return cv_bridge::toCvShare(msg, target)->image;
+  });
 }
 
 cv::Mat image_from_message(const sensor_msgs::CompressedImage& msg, std::string& problem) {

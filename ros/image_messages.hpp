@@ -20,6 +20,10 @@ class UnknownEncoding : public std::runtime_error {
 // height * step, a compressed image that does not decode). Throws UnknownEncoding.
 cv::Mat image_from_message(const sensor_msgs::Image& msg, std::string& problem);
 cv::Mat image_from_message(const sensor_msgs::CompressedImage& msg, std::string& problem);
+// The same, but when the message needs no conversion (bgr8, bgra8, mono8, ...) the image
+// shares the message's pixels instead of copying them (cv_bridge::toCvShare): it is valid
+// while `msg` lives. For the node, whose messages live until answered.
+cv::Mat image_from_message(const sensor_msgs::Image::ConstPtr& msg, std::string& problem);
 
 // A BGR / BGRA / grey 8- or 16-bit image as a raw message ("bgr8", "bgra8", "mono8",
 // "mono16", ...), for tests, benchmarks and tools that write bags.

@@ -11,6 +11,7 @@
 #include <ros/ros.h>
 #include <seqloc_msgs/Match.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "features/error.hpp"
 #include "ros/image_messages.hpp"
@@ -35,6 +36,7 @@ bool wait_until(F f, double seconds) {
 NodeBenchResult run_node_bench(const NodeBenchOptions& o) {
   if (o.images.empty()) throw Error("bench ros: no query images");
   if (!(o.rate_hz > 0)) throw Error("bench ros: --rate must be > 0");
+  if (!(o.scale > 0) || o.scale > 64) throw Error("bench ros: --scale must be in (0, 64]");
   RosMaster master(o.work_dir + "/ros");
   for (const auto& [k, v] : master.environment()) setenv(k.c_str(), v.c_str(), 1);
   if (!::ros::isInitialized()) {
@@ -50,8 +52,9 @@ NodeBenchResult run_node_bench(const NodeBenchOptions& o) {
   // The messages, made before the clock starts.
   std::vector<sensor_msgs::Image> msgs;
   for (std::size_t k = 0; k < std::min(o.images.size(), o.frames); ++k) {
-    const cv::Mat img = cv::imread(o.images[k], cv::IMREAD_UNCHANGED);
+    cv::Mat img = cv::imread(o.images[k], cv::IMREAD_UNCHANGED);
     if (img.empty()) throw make_error(o.images[k], "cannot read the image");
+    if (o.scale != 1) cv::resize(img, img, cv::Size(), o.scale, o.scale, cv::INTER_LINEAR);
     msgs.push_back(message_from_image(img));
   }
   NodeBenchResult res;
@@ -74,6 +77,7 @@ NodeBenchResult run_node_bench(const NodeBenchOptions& o) {
         res.latency_ms.push_back(latency);
         res.localize_ms.push_back(x->localize_seconds * 1e3);
         res.added_ms.push_back(latency - x->localize_seconds * 1e3);
+        res.query.push_back(x->query);
       },
       ::ros::VoidConstPtr(), ::ros::TransportHints().tcpNoDelay());
   ::ros::Subscriber diag_sub = nh.subscribe<diagnostic_msgs::DiagnosticArray>(

@@ -4,6 +4,7 @@
 // answer: message in (the image's stamp, set as it is published) to answer out (the Match
 // heard here), against the Localizer's own time for that image (Match.localize_seconds),
 // measured in the same run. Drops from the node's diagnostics.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,7 @@ struct NodeBenchOptions {
   double rate_hz = 30;
   std::size_t frames = 900;
   int queue_size = 1;  // the node's ~queue_size (its default)
+  double scale = 1;    // the images resized by this factor before publishing (camera sizes)
 };
 
 struct NodeBenchResult {
@@ -27,6 +29,7 @@ struct NodeBenchResult {
   std::vector<double> latency_ms;   // image published -> Match heard
   std::vector<double> localize_ms;  // the Localizer's own time in the node
   std::vector<double> added_ms;     // latency - localize
+  std::vector<std::uint64_t> query;  // the answer's query number (Match.query)
   std::string image_size;           // "64x32"
 };
 

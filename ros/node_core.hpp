@@ -39,7 +39,7 @@ class LatestQueue {
     cv_.notify_one();
     return dropped;
   }
-  enum class Popped { Item, Woken, Closed };
+  enum class Popped { Item, Woken, Closed, Empty };
   // Waits for an item (Item), a wake() (Woken: no item), or the end (Closed: closed and
   // empty).
   Popped pop(T& out) {
@@ -50,6 +50,15 @@ class LatestQueue {
       return Popped::Woken;
     }
     if (q_.empty()) return Popped::Closed;
+    out = std::move(q_.front());
+    q_.pop_front();
+    return Popped::Item;
+  }
+  // The oldest item without waiting (Item), Empty when there is none, Closed when closed and
+  // empty. (A wake() is left for pop().)
+  Popped try_pop(T& out) {
+    std::lock_guard<std::mutex> lock(m_);
+    if (q_.empty()) return closed_ ? Popped::Closed : Popped::Empty;
     out = std::move(q_.front());
     q_.pop_front();
     return Popped::Item;

@@ -13,6 +13,7 @@
 #include "apps/command_registry.hpp"
 #include "features/describer.hpp"
 #include "features/descriptor_config.hpp"
+#include "features/error.hpp"
 #include "features/image_list.hpp"
 #include "features/json_text.hpp"
 #include "maps/build.hpp"
@@ -26,8 +27,8 @@ namespace {
 namespace fs = std::filesystem;
 
 struct BenchRosArgs {
-  std::string map, query, config, json;
-  double rate = 30;
+  std::string map, query, config, json, node, csv;
+  double rate = 30, scale = 1;
   std::size_t frames = 900;
   int queue_size = 1;
 };
@@ -73,15 +74,16 @@ void run_bench_ros(const BenchRosArgs& a) {
   o.map = map;
   o.config = config;
   o.images = resolve_images(a.query.empty() ? data + "/winter" : a.query);
-  o.node_binary = SEQLOC_NODE_BINARY;
+  o.node_binary = a.node.empty() ? std::string(SEQLOC_NODE_BINARY) : a.node;
   o.work_dir = work.string();
   o.rate_hz = a.rate;
   o.frames = a.frames;
   o.queue_size = a.queue_size;
+  o.scale = a.scale;
   const MachineInfo machine = describe_machine();
   std::printf("%s\n", machine_line(machine).c_str());
-  std::printf("seqloc_node: %zu images at %.0f Hz into a queue of %d, map %s ...\n", o.frames,
-              o.rate_hz, o.queue_size, map.c_str());
+  std::printf("%s: %zu images at %.0f Hz into a queue of %d, map %s ...\n",
+              o.node_binary.c_str(), o.frames, o.rate_hz, o.queue_size, map.c_str());
   std::fflush(stdout);
   const ros1::NodeBenchResult r = ros1::run_node_bench(o);
 
@@ -105,9 +107,19 @@ void run_bench_ros(const BenchRosArgs& a) {
               latency_ok ? "PASS" : "MISS");
   std::printf("target: no dropped image at %.0f Hz: %zu dropped, %zu of %zu answered  %s\n",
               o.rate_hz, r.dropped, r.answered, r.sent, drops_ok ? "PASS" : "MISS");
+  if (!a.csv.empty()) {
+    std::ofstream out(a.csv);
+    out << "query,latency_ms,localize_ms,added_ms\n";
+    for (std::size_t i = 0; i < r.added_ms.size(); ++i)
+      out << r.query[i] << "," << r.latency_ms[i] << "," << r.localize_ms[i] << ","
+          << r.added_ms[i] << "\n";
+    if (!out) throw make_error(a.csv, "cannot write");
+    std::printf("wrote %s\n", a.csv.c_str());
+  }
   if (!a.json.empty()) {
     std::ofstream js(a.json);
     js << "{\n  \"suite\": \"ros\",\n  \"machine\": " << machine_json(machine, 4) << ",\n"
+       << "  \"node\": " << json::string(o.node_binary) << ",\n"
        << "  \"images\": " << json::string(r.image_size) << ",\n  \"rate_hz\": " << o.rate_hz
        << ",\n  \"achieved_rate_hz\": " << r.achieved_rate_hz
        << ",\n  \"queue_size\": " << o.queue_size << ",\n  \"sent\": " << r.sent
@@ -140,7 +152,17 @@ const RegisterCommand bench_ros_command("bench-ros", 95, [](CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--queue-size", a->queue_size, "The node's ~queue_size (default 1)")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--scale", a->scale,
+                  "Resize the query images by this factor before publishing (default 1; e.g. 10 "
+                  "for 640x320 camera-sized messages)")
+      ->check(CLI::Range(0.01, 64.0));
   cmd->add_option("--json", a->json, "Write the numbers as JSON");
+  cmd->add_option("--csv", a->csv,
+                  "Write every answered image's times as CSV (query,latency_ms,localize_ms,added_ms)");
+  cmd->add_option("--node", a->node,
+                  "The seqloc_node program to run (default: the one built with this seqloc), "
+                  "e.g. another build's, to compare two in the same conditions")
+      ->check(CLI::ExistingFile);
   cmd->callback([a] { run_bench_ros(*a); });
 });
 

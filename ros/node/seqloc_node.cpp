@@ -23,6 +23,8 @@
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/PoseStamped.h>
+#include <boost/make_shared.hpp>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <seqloc_msgs/Match.h>
 #include <std_srvs/Empty.h>
@@ -87,14 +89,27 @@ class Node {
     // roscpp's own queue (100) sits before queue_; the callback only moves a pointer, so it
     // rarely fills, and when it does the gaps in the publishers' header sequence numbers
     // (roscpp numbers every message it publishes) count those drops too.
+    // The images' callbacks go to a queue of their own that the Localizer's thread serves
+    // (work()): an image reaches the Localizer straight from roscpp's network thread, not
+    // through a spinner thread as well (one thread hand-off less per image, measured with
+    // `seqloc bench ros`). The global queue (AsyncSpinner) serves ~reset and the timer.
     const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
+    ros::SubscribeOptions so;
     if (compressed)
       // image_transport's naming: the compressed stream of IMAGE is IMAGE/compressed, after
       // IMAGE is remapped (image:=/camera/image_raw -> /camera/image_raw/compressed).
-      sub_ = nh.subscribe(nh.resolveName("image") + "/compressed", 100, &Node::on_compressed, this,
-                          hints);
+      so.initByFullCallbackType<const ros::MessageEvent<sensor_msgs::CompressedImage const>&>(
+          nh.resolveName("image") + "/compressed", 100,
+          [this](const ros::MessageEvent<sensor_msgs::CompressedImage const>& e) {
+            on_compressed(e);
+          });
     else
-      sub_ = nh.subscribe("image", 100, &Node::on_raw, this, hints);
+      so.initByFullCallbackType<const ros::MessageEvent<sensor_msgs::Image const>&>(
+          "image", 100,
+          [this](const ros::MessageEvent<sensor_msgs::Image const>& e) { on_raw(e); });
+    so.transport_hints = hints;
+    so.callback_queue = &image_callbacks_;
+    sub_ = nh.subscribe(so);
     diag_timer_ = nh.createWallTimer(ros::WallDuration(1.0),
                                      [this](const ros::WallTimerEvent&) { publish_diagnostics(); });
     ROS_INFO("seqloc_node: map %s (%zu sequences, %zu frames), queue %d, listening on %s",
@@ -106,6 +121,7 @@ class Node {
   // After ros::shutdown: answers what is still queued, then completes the final path.
   void finish() {
     queue_->close();
+    wake_worker();
     if (worker_.joinable()) worker_.join();
     end_stream();
     // (stderr: rosconsole is shut down by now)
@@ -155,16 +171,28 @@ class Node {
     std::unique_lock<std::mutex> lock(reset_mutex_);
     const std::uint32_t target = stream_ + 1;
     reset_requested_ = true;
-    queue_->wake();
+    wake_worker();
     reset_done_.wait_for(lock, std::chrono::seconds(30), [&] { return stream_ >= target; });
     return stream_ >= target;
   }
 
+  // A call on the images' callback queue that does nothing but end the worker's wait.
+  struct Wake : ros::CallbackInterface {
+    CallResult call() override { return Success; }
+  };
+  void wake_worker() { image_callbacks_.addCallback(boost::make_shared<Wake>()); }
+
   void work() {
     using Popped = LatestQueue<Item>::Popped;
     while (true) {
+      // The callbacks of the images roscpp has received run here and move them into queue_
+      // (which drops the oldest when full): with nothing queued, wait for one (or a wake).
+      if (queue_->size() == 0)
+        image_callbacks_.callAvailable(ros::WallDuration(0.1));
+      else
+        image_callbacks_.callAvailable();  // (without waiting) what came while answering
       Item it;
-      const Popped got = queue_->pop(it);
+      const Popped got = queue_->try_pop(it);
       if (got == Popped::Closed) break;
       {
         std::lock_guard<std::mutex> lock(reset_mutex_);
@@ -185,7 +213,8 @@ class Node {
     std::string problem;
     cv::Mat image;
     try {
-      image = it.raw ? seqloc::ros1::image_from_message(*it.raw, problem)
+      // (a raw image shares the message's pixels when it needs no conversion)
+      image = it.raw ? seqloc::ros1::image_from_message(it.raw, problem)
                      : seqloc::ros1::image_from_message(*it.compressed, problem);
     } catch (const std::exception& e) {
       problem = e.what();
@@ -278,6 +307,7 @@ class Node {
   bool reset_requested_ = false;
   std::atomic<std::uint32_t> stream_{0};
   ros::Publisher match_pub_, pose_pub_, diag_pub_;
+  ros::CallbackQueue image_callbacks_;  // the images' callbacks, served by worker_
   ros::Subscriber sub_;
   ros::ServiceServer reset_srv_;
   ros::WallTimer diag_timer_;

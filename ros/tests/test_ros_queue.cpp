@@ -1,5 +1,5 @@
 // seqloc_node's bounded queue against a plain reference (a deque trimmed from the front),
-// over seeded random sequences of pushes and pops; and its close / wake semantics.
+// over seeded random sequences of pushes, pops and try_pops; and its close / wake semantics.
 #include <gtest/gtest.h>
 
 #include <deque>
@@ -29,6 +29,15 @@ TEST(LatestQueue, KeepsTheNewestAndCountsTheDroppedLikeATrimmedDeque) {
             ++ref_dropped;
           }
           EXPECT_EQ(dropped, ref_drop);
+        } else if (rng() % 2 == 0) {  // the node's worker: try_pop, never waiting
+          int got = -1;
+          if (ref.empty()) {
+            EXPECT_EQ(q.try_pop(got), LatestQueue<int>::Popped::Empty);
+          } else {
+            ASSERT_EQ(q.try_pop(got), LatestQueue<int>::Popped::Item);
+            EXPECT_EQ(got, ref.front());
+            ref.pop_front();
+          }
         } else if (!ref.empty()) {
           int got = -1;
           ASSERT_EQ(q.pop(got), LatestQueue<int>::Popped::Item);
@@ -57,6 +66,15 @@ TEST(LatestQueue, CloseLetsThePopperFinishWhatIsLeftAndWakeReturnsWithoutAnItem)
   EXPECT_EQ(q.pop(got), LatestQueue<int>::Popped::Item);
   EXPECT_EQ(got, 2);
   EXPECT_EQ(q.pop(got), LatestQueue<int>::Popped::Closed);
+  EXPECT_EQ(q.try_pop(got), LatestQueue<int>::Popped::Closed);
+  // try_pop on an open, empty queue does not wait; a closed one still gives what is left.
+  LatestQueue<int> e(2);
+  EXPECT_EQ(e.try_pop(got), LatestQueue<int>::Popped::Empty);
+  e.push(7);
+  e.close();
+  EXPECT_EQ(e.try_pop(got), LatestQueue<int>::Popped::Item);
+  EXPECT_EQ(got, 7);
+  EXPECT_EQ(e.try_pop(got), LatestQueue<int>::Popped::Closed);
   // A popper waiting on an empty queue is released by close.
   LatestQueue<int> w(1);
   std::thread t([&] { EXPECT_EQ(w.pop(got), LatestQueue<int>::Popped::Closed); });
