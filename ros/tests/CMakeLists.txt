@@ -15,7 +15,8 @@ foreach(name test_ros_bag test_ros_queue test_ros_node)
     SEQLOC_SHARED_DIR="${SEQLOC_SHARED_DIR}"
     SEQLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SEQLOC_BINARY="$<TARGET_FILE:seqloc>"
-    SEQLOC_NODE_BINARY="$<TARGET_FILE:seqloc_node>")
+    SEQLOC_NODE_BINARY="$<TARGET_FILE:seqloc_node>"
+    SEQLOC_ROS_PACKAGE_DIR="${PROJECT_BINARY_DIR}/ros")
   add_dependencies(${name} seqloc seqloc_node)
 endforeach()
 

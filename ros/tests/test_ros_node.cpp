@@ -3,7 +3,8 @@
 // `rosbag play`, and its answers - the seqloc_msgs/Match messages, its results file, its final
 // path written on shutdown - equal `seqloc localize` on the same frames; a burst of images
 // into a queue of one is accounted for (answered + dropped = received, the newest answered);
-// ~reset starts a new stream.
+// ~reset starts a new stream (its files with ~out); ~compressed answers CompressedImage
+// messages as their files; ros/launch/seqloc_node.launch starts the node with roslaunch.
 //
 // One process for all (a process joins one master once), so this is one ctest.
 #include <gtest/gtest.h>
@@ -15,7 +16,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <mutex>
+#include <sstream>
 #include <thread>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
@@ -161,6 +164,21 @@ struct Listener {
   }
 };
 
+// The cells of a CSV's rows after its header.
+std::vector<std::vector<std::string>> csv_cells(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) {
+    rows.emplace_back();
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) rows.back().push_back(cell);
+  }
+  return rows;
+}
+
 ChildProcess start_node(const std::string& name, const std::vector<std::string>& params) {
   std::vector<std::string> argv = {SEQLOC_NODE_BINARY, "__name:=" + name};
   argv.insert(argv.end(), params.begin(), params.end());
@@ -223,6 +241,9 @@ TEST_F(RosNode, ABagPlayedIntoTheNodeIsAnsweredAsSeqlocLocalizeAnswersIt) {
   EXPECT_EQ(slurp(dir.file("node.final.csv")), slurp(dir.file("ref.final.csv")));
   const std::vector<ResultRow> rows = read_results(dir.file("ref.csv"));
   ASSERT_EQ(rows.size(), n);
+  // (lost, relocalized, evaluations: columns 5, 6, 7 of the CSV)
+  const std::vector<std::vector<std::string>> cells = csv_cells(dir.file("ref.csv"));
+  ASSERT_EQ(cells.size(), n);
   std::lock_guard<std::mutex> l(heard.m);
   ASSERT_EQ(heard.matches.size(), n);
   std::size_t placed = 0;
@@ -245,6 +266,10 @@ TEST_F(RosNode, ABagPlayedIntoTheNodeIsAnsweredAsSeqlocLocalizeAnswersIt) {
     EXPECT_NEAR(m.cost, r.cost, 1e-4 * (1 + std::fabs(r.cost))) << k;
     EXPECT_NEAR(m.confidence, r.confidence, 1e-4) << k;
     EXPECT_GT(m.localize_seconds, 0);
+    ASSERT_GE(cells[k].size(), 8u);
+    EXPECT_EQ(m.lost, cells[k][5] == "1") << k;
+    EXPECT_EQ(m.relocalized, cells[k][6] == "1") << k;
+    EXPECT_EQ(std::to_string(m.evaluations), cells[k][7]) << k;
   }
   EXPECT_GT(placed, n / 2);  // Nordland winter against summer: mostly placed
   ASSERT_EQ(heard.poses.size(), placed);
@@ -261,8 +286,10 @@ TEST_F(RosNode, ABagPlayedIntoTheNodeIsAnsweredAsSeqlocLocalizeAnswersIt) {
 TEST_F(RosNode, ABurstIntoAQueueOfOneIsAccountedForAndResetStartsANewStream) {
   World& w = world();
   Listener heard("/seqloc_busy");
-  ChildProcess node = start_node("seqloc_busy", {"_map:=" + w.map, "_config:=" + kConfig,
-                                                 "_queue_size:=1", "image:=/busy/image"});
+  TempDir dir;
+  ChildProcess node =
+      start_node("seqloc_busy", {"_map:=" + w.map, "_config:=" + kConfig, "_queue_size:=1",
+                                 "_out:=" + dir.file("busy.csv"), "image:=/busy/image"});
   ::ros::NodeHandle nh;
   ::ros::Publisher pub = nh.advertise<sensor_msgs::Image>("/busy/image", 10000);
   ASSERT_TRUE(wait_until(
@@ -318,10 +345,94 @@ TEST_F(RosNode, ABurstIntoAQueueOfOneIsAccountedForAndResetStartsANewStream) {
     pub.publish(msgs[k]);
     ASSERT_TRUE(wait_until([&] { return heard.count() == before + k + 1; }, 10));
   }
+  {
+    std::lock_guard<std::mutex> l(heard.m);
+    for (std::size_t k = 0; k < 5; ++k) {
+      EXPECT_EQ(heard.matches[before + k].stream, 1u);
+      EXPECT_EQ(heard.matches[before + k].query, k);
+    }
+  }
+  // ~out: stream 0's answers and its final path (completed at the reset) in busy.csv and
+  // busy.final.csv, stream 1's in busy.1.csv and busy.final.1.csv (completed on shutdown).
+  EXPECT_EQ(csv_cells(dir.file("busy.csv")).size(), before);
+  EXPECT_FALSE(csv_cells(dir.file("busy.final.csv")).empty());
+  EXPECT_EQ(WEXITSTATUS(node.stop(SIGINT, 30000)), 0) << slurp(w.dir->file("seqloc_busy.log"));
+  const auto s1 = csv_cells(dir.file("busy.1.csv"));
+  ASSERT_EQ(s1.size(), 5u);
+  for (std::size_t k = 0; k < 5; ++k) EXPECT_EQ(s1[k][0], std::to_string(k));
+  EXPECT_EQ(csv_cells(dir.file("busy.final.1.csv")).size(), 5u);
+}
+
+// ~compressed: the node subscribes IMAGE/compressed (image_transport's naming) and answers
+// CompressedImage messages (the PNG files' bytes) as seqloc localize answers the files.
+TEST_F(RosNode, CompressedImagesAreAnsweredAsTheirFiles) {
+  World& w = world();
+  TempDir dir;
+  const std::size_t n = 60;
+  std::vector<std::string> query = list_images(nordland("winter"));
+  query = std::vector<std::string>(query.begin() + 300, query.begin() + 300 + n);
+  {
+    std::ofstream list(dir.file("q.txt"));
+    for (const auto& p : query) list << p << "\n";
+  }
+  const CommandRun ref = run_seqloc(
+      "localize --map " + w.map + " --config " + kConfig + " --query q.txt --out ref.csv", dir);
+  ASSERT_EQ(ref.code, 0) << ref.out;
+  Listener heard("/seqloc_cmp");
+  ChildProcess node = start_node(
+      "seqloc_cmp", {"_map:=" + w.map, "_config:=" + kConfig, "_queue_size:=1000",
+                     "_compressed:=true", "_out:=" + dir.file("node.csv"), "image:=/cmp/image"});
+  ::ros::NodeHandle nh;
+  ::ros::Publisher pub = nh.advertise<sensor_msgs::CompressedImage>("/cmp/image/compressed", 1000);
+  ASSERT_TRUE(wait_until(
+      [&] { return pub.getNumSubscribers() > 0 && heard.match_sub.getNumPublishers() > 0; }, 60))
+      << slurp(w.dir->file("seqloc_cmp.log"));
+  for (std::size_t k = 0; k < n; ++k) {
+    sensor_msgs::CompressedImage m;
+    m.header.stamp = stamp_of(k);
+    m.format = "png";
+    const std::string bytes = slurp(query[k]);
+    m.data.assign(bytes.begin(), bytes.end());
+    pub.publish(m);
+  }
+  ASSERT_TRUE(wait_until([&] { return heard.count() >= n; }, 60)) << heard.count() << " answers";
+  EXPECT_EQ(WEXITSTATUS(node.stop(SIGINT, 30000)), 0) << slurp(w.dir->file("seqloc_cmp.log"));
+  EXPECT_EQ(slurp(dir.file("node.csv")), slurp(dir.file("ref.csv")));
+  EXPECT_EQ(slurp(dir.file("node.final.csv")), slurp(dir.file("ref.final.csv")));
   std::lock_guard<std::mutex> l(heard.m);
-  for (std::size_t k = 0; k < 5; ++k) {
-    EXPECT_EQ(heard.matches[before + k].stream, 1u);
-    EXPECT_EQ(heard.matches[before + k].query, k);
+  ASSERT_EQ(heard.matches.size(), n);
+  for (std::size_t k = 0; k < n; ++k) EXPECT_EQ(heard.matches[k].header.stamp, stamp_of(k));
+}
+
+// ros/launch/seqloc_node.launch with Debian's roslaunch: the node it starts (found in the
+// build's ros/ folder, a package named seqloc) answers on the remapped topic.
+TEST_F(RosNode, TheLaunchFileStartsTheNodeOnTheCameraTopic) {
+  World& w = world();
+  Listener heard("/seqloc_launched");
+  std::map<std::string, std::string> env = w.master->environment();
+  env["ROS_PACKAGE_PATH"] = SEQLOC_ROS_PACKAGE_DIR;
+  ChildProcess launch({"roslaunch", std::string(SEQLOC_SOURCE_DIR) + "/ros/launch/seqloc_node.launch",
+                       "map:=" + w.map, "config:=" + kConfig, "image:=/launch/image",
+                       "node_name:=seqloc_launched"},
+                      env, w.dir->file("roslaunch.log"));
+  ::ros::NodeHandle nh;
+  ::ros::Publisher pub = nh.advertise<sensor_msgs::Image>("/launch/image", 10);
+  ASSERT_TRUE(wait_until(
+      [&] { return pub.getNumSubscribers() > 0 && heard.match_sub.getNumPublishers() > 0; }, 60))
+      << slurp(w.dir->file("roslaunch.log"));
+  const std::vector<std::string> images = list_images(nordland("winter"));
+  for (std::size_t k = 0; k < 3; ++k) {
+    sensor_msgs::Image m = ros1::message_from_image(cv::imread(images[k], cv::IMREAD_UNCHANGED));
+    m.header.stamp = stamp_of(k);
+    pub.publish(m);
+    ASSERT_TRUE(wait_until([&] { return heard.count() == k + 1; }, 10))
+        << slurp(w.dir->file("roslaunch.log"));
+  }
+  EXPECT_EQ(WEXITSTATUS(launch.stop(SIGINT, 30000)), 0) << slurp(w.dir->file("roslaunch.log"));
+  std::lock_guard<std::mutex> l(heard.m);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(heard.matches[k].query, k);
+    EXPECT_EQ(heard.matches[k].header.stamp, stamp_of(k));
   }
 }
 
