@@ -181,6 +181,17 @@ TEST_F(BagDrive, EveryAndMinDistanceChooseTheFrames) {
                 .code,
             0);
   EXPECT_EQ(slurp(dir.file("b/s.descriptors.npy")), slurp(dir.file("d/s.descriptors.npy")));
+  // The same options on a bag query: localize answers the frames the list of them gives.
+  const CommandRun q = run_seqloc("localize --map d --config " + kConfig +
+                                      " --query e.bag:/cam --poses-topic /pose --min-distance 25"
+                                      " --out bag.csv",
+                                  dir);
+  ASSERT_EQ(q.code, 0) << q.out;
+  const CommandRun l =
+      run_seqloc("localize --map d --config " + kConfig + " --query t.txt --out list.csv", dir);
+  ASSERT_EQ(l.code, 0) << l.out;
+  EXPECT_GT(slurp(dir.file("list.csv")).size(), 20u * 10);
+  EXPECT_EQ(slurp(dir.file("bag.csv")), slurp(dir.file("list.csv")));
 }
 
 TEST_F(BagDrive, LocalizeEvalCalibrateAndMapAddReadABagAsTheFolder) {
@@ -362,6 +373,16 @@ TEST_F(BagDrive, FabMapAndEveryEvalMethodReadBagsAsTheFolders) {
   };
   EXPECT_GT(slurp(dir.file("bags.json")).size(), 100u);
   EXPECT_EQ(without_paths(slurp(dir.file("bags.json"))), without_paths(slurp(dir.file("folder.json"))));
+
+  // localize on the bag map with the bag query: the folders' results.
+  r = run_seqloc("localize --map bmap --config " + kConfig +
+                     " --query q.bag:/camera/image_raw --out lb.csv",
+                 dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run_seqloc("localize --map fmap --config " + kConfig + " --query q.txt --out lf.csv", dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(slurp(dir.file("lb.csv")), slurp(dir.file("lf.csv")));
+  EXPECT_EQ(slurp(dir.file("lb.final.csv")), slurp(dir.file("lf.final.csv")));
 
   // The bag a map was built from is gone: FAB-MAP names the sequence and the bag.
   fs::remove(dir.file("m.bag"));
