@@ -168,8 +168,8 @@ const RegisterCommand calibrate_command("calibrate", 45, [](CLI::App& app) {
   auto* cmd = app.add_subcommand("calibrate", "Choose the non-match cost m from a recorded drive");
   cmd->add_option("--map", a->map, "Map directory")->required();
   cmd->add_option("--query", a->query,
-                  "The drive: images (folder or list), a ROS bag topic (drive.bag:/topic) or "
-                  "descriptors (.npy)")
+                  "The drive: images (folder or list), a video, a ROS bag topic "
+                  "(drive.bag:/topic) or descriptors (.npy)")
       ->required();
   cmd->add_option("--config", a->config, "Localizer YAML config (default: built-in defaults)");
   auto* gt = cmd->add_option("--gt", a->truth.source,

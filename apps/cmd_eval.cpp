@@ -563,10 +563,10 @@ void run_eval(const EvalArgs& a) {
                   .points;
     } else if (m.rfind("fabmap", 0) == 0) {
       const bool colour = m.rfind("fabmap-colour", 0) == 0;
-      FabMapInputs& f = fabmap_inputs(colour ? a.fabmap_colour_model : a.fabmap_model,
-                                      colour ? a.fabmap_colour_config : a.fabmap_config,
-                                      map, a, queries.rows(), in.query_images,
-                                      colour ? fab_colour : fab_plain);
+      FabMapInputs& f =
+          fabmap_inputs(colour ? a.fabmap_colour_model : a.fabmap_model,
+                        colour ? a.fabmap_colour_config : a.fabmap_config, map, a, queries.rows(),
+                        in.query_images, colour ? fab_colour : fab_plain);
       fabmap::FabMapConfig c = f.config;
       if (m == "fabmap-group" || m == "fabmap-colour-group") c.grouping = group;
       runs.push_back(run_fabmap_words(map, f.map_words, f.query_words, f.model, c));
@@ -625,7 +625,8 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   cmd->add_option("--map", a->map, "Map directory (or --matrix)");
   cmd->add_option(
       "--query", a->query,
-      "Query images (folder or list), a ROS bag topic (drive.bag:/topic) or descriptors (.npy)");
+      "Query images (folder or list), a video, a ROS bag topic (drive.bag:/topic) or descriptors "
+      "(.npy)");
   cmd->add_option(
       "--matrix", a->matrix,
       "Instead of --map/--query: a precomputed matrix (.npy or 'rows cols' text, rows = "

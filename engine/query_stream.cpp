@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
-#include <filesystem>
 #include <cstring>
+#include <filesystem>
 #include <functional>
 #include <sstream>
 #include <thread>
@@ -278,7 +278,8 @@ std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::ist
                            "for paths on standard input)");
   const std::string ext = lower_extension(spec);
   if (ext == ".npy") return std::make_unique<DescriptorStream>(read_npy_descriptors(spec), spec);
-  if (is_video_file(spec)) return std::make_unique<CaptureStream>(open_video(spec), spec, every, false);
+  if (is_video_file(spec))
+    return std::make_unique<CaptureStream>(open_video(spec), spec, every, false);
   return std::make_unique<ImageListStream>(read_image_list(spec));
 }
 
@@ -377,8 +378,7 @@ DescriptorMatrix describe_stream(const Describer& d, QueryStream& stream, const 
   }
   flush();
   if (!bad_frames.empty()) {
-    std::string msg =
-        std::to_string(bad_frames.size()) + " frames could not be read or described:";
+    std::string msg = std::to_string(bad_frames.size()) + " frames could not be read or described:";
     for (std::size_t k = 0; k < bad_frames.size() && k < 20; ++k) msg += "\n  " + bad_frames[k];
     throw make_error(path, msg);
   }

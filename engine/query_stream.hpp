@@ -23,8 +23,8 @@ struct QueryFrame {
   std::size_t index = 0;         // 0-based position in the stream
   std::size_t source_index = 0;  // number in its source: list position, video frame,
                                  // message number on a recording's topic, descriptor row
-  std::string name;  // image path, "video:frame", "camera:N:frame", "drive.bag:/topic#N" or
-                     // "file.npy:row"
+  std::string name;       // image path, "video:frame", "camera:N:frame", "drive.bag:/topic#N" or
+                          // "file.npy:row"
   cv::Mat image;          // empty when the stream is of descriptors
   const DescriptorMatrix* descriptors = nullptr;  // descriptor streams: the matrix
   std::size_t row = 0;                            // ... and the row

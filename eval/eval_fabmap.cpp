@@ -159,9 +159,9 @@ std::vector<fabmap::WordCounts> fabmap_map_words(const fabmap::FabMapModel& mode
     std::vector<fabmap::WordCounts> w =
         fabmap_stream_words(model, *frames, "map sequence " + s.name(), progress);
     if (w.size() != s.size())
-      throw make_error("map sequence " + s.name(), "read " + std::to_string(w.size()) +
-                                                       " frames of its " +
-                                                       std::to_string(s.size()));
+      throw make_error(
+          "map sequence " + s.name(),
+          "read " + std::to_string(w.size()) + " frames of its " + std::to_string(s.size()));
     for (auto& x : w) words.push_back(std::move(x));
   }
   return words;

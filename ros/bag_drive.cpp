@@ -62,8 +62,8 @@ class BagDrive : public RecordedDrive {
       bag_.open(bs.bag, rosbag::bagmode::Read);
     } catch (const std::exception& e) {
       throw make_error(asked, std::string("cannot read the bag (") + e.what() +
-                                   "): not a ROS 1 bag, or truncated or corrupt (an interrupted "
-                                   "recording can be repaired with `rosbag reindex`)");
+                                  "): not a ROS 1 bag, or truncated or corrupt (an interrupted "
+                                  "recording can be repaired with `rosbag reindex`)");
     }
     std::map<std::string, std::string> topics;
     try {

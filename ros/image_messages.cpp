@@ -59,8 +59,9 @@ cv::Mat image_of(const sensor_msgs::Image& msg, std::string& problem, Convert&& 
 }  // namespace
 
 cv::Mat image_from_message(const sensor_msgs::Image& msg, std::string& problem) {
-  return image_of(msg, problem,
-                  [&](const std::string& target) { return cv_bridge::toCvCopy(msg, target)->image; });
+  return image_of(msg, problem, [&](const std::string& target) {
+    return cv_bridge::toCvCopy(msg, target)->image;
+  });
 }
 
 cv::Mat image_from_message(const sensor_msgs::Image::ConstPtr& msg, std::string& problem) {

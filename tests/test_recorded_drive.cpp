@@ -248,8 +248,9 @@ TEST_F(RecordedDrives, ASequencesFramesAreTheImagesItWasBuiltFrom) {
   EXPECT_NE(folder.find("--every for a bag or a video"), std::string::npos) << folder;
   RecordedDriveOptions poses;
   poses.poses_topic = "/gps";
-  EXPECT_NE(error_message([&] { read_query_drive(video, DescriptorConfig{}, nullptr, poses); })
-                .find("--poses-topic and --min-distance are for recorded drives"),
+  EXPECT_NE(error_message([&] {
+              read_query_drive(video, DescriptorConfig{}, nullptr, poses);
+            }).find("--poses-topic and --min-distance are for recorded drives"),
             std::string::npos);
   DriveInput all = vid;
   all.video_step = 1;

@@ -9,8 +9,8 @@
 #include <fstream>
 #include <random>
 
-#include "bench/bench_harness.hpp"
 #include "apps/command_registry.hpp"
+#include "bench/bench_harness.hpp"
 #include "features/describer.hpp"
 #include "features/descriptor_config.hpp"
 #include "features/error.hpp"
@@ -82,8 +82,8 @@ void run_bench_ros(const BenchRosArgs& a) {
   o.scale = a.scale;
   const MachineInfo machine = describe_machine();
   std::printf("%s\n", machine_line(machine).c_str());
-  std::printf("%s: %zu images at %.0f Hz into a queue of %d, map %s ...\n",
-              o.node_binary.c_str(), o.frames, o.rate_hz, o.queue_size, map.c_str());
+  std::printf("%s: %zu images at %.0f Hz into a queue of %d, map %s ...\n", o.node_binary.c_str(),
+              o.frames, o.rate_hz, o.queue_size, map.c_str());
   std::fflush(stdout);
   const ros1::NodeBenchResult r = ros1::run_node_bench(o);
 
@@ -111,8 +111,8 @@ void run_bench_ros(const BenchRosArgs& a) {
     std::ofstream out(a.csv);
     out << "query,latency_ms,localize_ms,added_ms\n";
     for (std::size_t i = 0; i < r.added_ms.size(); ++i)
-      out << r.query[i] << "," << r.latency_ms[i] << "," << r.localize_ms[i] << ","
-          << r.added_ms[i] << "\n";
+      out << r.query[i] << "," << r.latency_ms[i] << "," << r.localize_ms[i] << "," << r.added_ms[i]
+          << "\n";
     if (!out) throw make_error(a.csv, "cannot write");
     std::printf("wrote %s\n", a.csv.c_str());
   }
@@ -157,8 +157,9 @@ const RegisterCommand bench_ros_command("bench-ros", 95, [](CLI::App& app) {
                   "for 640x320 camera-sized messages)")
       ->check(CLI::Range(0.01, 64.0));
   cmd->add_option("--json", a->json, "Write the numbers as JSON");
-  cmd->add_option("--csv", a->csv,
-                  "Write every answered image's times as CSV (query,latency_ms,localize_ms,added_ms)");
+  cmd->add_option(
+      "--csv", a->csv,
+      "Write every answered image's times as CSV (query,latency_ms,localize_ms,added_ms)");
   cmd->add_option("--node", a->node,
                   "The seqloc_node program to run (default: the one built with this seqloc), "
                   "e.g. another build's, to compare two in the same conditions")

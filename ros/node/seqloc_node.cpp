@@ -23,11 +23,11 @@
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/PoseStamped.h>
-#include <boost/make_shared.hpp>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <seqloc_msgs/Match.h>
 #include <std_srvs/Empty.h>
+#include <boost/make_shared.hpp>
 
 #include "engine/localizer.hpp"
 #include "engine/localizer_config.hpp"

@@ -300,8 +300,8 @@ TEST_F(BagDrive, FabMapAndEveryEvalMethodReadBagsAsTheFolders) {
     c.replace(c.find("upscale: 2.0"), 12, "upscale: 1.0");
     std::ofstream(dir.file("fab.yaml")) << c;
   }
-  CommandRun r = run_seqloc(
-      "fabmap train --images train.txt --config fab.yaml --out fab.model", dir);
+  CommandRun r =
+      run_seqloc("fabmap train --images train.txt --config fab.yaml --out fab.model", dir);
   ASSERT_EQ(r.code, 0) << r.out;
   r = run_seqloc("build-map --config " + kConfig + " --drive summer=m.txt --out fmap", dir);
   ASSERT_EQ(r.code, 0) << r.out;
@@ -318,10 +318,9 @@ TEST_F(BagDrive, FabMapAndEveryEvalMethodReadBagsAsTheFolders) {
       " --fabmap-model fab.model --fabmap-config fab.yaml"
       " --fabmap-colour-model fab.model --fabmap-colour-config fab.yaml";
   auto eval = [&](const std::string& map, const std::string& query, const std::string& out) {
-    const CommandRun e = run_seqloc(
-        "eval --map " + map + " --config " + kConfig + " --query " + query + methods + " --out " +
-            out,
-        dir);
+    const CommandRun e = run_seqloc("eval --map " + map + " --config " + kConfig + " --query " +
+                                        query + methods + " --out " + out,
+                                    dir);
     EXPECT_EQ(e.code, 0) << e.out;
     return e;
   };
@@ -331,7 +330,8 @@ TEST_F(BagDrive, FabMapAndEveryEvalMethodReadBagsAsTheFolders) {
   for (const char* m : {"fabmap,", "fabmap-group,", "fabmap-colour,", "fabmap-colour-group,",
                         "graph-fabmap,", "seqslam,", "ablem,"})
     EXPECT_NE(answers.find(std::string("\n") + m + "40,1,summer,"), std::string::npos)
-        << m << "\n" << answers.substr(0, 400);
+        << m << "\n"
+        << answers.substr(0, 400);
   EXPECT_EQ(slurp(dir.file("ev_bags/answers.csv")), answers);
   auto untimed = [](const std::string& text) {  // every metric but the times
     std::istringstream in(text);
@@ -360,8 +360,9 @@ TEST_F(BagDrive, FabMapAndEveryEvalMethodReadBagsAsTheFolders) {
                      " --query q.bag:/camera/image_raw --gt align:2 --json bags.json",
                  dir);
   ASSERT_EQ(r.code, 0) << r.out;
-  r = run_seqloc("calibrate --map fmap --config " + kConfig + " --query q.txt --gt align:2 --json folder.json",
-                 dir);
+  r = run_seqloc(
+      "calibrate --map fmap --config " + kConfig + " --query q.txt --gt align:2 --json folder.json",
+      dir);
   ASSERT_EQ(r.code, 0) << r.out;
   auto without_paths = [](const std::string& text) {
     std::istringstream in(text);
@@ -372,12 +373,13 @@ TEST_F(BagDrive, FabMapAndEveryEvalMethodReadBagsAsTheFolders) {
     return out;
   };
   EXPECT_GT(slurp(dir.file("bags.json")).size(), 100u);
-  EXPECT_EQ(without_paths(slurp(dir.file("bags.json"))), without_paths(slurp(dir.file("folder.json"))));
+  EXPECT_EQ(without_paths(slurp(dir.file("bags.json"))),
+            without_paths(slurp(dir.file("folder.json"))));
 
   // localize on the bag map with the bag query: the folders' results.
-  r = run_seqloc("localize --map bmap --config " + kConfig +
-                     " --query q.bag:/camera/image_raw --out lb.csv",
-                 dir);
+  r = run_seqloc(
+      "localize --map bmap --config " + kConfig + " --query q.bag:/camera/image_raw --out lb.csv",
+      dir);
   ASSERT_EQ(r.code, 0) << r.out;
   r = run_seqloc("localize --map fmap --config " + kConfig + " --query q.txt --out lf.csv", dir);
   ASSERT_EQ(r.code, 0) << r.out;

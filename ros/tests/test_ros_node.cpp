@@ -411,10 +411,10 @@ TEST_F(RosNode, TheLaunchFileStartsTheNodeOnTheCameraTopic) {
   Listener heard("/seqloc_launched");
   std::map<std::string, std::string> env = w.master->environment();
   env["ROS_PACKAGE_PATH"] = SEQLOC_ROS_PACKAGE_DIR;
-  ChildProcess launch({"roslaunch", std::string(SEQLOC_SOURCE_DIR) + "/ros/launch/seqloc_node.launch",
-                       "map:=" + w.map, "config:=" + kConfig, "image:=/launch/image",
-                       "node_name:=seqloc_launched"},
-                      env, w.dir->file("roslaunch.log"));
+  ChildProcess launch(
+      {"roslaunch", std::string(SEQLOC_SOURCE_DIR) + "/ros/launch/seqloc_node.launch",
+       "map:=" + w.map, "config:=" + kConfig, "image:=/launch/image", "node_name:=seqloc_launched"},
+      env, w.dir->file("roslaunch.log"));
   ::ros::NodeHandle nh;
   ::ros::Publisher pub = nh.advertise<sensor_msgs::Image>("/launch/image", 10);
   ASSERT_TRUE(wait_until(
