@@ -26,6 +26,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 namespace seqloc {
 namespace {
@@ -605,6 +606,42 @@ TEST(FabMapCli, TrainAndEvalAsAUserRunsThem) {
       ++q;
     }
     EXPECT_EQ(q, 12u);
+  }
+  // Videos as the map's drive and the query: fabmap eval reads their frames (the map's by
+  // frame number, --every 2) and answers as on PNG folders of the same decoded frames.
+  {
+    for (const char* v : {"ref", "query"}) {
+      cv::VideoWriter w(dir.file(std::string(v) + ".avi"),
+                        cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0, cv::Size(128, 96));
+      ASSERT_TRUE(w.isOpened());
+      for (int i = 0; i < 12; ++i) w.write(route_frame(4, i, std::string(v) == "ref" ? 0 : 2, 1));
+    }
+    std::filesystem::create_directories(dir.path() / "vref");
+    std::filesystem::create_directories(dir.path() / "vquery");
+    for (const char* v : {"ref", "query"}) {
+      cv::VideoCapture cap(dir.file(std::string(v) + ".avi"), cv::CAP_FFMPEG);
+      ASSERT_TRUE(cap.isOpened());
+      cv::Mat img;
+      for (int i = 0; cap.read(img); ++i) {
+        if (std::string(v) == "ref" && i % 2 != 0) continue;  // the map keeps every 2nd frame
+        std::snprintf(name, sizeof name, "%04d.png", i);
+        cv::imwrite((dir.path() / (std::string("v") + v) / name).string(), img);
+      }
+    }
+    ASSERT_EQ(test::run_seqloc(
+                  "build-map --config " + cfg + " --drive ref=ref.avi --every 2 --out vmap", dir)
+                  .code,
+              0);
+    ASSERT_EQ(
+        test::run_seqloc("build-map --config " + cfg + " --drive ref=vref --out pmap", dir).code,
+        0);
+    const std::string fe = "fabmap eval --model m.fabmap --config c.yaml --gt align:0 ";
+    const auto v = test::run_seqloc(fe + "--map vmap --query query.avi --answers va.csv", dir);
+    ASSERT_EQ(v.code, 0) << v.out;
+    const auto f = test::run_seqloc(fe + "--map pmap --query vquery --answers pa.csv", dir);
+    ASSERT_EQ(f.code, 0) << f.out;
+    EXPECT_GT(test::slurp(dir.file("pa.csv")).size(), 12u * 8);
+    EXPECT_EQ(test::slurp(dir.file("va.csv")), test::slurp(dir.file("pa.csv")));
   }
   // Too many words for the training images: a clear error, exit 1, no model written.
   std::ofstream(dir.file("big.yaml")) << config_text("kaze", "", 100000);
