@@ -86,26 +86,27 @@ class Node {
       pose_pub_ = pnh.advertise<geometry_msgs::PoseStamped>("pose", 100);
     diag_pub_ = nh.advertise<diagnostic_msgs::DiagnosticArray>("/diagnostics", 10);
     reset_srv_ = pnh.advertiseService("reset", &Node::on_reset, this);
-    // roscpp's own queue (100) sits before queue_; the callback only moves a pointer, so it
-    // rarely fills, and when it does the gaps in the publishers' header sequence numbers
-    // (roscpp numbers every message it publishes) count those drops too.
     // The images' callbacks go to a queue of their own that the Localizer's thread serves
     // (work()): an image reaches the Localizer straight from roscpp's network thread, not
     // through a spinner thread as well (one thread hand-off less per image, measured with
     // `seqloc bench ros`). The global queue (AsyncSpinner) serves ~reset and the timer.
+    // Images that arrive while the Localizer works wait in roscpp's subscription queue, of
+    // ~queue_size too (so at most 2 * ~queue_size + 1 images are held); roscpp drops its
+    // oldest when it is full, and those drops are counted from the gaps in the publishers'
+    // header sequence numbers (roscpp numbers every message it publishes).
     const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
     ros::SubscribeOptions so;
     if (compressed)
       // image_transport's naming: the compressed stream of IMAGE is IMAGE/compressed, after
       // IMAGE is remapped (image:=/camera/image_raw -> /camera/image_raw/compressed).
       so.initByFullCallbackType<const ros::MessageEvent<sensor_msgs::CompressedImage const>&>(
-          nh.resolveName("image") + "/compressed", 100,
+          nh.resolveName("image") + "/compressed", static_cast<std::uint32_t>(queue_size),
           [this](const ros::MessageEvent<sensor_msgs::CompressedImage const>& e) {
             on_compressed(e);
           });
     else
       so.initByFullCallbackType<const ros::MessageEvent<sensor_msgs::Image const>&>(
-          "image", 100,
+          "image", static_cast<std::uint32_t>(queue_size),
           [this](const ros::MessageEvent<sensor_msgs::Image const>& e) { on_raw(e); });
     so.transport_hints = hints;
     so.callback_queue = &image_callbacks_;
