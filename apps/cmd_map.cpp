@@ -201,6 +201,7 @@ struct BuildArgs {
   std::string out;
   std::string name;
   bool force = false;
+  bool float16 = false;
 };
 
 void run_build(const CLI::App* cmd, BuildArgs& a) {
@@ -221,6 +222,7 @@ void run_build(const CLI::App* cmd, BuildArgs& a) {
     return build_map(describer, drives, opt);
   }();
   progress.finish();
+  if (a.float16) map.set_float16(true);
   map.metadata()["name"] =
       a.name.empty() ? fs::path(a.out).lexically_normal().filename().string() : a.name;
   save_map(map, a.out, {a.force});
@@ -238,6 +240,9 @@ const RegisterCommand build_command("build-map", 20, [](CLI::App& app) {
   cmd->add_option("--out", args->out, "Map directory to write")->required();
   cmd->add_option("--name", args->name, "Map name (metadata; default: the folder name)");
   cmd->add_flag("--force", args->force, "Replace an existing map at --out");
+  cmd->add_flag("--float16", args->float16,
+                "Store float descriptors as float16 (half the size and memory; map format "
+                "version 2, which seqloc before it refuses; drives added later are converted)");
   cmd->add_flag("--external", args->common.external,
                 "Descriptors computed elsewhere: every drive gives a .npy (--descriptors, or "
                 "the drive itself); the map records their kind and size as method 'external'");
@@ -312,9 +317,11 @@ void run_info(const InfoArgs& a) {
   LoadMapOptions lo;
   lo.verify_checksums = !a.no_verify;
   const Map map = load_map(a.map, lo);
-  std::printf("map %s (format %d)\n", a.map.c_str(), kMapFormatVersion);
+  std::printf("map %s (format %d)\n", a.map.c_str(),
+              map.float16() ? kMapFormatVersionFloat16 : kMapFormatVersion);
   for (const auto& [k, v] : map.metadata()) std::printf("  %s: %s\n", k.c_str(), v.c_str());
-  std::printf("descriptor: %s\n", map.descriptor_spec().summary().c_str());
+  std::printf("descriptor: %s%s\n", map.descriptor_spec().summary().c_str(),
+              map.float16() ? ", stored as float16" : "");
   const PositionFrame& pf = map.position_frame();
   if (pf.kind == PositionKind::LatLon)
     std::printf("positions: lat/lon, east/north metres about %.7f, %.7f\n", pf.origin_lat,

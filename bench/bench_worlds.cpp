@@ -7,8 +7,10 @@
 #include <cmath>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "features/describer.hpp"
+#include "features/distance.hpp"
 
 namespace seqloc::app {
 
@@ -26,8 +28,9 @@ void fill_random_codes(DescriptorMatrix& codes, std::mt19937_64& rng) {
 void fill_unit_vectors(DescriptorMatrix& vectors, std::mt19937_64& rng) {
   std::normal_distribution<float> g(0.0f, 1.0f);
   const std::size_t dims = vectors.dims();
+  std::vector<float> row(vectors.is_float16() ? dims : 0);
   for (std::size_t r = 0; r < vectors.rows(); ++r) {
-    float* v = vectors.mutable_vec(r);
+    float* v = vectors.is_float16() ? row.data() : vectors.mutable_vec(r);
     double ss = 0;
     for (std::size_t k = 0; k < dims; ++k) {
       v[k] = g(rng);
@@ -35,6 +38,7 @@ void fill_unit_vectors(DescriptorMatrix& vectors, std::mt19937_64& rng) {
     }
     const float inv = static_cast<float>(1.0 / std::sqrt(ss));
     for (std::size_t k = 0; k < dims; ++k) v[k] *= inv;
+    if (vectors.is_float16()) float32_to_float16(v, vectors.mutable_half_vec(r), dims);
   }
 }
 
@@ -65,8 +69,9 @@ DriveWorld make_drive_world(const DriveWorldParams& p) {
   DriveWorld w;
   std::mt19937_64 rng(p.seed);
   const bool binary = p.kind == DescriptorKind::Binary;
-  w.map = binary ? DescriptorMatrix::binary(p.frames, p.dims)
-                 : DescriptorMatrix::floats(p.frames, p.dims);
+  w.map = binary      ? DescriptorMatrix::binary(p.frames, p.dims)
+          : p.float16 ? DescriptorMatrix::floats16(p.frames, p.dims)
+                      : DescriptorMatrix::floats(p.frames, p.dims);
   w.queries = binary ? DescriptorMatrix::binary(p.queries, p.dims)
                      : DescriptorMatrix::floats(p.queries, p.dims);
   if (binary)
@@ -80,13 +85,15 @@ DriveWorld make_drive_world(const DriveWorldParams& p) {
   double v = speed(rng);
   int left = hold(rng);
   w.truth.reserve(p.queries);
+  std::vector<float> row;
   for (std::size_t q = 0; q < p.queries; ++q) {
     const std::size_t j = static_cast<std::size_t>(pos) % p.frames;
     w.truth.push_back(j);
     if (binary)
       flip_bits(w.map.code(j), w.queries.mutable_code(q), w.map.words_per_row(), p.flip_ands, rng);
     else
-      add_noise(w.map.vec(j), w.queries.mutable_vec(q), p.dims, p.noise_norm, true, rng);
+      add_noise(float_row(w.map, j, row), w.queries.mutable_vec(q), p.dims, p.noise_norm, true,
+                rng);
     if (--left == 0) v = speed(rng), left = hold(rng);
     pos += v;
   }
@@ -99,6 +106,7 @@ Map single_sequence_map(DescriptorMatrix descriptors) {
   spec.dims = descriptors.dims();
   spec.method = "external";
   Map map(spec);
+  if (descriptors.is_float16()) map.set_float16(true);  // kept as float16, not converted
   SequenceParts parts;
   parts.name = "synthetic";
   parts.descriptors = std::move(descriptors);

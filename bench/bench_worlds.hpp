@@ -18,7 +18,8 @@ namespace seqloc::app {
 // Every row of a binary matrix: uniform random bits, row by row and word by word (bits
 // past the code's length stay zero).
 void fill_random_codes(DescriptorMatrix& codes, std::mt19937_64& rng);
-// Every row of a float matrix: a random direction (normal components), unit length.
+// Every row of a float matrix: a random direction (normal components), unit length; for a
+// float16 matrix the same numbers rounded to float16.
 void fill_unit_vectors(DescriptorMatrix& vectors, std::mt19937_64& rng);
 
 // `dst` = `src` with each bit flipped with probability 2^-ands (ands = 2: a quarter of the
@@ -43,6 +44,10 @@ struct DriveWorldParams {
   int flip_ands = 2;
   float noise_norm = 0.3f;
   std::uint64_t seed = 42;
+  // Float maps stored as float16 (a float16 map): each row drawn as float32 and rounded, so
+  // that a 4096-d map of 10^6 frames never exists as float32; queries are noisy copies of the
+  // rounded rows (float32).
+  bool float16 = false;
 };
 struct DriveWorld {
   DescriptorMatrix map, queries;
@@ -51,7 +56,8 @@ struct DriveWorld {
 DriveWorld make_drive_world(const DriveWorldParams& p);
 
 // A map of one sequence ("synthetic") holding `descriptors`, its descriptor spec "external"
-// (computed elsewhere: the Localizer checks only kind and size of the queries).
+// (computed elsewhere: the Localizer checks only kind and size of the queries); a float16
+// matrix gives a float16 map.
 Map single_sequence_map(DescriptorMatrix descriptors);
 
 // The Localizer set up for a stream that keeps on the map: candidates from the index only

@@ -57,7 +57,8 @@ constexpr std::size_t kDims = 256;             // bits of a binary code, floats 
                                                // (float512 / float4096: other sizes)
 constexpr std::size_t kMinFrames = 100;        // smaller maps leave no room for the stream
 constexpr std::size_t kMaxFrames = 2'000'000;  // 2M floats of 256 dims: 2 GB of descriptors
-constexpr double kMaxMapBytes = 8e9;           // map descriptors a case may hold (24 GB machine)
+constexpr double kMaxMapBytes = 8.2e9;  // map descriptors a case may hold (24 GB machine):
+                                        // 10^6 x 4096 float16 (8.19 GB) and no more
 constexpr float kGate = 0.9f;                  // relocalization_confidence of the gated run
 constexpr std::size_t kCandidates = 10;        // the shipped relocalization_candidates
 constexpr int kFlipAnds = 3;                   // binary queries: each bit flipped with p = 1/8
@@ -121,24 +122,35 @@ std::vector<std::size_t> parse_sizes(const std::string& text) {
 struct KindDims {
   DescriptorKind kind;
   std::size_t dims;
-  bool operator==(const KindDims& o) const { return kind == o.kind && dims == o.dims; }
+  bool float16 = false;  // float maps stored as float16 (build-map --float16)
+  bool operator==(const KindDims& o) const {
+    return kind == o.kind && dims == o.dims && float16 == o.float16;
+  }
 };
 
 std::vector<KindDims> parse_kinds(const std::string& text) {
   std::vector<KindDims> kinds;
   for (const std::string& token : split_list(text)) {
     KindDims k{DescriptorKind::Float, kDims};
-    if (token == "binary")
+    std::string t = token;
+    const std::string half = "-f16";
+    if (t.size() > half.size() && t.compare(t.size() - half.size(), half.size(), half) == 0 &&
+        t.rfind("float", 0) == 0) {
+      k.float16 = true;
+      t.resize(t.size() - half.size());
+    }
+    if (t == "binary")
       k.kind = DescriptorKind::Binary;
-    else if (token == "float" || token == "float256")
+    else if (t == "float" || t == "float256")
       k.dims = kDims;
-    else if (token == "float512")
+    else if (t == "float512")
       k.dims = 512;
-    else if (token == "float4096")
+    else if (t == "float4096")
       k.dims = 4096;
     else
       throw Error("'" + token +
-                  "' is not a descriptor kind (binary, float = float256, float512, float4096)");
+                  "' is not a descriptor kind (binary, float = float256, float512, float4096; "
+                  "a float kind with -f16 stored as float16, e.g. float4096-f16)");
     if (std::find(kinds.begin(), kinds.end(), k) == kinds.end()) kinds.push_back(k);
   }
   if (kinds.empty()) throw Error("no descriptor kinds given (binary, float)");
@@ -165,11 +177,13 @@ std::string size_label(std::size_t frames) {
   if (frames % 1'000 == 0) return std::to_string(frames / 1'000) + "k";
   return std::to_string(frames);
 }
-std::string kind_label(DescriptorKind kind, std::size_t dims = kDims) {
-  return kind == DescriptorKind::Binary ? "binary256" : "float" + std::to_string(dims);
+std::string kind_label(DescriptorKind kind, std::size_t dims = kDims, bool float16 = false) {
+  return kind == DescriptorKind::Binary ? "binary256"
+                                        : "float" + std::to_string(dims) + (float16 ? "-f16" : "");
 }
-std::string case_name(DescriptorKind kind, std::size_t frames, std::size_t dims = kDims) {
-  return "scaling/" + kind_label(kind, dims) + "/" + size_label(frames);
+std::string case_name(DescriptorKind kind, std::size_t frames, std::size_t dims = kDims,
+                      bool float16 = false) {
+  return "scaling/" + kind_label(kind, dims, float16) + "/" + size_label(frames);
 }
 
 // The approximate candidate index of a kind and size: LSH keys grow with the map (the
@@ -256,7 +270,8 @@ double mean(const std::vector<double>& v) {
 }
 
 void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t frames,
-                  std::size_t dims, std::size_t queries, std::string* shipped_index) {
+                  std::size_t dims, bool float16, std::size_t queries,
+                  std::string* shipped_index) {
   for (auto _ : state) {
     release_free_memory();
     const bool peak_known = reset_peak_rss();
@@ -272,6 +287,7 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     p.flip_ands = kFlipAnds;
     p.noise_norm = kFloatNoise;
     p.seed = 1000 + frames + (kind == DescriptorKind::Float ? 1 : 0) + (dims == kDims ? 0 : dims);
+    p.float16 = float16;  // the same seed: the float32 case's world, rounded
     DriveWorld w = make_drive_world(p);
     const Map map = single_sequence_map(std::move(w.map));
     const DescriptorMatrix& refs = map.sequence(0).descriptors();
@@ -357,6 +373,7 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     auto& c = state.counters;
     c["frames"] = nf;
     c["dims"] = static_cast<double>(dims);
+    c["float16"] = float16 ? 1 : 0;
     c["binary"] = kind == DescriptorKind::Binary ? 1 : 0;
     c["stream_queries"] = nq;
     c["tracking_queries"] = static_cast<double>(tracking.tracking_us.size());
@@ -425,6 +442,7 @@ struct Case {
   DescriptorKind kind;
   std::size_t frames;
   std::size_t dims = kDims;
+  bool float16 = false;
   std::shared_ptr<std::string> shipped_index = std::make_shared<std::string>();
 };
 
@@ -437,7 +455,8 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
                      std::ostream& os) {
   std::vector<std::pair<Case, const Measurement*>> rows;
   for (const Case& cs : cases)
-    if (const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims))) rows.push_back({cs, m});
+    if (const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims, cs.float16)))
+      rows.push_back({cs, m});
   std::stable_sort(rows.begin(), rows.end(),
                    [](const auto& a, const auto& b) { return a.first.frames < b.first.frames; });
   char line[400];
@@ -448,12 +467,12 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
 
   os << "\nScaling: time per query, us (" << queries << "-query stream along the map; "
      << "reloc = one query for the k = " << kCandidates << " nearest frames)\n";
-  print("  %-6s %-9s | %8s %8s %8s | %9s %9s | %10s %10s | %10s %9s\n", "frames", "kind", "graph",
+  print("  %-6s %-13s | %8s %8s %8s | %9s %9s | %10s %10s | %10s %9s\n", "frames", "kind", "graph",
         "p95", "p99", "reloc ex", "reloc ap", "shipped", "p99", "exhaustive", "speedup");
   for (const auto& [cs, m] : rows) {
     auto v = [&](const char* k) { return counter(*m, k); };
-    print("  %-6s %-9s | %8.2f %8.2f %8.2f | %9.1f %9.1f | %10.1f %10.1f | %10.1f %8.0fx\n",
-          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims).c_str(), v("graph_median_us"),
+    print("  %-6s %-13s | %8.2f %8.2f %8.2f | %9.1f %9.1f | %10.1f %10.1f | %10.1f %8.0fx\n",
+          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16).c_str(), v("graph_median_us"),
           v("graph_p95_us"), v("graph_p99_us"), v("reloc_exact_median_us"),
           v("reloc_approx_median_us"), v("shipped_mean_us"), v("shipped_p99_us"),
           v("exhaustive_median_us"), v("speedup_vs_exhaustive"));
@@ -468,16 +487,16 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
         "median.\n";
 
   os << "\nScaling: accuracy and memory\n";
-  print("  %-6s %-9s | %6s %6s %6s %7s %6s | %6s %6s | %7s %8s %8s %7s %7s | %s\n", "frames",
+  print("  %-6s %-13s | %6s %6s %6s %7s %6s | %6s %6s | %7s %8s %8s %7s %7s | %s\n", "frames",
         "kind", "online", "final1", "final2", "shipped", "FI", "ex fnd", "ap fnd", "B/frame",
         "index MB", "build s", "stream", "peak MB", "approximate index");
   for (const auto& [cs, m] : rows) {
     auto v = [&](const char* k) { return counter(*m, k); };
     print(
-        "  %-6s %-9s | %6.3f %6.3f %6.3f %7.3f %6.3f | %6.2f %6.2f | %7.0f %8.1f %8.2f %+7.1f "
+        "  %-6s %-13s | %6.3f %6.3f %6.3f %7.3f %6.3f | %6.2f %6.2f | %7.0f %8.1f %8.2f %+7.1f "
         "%7.0f "
         "| %s\n",
-        size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims).c_str(), v("accuracy_online_2"),
+        size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16).c_str(), v("accuracy_online_2"),
         v("accuracy_1"), v("accuracy_2"), v("shipped_accuracy_2"), v("exhaustive_accuracy_2"),
         v("reloc_exact_found"), v("reloc_approx_found"), v("map_bytes_per_frame"),
         v("approx_index_mb"), v("approx_build_s"), v("rss_stream_growth_mb"),
@@ -495,14 +514,14 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
   os << "\nScaling: the shipped config (candidate_index auto) vs the exact scan, and the index "
         "asked only when unsure (relocalization_confidence "
      << kGate << ")\n";
-  print("  %-6s %-9s | %8s %8s %6s %6s | %8s %8s %6s | %8s %8s %6s %6s %6s | %s\n", "frames",
+  print("  %-6s %-13s | %8s %8s %6s %6s | %8s %8s %6s | %8s %8s %6s %6s %6s | %s\n", "frames",
         "kind", "median", "p99", "asked", "acc2", "ex med", "ex p99", "ex acc", "gated", "p99",
         "asked", "acc2", "ex acc", "chosen index");
   for (const auto& [cs, m] : rows) {
     auto v = [&](const char* k) { return counter(*m, k); };
-    print("  %-6s %-9s | %8.1f %8.1f %6.3f %6.3f | %8.1f %8.1f %6.3f | %8.1f %8.1f %6.3f %6.3f "
+    print("  %-6s %-13s | %8.1f %8.1f %6.3f %6.3f | %8.1f %8.1f %6.3f | %8.1f %8.1f %6.3f %6.3f "
           "%6.3f | %s\n",
-          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims).c_str(),
+          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16).c_str(),
           v("shipped_median_us"), v("shipped_p99_us"), v("shipped_asked_share"),
           v("shipped_accuracy_2"), v("shipped_exact_median_us"), v("shipped_exact_p99_us"),
           v("shipped_exact_accuracy_2"), v("gated_median_us"), v("gated_p99_us"),
@@ -526,10 +545,10 @@ void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Res
          "auto (shipped_index)\",\n    \"rows\": [\n";
   bool first = true;
   for (const Case& cs : cases) {
-    const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims));
+    const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims, cs.float16));
     if (m == nullptr) continue;
     out << (first ? "" : ",\n") << "      {\"frames\": " << cs.frames << ", \"kind\": \""
-        << (cs.kind == DescriptorKind::Binary ? "binary" : "float")
+        << (cs.kind == DescriptorKind::Binary ? "binary" : cs.float16 ? "float16" : "float")
         << "\", \"approx_index\": " << json::string(m->label)
         << ", \"shipped_index\": " << json::string(*cs.shipped_index);
     for (const auto& [key, value] : m->counters)
@@ -554,7 +573,8 @@ BenchSuite make_scaling_suite() {
                    "Map sizes in frames, comma-separated, k and M allowed (default 1k,10k,100k,1M)")
         ->check(parses_with(parse_sizes, "SIZES"));
     sub.add_option("--kinds", opts->kinds,
-                   "Descriptor kinds: binary, float (256-d), float512, float4096 (default "
+                   "Descriptor kinds: binary, float (256-d), float512, float4096, and a float "
+                   "kind with -f16 for a float16 map (float512-f16, float4096-f16; default "
                    "binary,float)")
         ->check(parses_with(parse_kinds, "KINDS"));
     sub.add_option("--queries", opts->queries, "Queries in each stream (default 20000)")
@@ -567,18 +587,20 @@ BenchSuite make_scaling_suite() {
       for (std::size_t frames : sizes) {
         const DescriptorKind kind = kd.kind;
         const std::size_t dims = kd.dims;
-        const double bytes = static_cast<double>(frames) *
-                             (kind == DescriptorKind::Binary ? dims / 8.0 : dims * 4.0);
+        const bool half = kd.float16;
+        const double bytes =
+            static_cast<double>(frames) *
+            (kind == DescriptorKind::Binary ? dims / 8.0 : dims * (half ? 2.0 : 4.0));
         if (bytes > kMaxMapBytes)
-          throw Error(size_label(frames) + " frames of " + kind_label(kind, dims) + " is " +
-                      std::to_string(static_cast<long long>(bytes / 1e9)) +
-                      " GB of descriptors, more than this suite holds (8 GB)");
-        Case cs{kind, frames, dims};
+          throw Error(size_label(frames) + " frames of " + kind_label(kind, dims, half) +
+                      " is " + std::to_string(static_cast<long long>(bytes / 1e9)) +
+                      " GB of descriptors, more than this suite holds (8.2 GB)");
+        Case cs{kind, frames, dims, half};
         cases->push_back(cs);
         const std::size_t queries = opts->queries;
-        benchmark::RegisterBenchmark(case_name(kind, frames, dims).c_str(),
-                                     [kind, frames, dims, queries, cs](benchmark::State& st) {
-                                       scaling_case(st, kind, frames, dims, queries,
+        benchmark::RegisterBenchmark(case_name(kind, frames, dims, half).c_str(),
+                                     [kind, frames, dims, half, queries, cs](benchmark::State& st) {
+                                       scaling_case(st, kind, frames, dims, half, queries,
                                                     cs.shipped_index.get());
                                      })
             ->Iterations(1)
@@ -598,7 +620,9 @@ BenchSuite make_scaling_suite() {
                     f1k = case_name(DescriptorKind::Float, 1'000),
                     f1m = case_name(DescriptorKind::Float, 1'000'000),
                     f4k100k = case_name(DescriptorKind::Float, 100'000, 4096),
-                    f512_1m = case_name(DescriptorKind::Float, 1'000'000, 512);
+                    f512_1m = case_name(DescriptorKind::Float, 1'000'000, 512),
+                    h4k1m = case_name(DescriptorKind::Float, 1'000'000, 4096, true),
+                    h512_1m = case_name(DescriptorKind::Float, 1'000'000, 512, true);
   s.targets = {
       {"graph tracking vs exhaustive, 1M binary (speed-up)", K::AtLeast, b1m,
        "speedup_vs_exhaustive", 100.0, "x"},
@@ -632,6 +656,16 @@ BenchSuite make_scaling_suite() {
        "gated_p99_us", 1000.0, "us"},
       {"gated accuracy loss vs exact scan, 100k float4096", K::AtMost, f4k100k,
        "gated_accuracy_loss", 0.005, ""},
+      // Issue 15: float16 maps (the map load and resident memory of 10^6 x 4096 float16 are
+      // measured by `bench float16-map`).
+      {"shipped median, 1M float4096-f16", K::AtMost, h4k1m, "shipped_median_us", 100.0, "us"},
+      {"shipped p99, 1M float4096-f16", K::AtMost, h4k1m, "shipped_p99_us", 1000.0, "us"},
+      {"shipped accuracy loss vs exact scan, 1M float4096-f16", K::AtMost, h4k1m,
+       "shipped_accuracy_loss", 0.005, ""},
+      {"shipped median, 1M float512-f16", K::AtMost, h512_1m, "shipped_median_us", 100.0, "us"},
+      {"shipped p99, 1M float512-f16", K::AtMost, h512_1m, "shipped_p99_us", 1000.0, "us"},
+      {"shipped accuracy loss vs exact scan, 1M float512-f16", K::AtMost, h512_1m,
+       "shipped_accuracy_loss", 0.005, ""},
   };
   return s;
 }

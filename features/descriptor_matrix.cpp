@@ -1,7 +1,12 @@
 #include "features/descriptor_matrix.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
+
+#include <opencv2/core/hal/hal.hpp>
 
 #include "features/error.hpp"
 
@@ -26,8 +31,28 @@ unsigned char* allocate_zeroed(std::size_t bytes) {
 }
 }  // namespace
 
-DescriptorMatrix::DescriptorMatrix(DescriptorKind kind, std::size_t rows, std::size_t dims)
-    : kind_(kind), rows_(rows), dims_(dims) {
+void float16_to_float32(const std::uint16_t* src, float* dst, std::size_t n) {
+  // cv::hal takes an int length: long rows go in pieces.
+  constexpr std::size_t kPiece = std::size_t{1} << 30;
+  for (std::size_t done = 0; done < n; done += kPiece) {
+    const std::size_t len = std::min(kPiece, n - done);
+    cv::hal::cvt16f32f(reinterpret_cast<const cv::float16_t*>(src + done), dst + done,
+                       static_cast<int>(len));
+  }
+}
+
+void float32_to_float16(const float* src, std::uint16_t* dst, std::size_t n) {
+  constexpr std::size_t kPiece = std::size_t{1} << 30;
+  for (std::size_t done = 0; done < n; done += kPiece) {
+    const std::size_t len = std::min(kPiece, n - done);
+    cv::hal::cvt32f16f(src + done, reinterpret_cast<cv::float16_t*>(dst + done),
+                       static_cast<int>(len));
+  }
+}
+
+DescriptorMatrix::DescriptorMatrix(DescriptorKind kind, std::size_t rows, std::size_t dims,
+                                   bool half)
+    : kind_(kind), half_(half && kind == DescriptorKind::Float), rows_(rows), dims_(dims) {
   if (dims == 0) throw Error("descriptor matrix: descriptors must have at least one dimension");
   auto* p = allocate_zeroed(rows * row_bytes());
   owned_ = std::unique_ptr<unsigned char, void (*)(void*)>(p, std::free);
@@ -40,6 +65,10 @@ DescriptorMatrix DescriptorMatrix::binary(std::size_t rows, std::size_t bits) {
 
 DescriptorMatrix DescriptorMatrix::floats(std::size_t rows, std::size_t dims) {
   return DescriptorMatrix(DescriptorKind::Float, rows, dims);
+}
+
+DescriptorMatrix DescriptorMatrix::floats16(std::size_t rows, std::size_t dims) {
+  return DescriptorMatrix(DescriptorKind::Float, rows, dims, true);
 }
 
 DescriptorMatrix DescriptorMatrix::wrap_binary(const std::uint64_t* data, std::size_t rows,
@@ -70,8 +99,22 @@ DescriptorMatrix DescriptorMatrix::wrap_floats(const float* data, std::size_t ro
   return m;
 }
 
+DescriptorMatrix DescriptorMatrix::wrap_floats16(const std::uint16_t* data, std::size_t rows,
+                                                 std::size_t dims,
+                                                 std::shared_ptr<const void> owner) {
+  DescriptorMatrix m = wrap_floats(reinterpret_cast<const float*>(data), rows, dims,
+                                   std::move(owner));
+  m.half_ = true;
+  return m;
+}
+
+std::string DescriptorMatrix::storage_name() const {
+  return is_binary() ? "binary" : half_ ? "float16" : "float32";
+}
+
 std::size_t DescriptorMatrix::row_bytes() const {
-  return is_binary() ? words_per_row() * sizeof(std::uint64_t) : dims_ * sizeof(float);
+  return is_binary() ? words_per_row() * sizeof(std::uint64_t)
+                     : dims_ * (half_ ? sizeof(std::uint16_t) : sizeof(float));
 }
 
 void DescriptorMatrix::check_kind(DescriptorKind wanted, const char* what) const {
@@ -94,8 +137,30 @@ const std::uint64_t* DescriptorMatrix::code(std::size_t row) const {
 
 const float* DescriptorMatrix::vec(std::size_t row) const {
   check_kind(DescriptorKind::Float, "vec()");
+  if (half_)
+    throw Error("descriptor matrix: vec() on a float16 matrix (its rows are half_vec() or "
+                "row_floats(); this use of the descriptors does not read float16)");
   check_row(row);
   return reinterpret_cast<const float*>(data_ + row * row_bytes());
+}
+
+const std::uint16_t* DescriptorMatrix::half_vec(std::size_t row) const {
+  check_kind(DescriptorKind::Float, "half_vec()");
+  if (!half_) throw Error("descriptor matrix: half_vec() on a float32 matrix");
+  check_row(row);
+  return reinterpret_cast<const std::uint16_t*>(data_ + row * row_bytes());
+}
+
+void DescriptorMatrix::row_floats(std::size_t row, float* out) const {
+  if (half_)
+    float16_to_float32(half_vec(row), out, dims_);
+  else
+    std::memcpy(out, vec(row), dims_ * sizeof(float));
+}
+
+std::uint16_t* DescriptorMatrix::mutable_half_vec(std::size_t row) {
+  if (!owns_memory()) throw Error("descriptor matrix: cannot write a wrapped (read-only) matrix");
+  return const_cast<std::uint16_t*>(half_vec(row));
 }
 
 std::uint64_t* DescriptorMatrix::mutable_code(std::size_t row) {
@@ -116,8 +181,35 @@ DescriptorMatrix DescriptorMatrix::copy_rows(std::size_t first, std::size_t coun
                 std::to_string(first + count) + ") out of range (" + std::to_string(rows_) +
                 " rows)");
   if (dims_ == 0) return DescriptorMatrix();
-  DescriptorMatrix out(kind_, count, dims_);
+  DescriptorMatrix out(kind_, count, dims_, half_);
   if (count > 0) std::memcpy(out.owned_.get(), data_ + first * row_bytes(), count * row_bytes());
+  return out;
+}
+
+DescriptorMatrix DescriptorMatrix::to_float16() const {
+  check_kind(DescriptorKind::Float, "to_float16()");
+  if (half_) return clone();
+  if (dims_ == 0) return DescriptorMatrix();
+  constexpr float kMax = 65504.0f;  // the largest finite float16
+  DescriptorMatrix out = floats16(rows_, dims_);
+  for (std::size_t r = 0; r < rows_; ++r) {
+    const float* v = vec(r);
+    for (std::size_t d = 0; d < dims_; ++d)
+      if (!(std::fabs(v[d]) <= kMax))
+        throw Error("descriptor matrix: row " + std::to_string(r) + ", column " +
+                    std::to_string(d) + ": " + std::to_string(v[d]) +
+                    " does not fit in float16 (at most 65504 in magnitude)");
+    float32_to_float16(v, out.mutable_half_vec(r), dims_);
+  }
+  return out;
+}
+
+DescriptorMatrix DescriptorMatrix::to_float32() const {
+  check_kind(DescriptorKind::Float, "to_float32()");
+  if (!half_) return clone();
+  if (dims_ == 0) return DescriptorMatrix();
+  DescriptorMatrix out = floats(rows_, dims_);
+  if (rows_ > 0) float16_to_float32(half_vec(0), out.mutable_vec(0), rows_ * dims_);
   return out;
 }
 
@@ -134,7 +226,9 @@ void DescriptorMatrix::set_bit(std::size_t row, std::size_t b, bool value) {
 }
 
 bool same_contents(const DescriptorMatrix& a, const DescriptorMatrix& b) {
-  if (a.kind() != b.kind() || a.rows() != b.rows() || a.dims() != b.dims()) return false;
+  if (a.kind() != b.kind() || a.is_float16() != b.is_float16() || a.rows() != b.rows() ||
+      a.dims() != b.dims())
+    return false;
   if (a.rows() == 0) return true;
   return std::memcmp(a.data(), b.data(), a.size_bytes()) == 0;
 }

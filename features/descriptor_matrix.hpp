@@ -8,7 +8,11 @@
 // of packed codes - so such a file can be wrapped without copying when its row
 // length is a multiple of 8 bytes. Unused high bits of the last word are zero.
 //
-// Float rows are `dims()` float32 values.
+// Float rows are `dims()` float32 values, or - in a float16 matrix (is_float16(), a map
+// stored compactly, `seqloc build-map --float16`) - `dims()` IEEE binary16 values, half the
+// bytes. A float16 matrix is a float matrix (kind() Float, same dims): its rows are read
+// through half_vec() or decoded to float32 by row_floats(); vec() refuses it, so code that
+// has not been taught float16 fails with a message instead of reading garbage.
 //
 // A matrix either owns its memory or wraps memory it does not own (a memory-mapped
 // file); `owner` keeps that memory alive for as long as the matrix exists. Matrices
@@ -36,6 +40,7 @@ class DescriptorMatrix {
   // Owning, zero-filled.
   static DescriptorMatrix binary(std::size_t rows, std::size_t bits);
   static DescriptorMatrix floats(std::size_t rows, std::size_t dims);
+  static DescriptorMatrix floats16(std::size_t rows, std::size_t dims);
 
   // Non-owning views. `data` must stay valid while `owner` lives (owner may be null
   // when the caller guarantees the lifetime). Binary rows must follow the layout above.
@@ -43,9 +48,15 @@ class DescriptorMatrix {
                                       std::shared_ptr<const void> owner);
   static DescriptorMatrix wrap_floats(const float* data, std::size_t rows, std::size_t dims,
                                       std::shared_ptr<const void> owner);
+  static DescriptorMatrix wrap_floats16(const std::uint16_t* data, std::size_t rows,
+                                        std::size_t dims, std::shared_ptr<const void> owner);
 
   DescriptorKind kind() const { return kind_; }
   bool is_binary() const { return kind_ == DescriptorKind::Binary; }
+  // Float rows stored as float16.
+  bool is_float16() const { return half_; }
+  // "binary", "float32" or "float16": how the rows are stored.
+  std::string storage_name() const;
   std::size_t rows() const { return rows_; }
   // Bits for binary codes, floats for float vectors.
   std::size_t dims() const { return dims_; }
@@ -58,27 +69,37 @@ class DescriptorMatrix {
 
   // Row accessors; the kind must match (checked, throws seqloc::Error).
   const std::uint64_t* code(std::size_t row) const;
-  const float* vec(std::size_t row) const;
+  const float* vec(std::size_t row) const;          // float32 matrices only
+  const std::uint16_t* half_vec(std::size_t row) const;  // float16 matrices only
+  // Row `row` of a float matrix of either storage as dims() float32 values into `out`.
+  void row_floats(std::size_t row, float* out) const;
   // Writable rows exist only for owned matrices (checked).
   std::uint64_t* mutable_code(std::size_t row);
   float* mutable_vec(std::size_t row);
+  std::uint16_t* mutable_half_vec(std::size_t row);
 
   const void* data() const { return data_; }
 
   DescriptorMatrix clone() const;
   // Rows [first, first + count) as a new owned matrix.
   DescriptorMatrix copy_rows(std::size_t first, std::size_t count) const;
+  // A float matrix as a new owned float16 / float32 one (rounded to nearest even /
+  // exact); the same storage gives a clone. Throws for binary codes, and - to_float16 -
+  // for a value beyond float16's range (65504), naming the row and column.
+  DescriptorMatrix to_float16() const;
+  DescriptorMatrix to_float32() const;
 
   // Binary codes only: bit `bit` of row `row`.
   bool bit(std::size_t row, std::size_t bit) const;
   void set_bit(std::size_t row, std::size_t bit, bool value);
 
  private:
-  DescriptorMatrix(DescriptorKind kind, std::size_t rows, std::size_t dims);
+  DescriptorMatrix(DescriptorKind kind, std::size_t rows, std::size_t dims, bool half = false);
   void check_kind(DescriptorKind wanted, const char* what) const;
   void check_row(std::size_t row) const;
 
   DescriptorKind kind_ = DescriptorKind::Float;
+  bool half_ = false;
   std::size_t rows_ = 0;
   std::size_t dims_ = 0;
   const unsigned char* data_ = nullptr;
@@ -86,7 +107,13 @@ class DescriptorMatrix {
   std::shared_ptr<const void> owner_;
 };
 
-// Two matrices hold the same numbers (kind, shape and every row).
+// Two matrices hold the same numbers (kind, storage, shape and every row).
 bool same_contents(const DescriptorMatrix& a, const DescriptorMatrix& b);
+
+// float16 <-> float32 of `n` values (OpenCV's cv::hal conversions, dispatched to F16C where
+// the CPU has it; round to nearest even). float32_to_float16 does not check the range:
+// beyond +-65504 gives +-Inf.
+void float16_to_float32(const std::uint16_t* src, float* dst, std::size_t n);
+void float32_to_float16(const float* src, std::uint16_t* dst, std::size_t n);
 
 }  // namespace seqloc

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <Eigen/Dense>
 
@@ -72,10 +73,44 @@ float float_distance(const float* a, const float* b, std::size_t dims, FloatMetr
   throw Error("float distance: unknown metric");
 }
 
+namespace {
+void float_rows_to_many(const float* query, const ConstRows& r, float* out, FloatMetric metric);
+}  // namespace
+
+float float_distance(const float* a, const DescriptorMatrix& m, std::size_t row,
+                     FloatMetric metric) {
+  check_float(m, "reference");
+  if (!m.is_float16()) return float_distance(a, m.vec(row), m.dims(), metric);
+  thread_local std::vector<float> decoded;
+  decoded.resize(m.dims());
+  m.row_floats(row, decoded.data());
+  return float_distance(a, decoded.data(), m.dims(), metric);
+}
+
 void float_one_to_many(const float* query, const DescriptorMatrix& refs, float* out,
                        FloatMetric metric) {
   check_float(refs, "reference");
-  const ConstRows r = rows_of(refs);
+  if (!refs.is_float16()) {
+    float_rows_to_many(query, rows_of(refs), out, metric);
+    return;
+  }
+  // Blocks of rows decoded into a buffer that stays in cache, then the float32 kernel.
+  const std::size_t dims = refs.dims();
+  const std::size_t block = std::max<std::size_t>(1, (std::size_t{1} << 16) / dims);
+  thread_local std::vector<float> decoded;
+  decoded.resize(block * dims);
+  for (std::size_t first = 0; first < refs.rows(); first += block) {
+    const std::size_t n = std::min(block, refs.rows() - first);
+    float16_to_float32(refs.half_vec(first), decoded.data(), n * dims);
+    float_rows_to_many(query,
+                       ConstRows(decoded.data(), static_cast<Eigen::Index>(n),
+                                 static_cast<Eigen::Index>(dims)),
+                       out + first, metric);
+  }
+}
+
+namespace {
+void float_rows_to_many(const float* query, const ConstRows& r, float* out, FloatMetric metric) {
   const ConstVector q(query, r.cols());
   switch (metric) {
     case FloatMetric::L2:
@@ -93,6 +128,7 @@ void float_one_to_many(const float* query, const DescriptorMatrix& refs, float* 
   }
   throw Error("float distance: unknown metric");
 }
+}  // namespace
 
 std::vector<float> float_one_to_many(const float* query, const DescriptorMatrix& refs,
                                      FloatMetric metric) {
@@ -105,6 +141,12 @@ FloatDistanceMatrix float_many_to_many(const DescriptorMatrix& queries,
                                        const DescriptorMatrix& refs, FloatMetric metric) {
   check_float(queries, "query");
   check_float(refs, "reference");
+  if (queries.is_float16() || refs.is_float16()) {
+    const DescriptorMatrix q32 = queries.is_float16() ? queries.to_float32() : DescriptorMatrix();
+    const DescriptorMatrix r32 = refs.is_float16() ? refs.to_float32() : DescriptorMatrix();
+    return float_many_to_many(queries.is_float16() ? q32 : queries,
+                              refs.is_float16() ? r32 : refs, metric);
+  }
   if (queries.dims() != refs.dims())
     throw Error("float distance: queries have " + std::to_string(queries.dims()) +
                 " dimensions, references " + std::to_string(refs.dims()));

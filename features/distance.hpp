@@ -89,10 +89,27 @@ FloatMetric parse_float_metric(const std::string& name);
 using FloatDistanceMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 float float_distance(const float* a, const float* b, std::size_t dims, FloatMetric metric);
+// `a` (m.dims() floats) against row `row` of a float matrix of either storage: a float16 row
+// is decoded to float32 first (DescriptorMatrix::row_floats), then costed as above, so the
+// answer is float_distance(a, decoded row) exactly.
+float float_distance(const float* a, const DescriptorMatrix& m, std::size_t row,
+                     FloatMetric metric);
+
+// Row `row` of a float matrix as float32: the row itself (float32 storage) or its decoded
+// copy in `buffer` (float16), valid until `buffer` changes.
+inline const float* float_row(const DescriptorMatrix& m, std::size_t row,
+                              std::vector<float>& buffer) {
+  if (!m.is_float16()) return m.vec(row);
+  buffer.resize(m.dims());
+  m.row_floats(row, buffer.data());
+  return buffer.data();
+}
 
 // One query (refs.dims() floats) against every row: out[r], out holds refs.rows() values.
 // Computed row by row (no matrix-product shortcut), so L2 of identical vectors is exactly 0.
-// Throws seqloc::Error when refs is not a float matrix.
+// float16 rows are decoded in blocks (of about 256 KB) and costed as float32: the same
+// answers as the scan of refs.to_float32(). Throws seqloc::Error when refs is not a float
+// matrix.
 void float_one_to_many(const float* query, const DescriptorMatrix& refs, float* out,
                        FloatMetric metric);
 std::vector<float> float_one_to_many(const float* query, const DescriptorMatrix& refs,
@@ -102,7 +119,9 @@ std::vector<float> float_one_to_many(const float* query, const DescriptorMatrix&
 // (|q|^2 + |r|^2 - 2 q.r, squared distances below 0 from rounding clamped to 0), which is
 // the fast way for many queries but loses precision for nearly equal vectors: an L2 of
 // about sqrt(1e-7) * |q| may come out where the exact answer is 0. L1 has no product form
-// and is computed row by row. Shapes are checked (throws seqloc::Error).
+// and is computed row by row. Shapes are checked (throws seqloc::Error). A float16 side is
+// decoded to a float32 copy first (this is the many-queries tool of evaluations, not the
+// per-query path).
 FloatDistanceMatrix float_many_to_many(const DescriptorMatrix& queries,
                                        const DescriptorMatrix& refs, FloatMetric metric);
 

@@ -612,6 +612,33 @@ DescriptorMatrix read_npy_descriptors(const std::string& path, const NpyReadOpti
   const std::size_t row_bytes = l.cols * t.size;
   const bool aligned = kHostLittleEndian && !t.swap && h.data_offset % 8 == 0;
 
+  if (t.kind == Kind::F2 && opts.keep_float16) {
+    // float16 kept as it is: no conversion, mapped when the layout allows; every value is
+    // checked finite (exponent bits not all ones).
+    auto check_half_rows = [&](std::size_t first, std::size_t count, const std::uint16_t* v) {
+      for (std::size_t i = 0; i < count * l.cols; ++i)
+        if ((v[i] & 0x7C00u) == 0x7C00u)
+          fail_value(path, first + i / l.cols, i % l.cols, half_to_float(v[i]),
+                     "non-finite value");
+    };
+    if (opts.memory_map && aligned) {
+      if (auto map = map_file(f)) {
+        const auto* data = reinterpret_cast<const std::uint16_t*>(
+            static_cast<const unsigned char*>(map.get()) + h.data_offset);
+        check_half_rows(0, l.rows, data);
+        return DescriptorMatrix::wrap_floats16(data, l.rows, l.cols, std::move(map));
+      }
+    }
+    auto m = DescriptorMatrix::floats16(l.rows, l.cols);
+    for_each_chunk(f, h.data_offset, row_bytes, l.rows,
+                   [&](std::size_t first, std::size_t count, const unsigned char* bytes) {
+                     std::uint16_t* dst = m.mutable_half_vec(first);
+                     for (std::size_t i = 0; i < count * l.cols; ++i)
+                       dst[i] = load16(bytes + 2 * i, t.swap);
+                     check_half_rows(first, count, dst);
+                   });
+    return m;
+  }
   if (t.is_float()) {
     if (opts.memory_map && aligned && t.kind == Kind::F4) {
       if (auto map = map_file(f)) {
@@ -698,6 +725,10 @@ FloatMatrix read_npy_float_matrix(const std::string& path, bool allow_infinite) 
 
 void write_npy(const std::string& path, const DescriptorMatrix& m) {
   if (m.empty()) throw make_error(path, "nothing to write: the descriptor matrix has no rows");
+  if (m.is_float16()) {
+    write_matrix(path, m.half_vec(0), m.rows(), m.dims(), "<f2");
+    return;
+  }
   if (!m.is_binary()) {
     write_matrix(path, m.vec(0), m.rows(), m.dims(), "<f4");
     return;
@@ -724,6 +755,10 @@ void write_npy_matrix(const std::string& path, const std::int32_t* data, std::si
 void write_npy_matrix(const std::string& path, const std::uint32_t* data, std::size_t rows,
                       std::size_t cols) {
   write_matrix(path, data, rows, cols, "<u4");
+}
+
+std::string npy_header_bytes(const std::string& descr, std::size_t rows, std::size_t cols) {
+  return make_header(descr, rows, cols);
 }
 
 // --- AtomicFileWriter -------------------------------------------------------------------

@@ -54,6 +54,10 @@ struct NpyReadOptions {
   // read once). A mapped file must not be truncated or rewritten in place while the
   // matrix lives (the writers here replace files by rename, which is safe).
   bool memory_map = false;
+  // float16 data ('<f2', '>f2') becomes a float16 matrix (DescriptorMatrix::is_float16)
+  // instead of being converted to float32: half the memory; memory-mapped under the same
+  // conditions as float32. Other dtypes are read as without it.
+  bool keep_float16 = false;
 };
 
 // Reads descriptors: float dtypes -> a Float matrix [N, D]; uint8 [N, B] -> a Binary
@@ -66,12 +70,16 @@ DescriptorMatrix read_npy_descriptors(const std::string& path, const NpyReadOpti
 inline bool is_memory_mapped(const DescriptorMatrix& m) { return !m.empty() && !m.owns_memory(); }
 
 // Writes descriptors as a version 1.0 .npy file whose data starts at a multiple of 64
-// bytes (as NumPy writes it): a Float matrix as '<f4' [N, D]; a Binary matrix as '|u1'
+// bytes (as NumPy writes it): a Float matrix as '<f4' [N, D] ('<f2' when float16); a Binary matrix as '|u1'
 // [N, 8 * words_per_row()] - whole 64-bit words, so that the file can be memory-mapped
 // back. The padding bits beyond dims() are zero; a reader must pass the real bit count
 // (NpyReadOptions::bits = m.dims()) unless dims() is a multiple of 64. Throws for an
 // empty matrix (the readers refuse zero dimensions).
 void write_npy(const std::string& path, const DescriptorMatrix& m);
+
+// The header write_npy puts in front of data of `descr` ('<f4', '<f2', '|u1') and shape
+// [rows, cols] (for writers that stream the rows themselves).
+std::string npy_header_bytes(const std::string& descr, std::size_t rows, std::size_t cols);
 
 // A dense row-major matrix of float32 values (cost / similarity matrices).
 struct FloatMatrix {

@@ -30,7 +30,13 @@ void DescriptorCosts::set_query(const DescriptorMatrix& query, std::size_t row) 
   if (kind_ == DescriptorKind::Binary) {
     code_ = query.code(row);
   } else {
-    vec_ = query.vec(row);
+    if (query.is_float16()) {  // decoded once, costed as float32
+      query_buf_.resize(dims_);
+      query.row_floats(row, query_buf_.data());
+      vec_ = query_buf_.data();
+    } else {
+      vec_ = query.vec(row);
+    }
     for (std::size_t k = 0; k < dims_; ++k)
       if (!std::isfinite(vec_[k]))
         throw Error("query descriptor " + std::to_string(row) + " has a NaN or infinite value");
@@ -41,7 +47,7 @@ float DescriptorCosts::cost(std::uint32_t sequence, std::uint32_t frame) const {
   const DescriptorMatrix& m = *sequences_[sequence];
   if (kind_ == DescriptorKind::Binary)
     return static_cast<float>(hamming_distance(code_, m.code(frame), m.words_per_row()));
-  return float_distance(vec_, m.vec(frame), dims_, metric_);
+  return float_distance(vec_, m, frame, metric_);
 }
 
 void DescriptorCosts::costs(std::uint32_t sequence, std::uint32_t first, std::uint32_t count,
@@ -52,6 +58,20 @@ void DescriptorCosts::costs(std::uint32_t sequence, std::uint32_t first, std::ui
     scratch_.resize(count);
     hamming_one_to_many(code_, m.code(first), count, m.words_per_row(), scratch_.data());
     for (std::uint32_t k = 0; k < count; ++k) out[k] = static_cast<float>(scratch_[k]);
+    return;
+  }
+  if (m.is_float16()) {
+    // Rows decoded a block at a time (one conversion call, not one per row), then costed
+    // as float32 rows: the same numbers as cost() gives frame by frame.
+    const std::uint32_t block =
+        std::max<std::uint32_t>(1, static_cast<std::uint32_t>((std::size_t{1} << 14) / dims_));
+    decoded_.resize(std::size_t{block} * dims_);
+    for (std::uint32_t done = 0; done < count; done += block) {
+      const std::uint32_t n = std::min(block, count - done);
+      float16_to_float32(m.half_vec(first + done), decoded_.data(), std::size_t{n} * dims_);
+      for (std::uint32_t k = 0; k < n; ++k)
+        out[done + k] = float_distance(vec_, decoded_.data() + std::size_t{k} * dims_, dims_, metric_);
+    }
     return;
   }
   for (std::uint32_t k = 0; k < count; ++k)
@@ -136,8 +156,10 @@ void DescriptorHistory::push(const DescriptorMatrix& query, std::size_t row) {
   const std::size_t slot = pushed_ % ring_.rows();
   if (ring_.is_binary())
     std::copy_n(query.code(row), ring_.words_per_row(), ring_.mutable_code(slot));
+  else if (query.is_binary() || query.dims() != ring_.dims())
+    costs_[slot].set_query(query, row);  // throws: another kind or size than the map's
   else
-    std::copy_n(query.vec(row), ring_.dims(), ring_.mutable_vec(slot));
+    query.row_floats(row, ring_.mutable_vec(slot));
   costs_[slot].set_query(ring_, slot);
   ++pushed_;
 }

@@ -34,7 +34,9 @@ class DescriptorCosts : public QueryCosts {
   std::size_t dims_;
   const std::uint64_t* code_ = nullptr;
   const float* vec_ = nullptr;
+  std::vector<float> query_buf_;  // a float16 query row, decoded
   mutable std::vector<std::uint32_t> scratch_;
+  mutable std::vector<float> decoded_;  // float16 rows of costs(), decoded
 };
 
 // A precomputed matrix, rows = queries, columns = frames of one reference sequence.

@@ -99,11 +99,13 @@ std::vector<Candidate> ExactScanIndex::search(const DescriptorMatrix& query, std
       pool_.push_back({FrameRef{t, static_cast<std::uint32_t>(id - first[t])}, static_cast<float>(dist)});
     }
   } else {
+    std::vector<float> qbuf;
+    const float* q = float_row(query, row, qbuf);
     for (std::uint32_t t = 0; t < sequences_.size(); ++t) {
       const DescriptorMatrix& s = *sequences_[t];
       if (s.empty()) continue;
       floats_.resize(s.rows());
-      float_one_to_many(query.vec(row), s, floats_.data(), metric_);
+      float_one_to_many(q, s, floats_.data(), metric_);
       for (std::size_t j = 0; j < s.rows(); ++j) offer(t, j, floats_[j]);
     }
   }

@@ -180,7 +180,7 @@ void FaissIndex::copy_rows(std::size_t first, std::size_t count, std::vector<flo
   for (std::size_t i = 0; i < count; ++i) {
     const FrameRef f = frame_of(static_cast<std::int64_t>(first + i));
     float* dst = out.data() + i * dims_;
-    std::memcpy(dst, sequences_[f.sequence]->vec(f.frame), dims_ * sizeof(float));
+    sequences_[f.sequence]->row_floats(f.frame, dst);
     if (metric_ == FloatMetric::Cosine) normalise(dst, dims_);
   }
 }
@@ -240,7 +240,8 @@ std::vector<Candidate> FaissIndex::search(const DescriptorMatrix& query, std::si
   build();
   k = std::min(k, frames_);
   const std::size_t fetch = std::min<std::size_t>(frames_, k * params_.rerank);
-  query_.assign(query.vec(row), query.vec(row) + dims_);
+  query_.resize(dims_);
+  query.row_floats(row, query_.data());
   if (metric_ == FloatMetric::Cosine) normalise(query_.data(), dims_);
   distances_.assign(fetch, 0);
   labels_.assign(fetch, -1);
@@ -280,11 +281,13 @@ std::vector<Candidate> FaissIndex::search(const DescriptorMatrix& query, std::si
   }
   std::vector<Candidate> out;
   out.reserve(fetch);
+  std::vector<float> qbuf;
+  const float* qrow = nullptr;
   for (std::size_t i = 0; i < fetch; ++i) {
     if (labels_[i] < 0) continue;
     const FrameRef f = frame_of(labels_[i]);
-    out.push_back({f, float_distance(query.vec(row), sequences_[f.sequence]->vec(f.frame), dims_,
-                                     metric_)});
+    if (qrow == nullptr) qrow = float_row(query, row, qbuf);
+    out.push_back({f, float_distance(qrow, *sequences_[f.sequence], f.frame, metric_)});
   }
   last_cost_ = faiss::hnsw_stats.ndis + faiss::indexIVF_stats.ndis + out.size();
   std::sort(out.begin(), out.end(), [](const Candidate& a, const Candidate& b) {

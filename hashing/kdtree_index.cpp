@@ -5,6 +5,7 @@
 #include <queue>
 
 #include "features/error.hpp"
+#include "features/npy.hpp"
 
 namespace seqloc {
 
@@ -50,14 +51,32 @@ void KdTreeIndex::add_sequence(const DescriptorMatrix& d) {
   if (!sequences_.empty() && d.dims() != dims_)
     throw Error("kdtree index: sequence of float " + std::to_string(d.dims()) +
                 " does not match the index's float " + std::to_string(dims_));
+  if (!sequences_.empty() && d.is_float16() != half_)
+    throw Error("kdtree index: a " + d.storage_name() + " sequence in a map of " +
+                sequences_[0]->storage_name() + " sequences");
+  half_ = d.is_float16();
   if (frames_ + d.rows() > 0xFFFFFFFFu) throw Error("kdtree index: more than 2^32 frames");
   dims_ = d.dims();
   sequences_.push_back(&d);
-  for (std::size_t j = 0; j < d.rows(); ++j) rows_.push_back(d.vec(j));
+  for (std::size_t j = 0; j < d.rows(); ++j)
+    rows_.push_back(half_ ? static_cast<const void*>(d.half_vec(j))
+                          : static_cast<const void*>(d.vec(j)));
   frames_ += d.rows();
   first_.push_back(static_cast<std::uint32_t>(frames_));
   scan_.add_sequence(d);
   built_ = false;
+}
+
+float KdTreeIndex::component(std::uint32_t id, std::size_t d) const {
+  if (half_) return half_to_float(static_cast<const std::uint16_t*>(rows_[id])[d]);
+  return static_cast<const float*>(rows_[id])[d];
+}
+
+const float* KdTreeIndex::vector_of(std::uint32_t id, std::vector<float>& buf) const {
+  if (!half_) return static_cast<const float*>(rows_[id]);
+  buf.resize(dims_);
+  float16_to_float32(static_cast<const std::uint16_t*>(rows_[id]), buf.data(), dims_);
+  return buf.data();
 }
 
 std::uint32_t KdTreeIndex::divide(Tree& tree, std::uint32_t begin, std::uint32_t end,
@@ -71,8 +90,9 @@ std::uint32_t KdTreeIndex::divide(Tree& tree, std::uint32_t begin, std::uint32_t
   // Mean and variance per dimension over up to 100 vectors sampled from the range.
   const std::uint32_t n = end - begin, samples = std::min<std::uint32_t>(n, 100);
   std::vector<double> mean(dims_, 0), var(dims_, 0);
+  std::vector<float> buf;
   for (std::uint32_t s = 0; s < samples; ++s) {
-    const float* v = rows_[tree.ids[begin + (samples == n ? s : next(rng) % n)]];
+    const float* v = vector_of(tree.ids[begin + (samples == n ? s : next(rng) % n)], buf);
     for (std::size_t d = 0; d < dims_; ++d) mean[d] += v[d], var[d] += double(v[d]) * v[d];
   }
   std::vector<std::uint32_t> order(dims_);
@@ -90,7 +110,7 @@ std::uint32_t KdTreeIndex::divide(Tree& tree, std::uint32_t begin, std::uint32_t
   auto* ids = tree.ids.data();
   std::uint32_t mid = static_cast<std::uint32_t>(
       std::stable_partition(ids + begin, ids + end,
-                            [&](std::uint32_t id) { return rows_[id][dim] < split; }) -
+                            [&](std::uint32_t id) { return component(id, dim) < split; }) -
       ids);
   if (mid == begin || mid == end) mid = begin + n / 2;  // all equal along dim: halve
   tree.nodes[at].dim = static_cast<std::int32_t>(dim);
@@ -118,7 +138,7 @@ void KdTreeIndex::build() const {
 }
 
 std::size_t KdTreeIndex::memory_bytes() const {
-  std::size_t bytes = rows_.capacity() * sizeof(const float*) + seen_.capacity() * 4;
+  std::size_t bytes = rows_.capacity() * sizeof(const void*) + seen_.capacity() * 4;
   for (const Tree& t : trees_) bytes += t.nodes.capacity() * sizeof(Node) + t.ids.capacity() * 4;
   return bytes;
 }
@@ -141,7 +161,8 @@ std::vector<Candidate> KdTreeIndex::search(const DescriptorMatrix& query, std::s
     return scan_.search(query, row, k);
   }
   build();
-  const float* q = query.vec(row);
+  std::vector<float> qbuf, vbuf;
+  const float* q = float_row(query, row, qbuf);
   if (++stamp_ == 0) {
     std::fill(seen_.begin(), seen_.end(), 0);
     stamp_ = 1;
@@ -167,7 +188,7 @@ std::vector<Candidate> KdTreeIndex::search(const DescriptorMatrix& query, std::s
       if (seen_[id] == stamp_) continue;
       seen_[id] = stamp_;
       ++checked;
-      found.push_back({frame_of(id), float_distance(q, rows_[id], dims_, metric_)});
+      found.push_back({frame_of(id), float_distance(q, vector_of(id, vbuf), dims_, metric_)});
     }
   }
   last_cost_ = checked;

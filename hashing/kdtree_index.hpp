@@ -17,6 +17,10 @@
 // used because they shuffle with std::random_device (kdtree_index.h), so the candidates
 // would differ run to run: the same trees are written here with a seeded PRNG.
 //
+// float16 maps (DescriptorMatrix::is_float16) are indexed in place: split values are read as
+// float16 -> float32 and the vectors a search looks at are decoded before they are costed, so
+// the trees and answers are those of the decoded (float32) map; no float32 copy is made.
+//
 // Rebuilt, not saved: the trees are built on the first search after add_sequence (so on
 // every map load). FLANN's equivalent took 2.5 s at 100k x 512; this one at 1M is not
 // measured yet.
@@ -65,7 +69,13 @@ class KdTreeIndex : public CandidateIndex {
   FloatMetric metric_;
   std::vector<const DescriptorMatrix*> sequences_;
   std::vector<std::uint32_t> first_;
-  std::vector<const float*> rows_;  // every map vector by global id
+  // Component `d` of map vector `id`, and the vector as float32 (decoded into `buf` when
+  // the map is float16).
+  float component(std::uint32_t id, std::size_t d) const;
+  const float* vector_of(std::uint32_t id, std::vector<float>& buf) const;
+
+  std::vector<const void*> rows_;  // every map vector by global id (float or float16 rows)
+  bool half_ = false;              // the map's rows are float16
   std::size_t frames_ = 0, dims_ = 0;
   mutable bool built_ = false;
   mutable std::vector<Tree> trees_;

@@ -127,6 +127,8 @@ std::vector<Candidate> LshIndex::search(const DescriptorMatrix& query, std::size
   const bool binary = keys_.kind() == DescriptorKind::Binary;
   std::vector<const std::uint64_t*> codes;
   std::vector<std::uint32_t> fresh;
+  std::vector<float> qbuf;
+  const float* qrow = nullptr;
   for (std::size_t t = 0; t < params_.tables; ++t) {
     keys_.probes(keys_.key(query, row, t), probes_);
     for (const std::uint32_t p : probes_) {
@@ -142,9 +144,8 @@ std::vector<Candidate> LshIndex::search(const DescriptorMatrix& query, std::size
           codes.push_back(sequences_[f.sequence]->code(f.frame));
           fresh.push_back(id);
         } else {
-          found_float_.push_back(
-              {float_distance(query.vec(row), sequences_[f.sequence]->vec(f.frame), bits_, metric_),
-               id});
+          if (qrow == nullptr) qrow = float_row(query, row, qbuf);
+          found_float_.push_back({float_distance(qrow, *sequences_[f.sequence], f.frame, metric_), id});
         }
       }
       if (binary) rerank(query.code(row), words_, codes.data(), fresh.data(), fresh.size(), found_);

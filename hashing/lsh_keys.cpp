@@ -5,6 +5,7 @@
 #include <random>
 #include <string>
 
+#include "features/distance.hpp"
 #include "features/error.hpp"
 
 namespace seqloc {
@@ -51,7 +52,8 @@ std::uint32_t LshKeys::key(const DescriptorMatrix& m, std::size_t row, std::size
       key |= static_cast<std::uint32_t>((code[p[i] >> 6] >> (p[i] & 63)) & 1u) << i;
     return key;
   }
-  const float* v = m.vec(row);
+  std::vector<float> buf;
+  const float* v = float_row(m, row, buf);
   const float* d = directions_.data() + table * params_.key * dims_;
   for (std::size_t i = 0; i < params_.key; ++i, d += dims_) {
     float dot = 0;  // in index order, so the sign is the same everywhere for one binary

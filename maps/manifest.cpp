@@ -101,14 +101,26 @@ Manifest parse_manifest_fields(const std::string& text, const std::string& path)
     throw make_error(path,
                      "format '" + format + "' is not a seqloc map (expected " + kFormat + ")");
   const int version = get<int>(root, "format_version", path, "a whole number");
-  if (version != kMapFormatVersion)
+  if (version != kMapFormatVersion && version != kMapFormatVersionFloat16)
     throw make_error(path, "format_version " + std::to_string(version) +
-                               ", but this seqloc reads only version " +
-                               std::to_string(kMapFormatVersion));
-  check_keys(root, path,
-             {"format", "format_version", "metadata", "descriptor", "positions", "sequences",
-              "correspondences"});
+                               ", but this seqloc reads only versions " +
+                               std::to_string(kMapFormatVersion) + " and " +
+                               std::to_string(kMapFormatVersionFloat16));
   Manifest m;
+  if (version == kMapFormatVersionFloat16) {
+    check_keys(root, path,
+               {"format", "format_version", "metadata", "descriptor", "descriptor_storage",
+                "positions", "sequences", "correspondences"});
+    const std::string storage = get<std::string>(root, "descriptor_storage", path, "float16");
+    if (storage != "float16")
+      throw make_error(path + ": descriptor_storage",
+                       "'" + storage + "': format_version 2 stores float16 descriptors");
+    m.float16 = true;
+  } else {
+    check_keys(root, path,
+               {"format", "format_version", "metadata", "descriptor", "positions", "sequences",
+                "correspondences"});
+  }
   const YAML::Node meta = require(root, "metadata", path);
   if (!meta.IsMap()) throw make_error(path + ": metadata", "expected a mapping of keys");
   for (const auto& kv : meta) {
@@ -212,7 +224,9 @@ std::string manifest_text(const Manifest& m, const std::string& where) {
   out << YAML::Comment("seqloc map: descriptors (.npy), frames and correspondences (CSV)");
   out << YAML::BeginMap;
   out << YAML::Key << "format" << YAML::Value << kFormat;
-  out << YAML::Key << "format_version" << YAML::Value << kMapFormatVersion;
+  out << YAML::Key << "format_version" << YAML::Value
+      << (m.float16 ? kMapFormatVersionFloat16 : kMapFormatVersion);
+  if (m.float16) out << YAML::Key << "descriptor_storage" << YAML::Value << "float16";
   out << YAML::Key << "metadata" << YAML::Value << YAML::BeginMap;
   for (const auto& [k, v] : m.metadata) out << YAML::Key << k << YAML::Value << v;
   out << YAML::EndMap;

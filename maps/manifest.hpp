@@ -42,6 +42,7 @@ struct Manifest {
   std::vector<ManifestSequence> sequences;
   ManifestFile correspondences;
   std::size_t pairs = 0;
+  bool float16 = false;  // descriptor_storage: float16 (format_version 2)
 };
 
 // Reads MAP/manifest.yaml; throws seqloc::Error naming the file and key.

@@ -196,6 +196,22 @@ std::optional<std::size_t> Map::find_sequence(const std::string& name) const {
   return std::nullopt;
 }
 
+void Sequence::convert_descriptors(bool float16) {
+  if (descriptors_.is_binary()) throw Error("sequence '" + name_ + "': binary codes have no float16 form");
+  if (descriptors_.is_float16() == float16) return;
+  descriptors_ = float16 ? descriptors_.to_float16() : descriptors_.to_float32();
+  storage_.reset();
+}
+
+void Map::set_float16(bool float16) {
+  if (float16 == float16_) return;
+  if (spec_.kind != DescriptorKind::Float)
+    throw Error("float16 storage is for float descriptors; this map holds " +
+                to_string(spec_.kind) + " " + std::to_string(spec_.dims));
+  for (auto& s : sequences_) s.convert_descriptors(float16);
+  float16_ = float16;
+}
+
 void Map::add_sequence(Sequence sequence) {
   const std::string where = "sequence '" + sequence.name() + "'";
   if (find_sequence(sequence.name()))
@@ -205,6 +221,13 @@ void Map::add_sequence(Sequence sequence) {
     throw make_error(where, "descriptors are " + to_string(d.kind()) + " " +
                                 std::to_string(d.dims()) + ", the map's are " +
                                 to_string(spec_.kind) + " " + std::to_string(spec_.dims));
+  if (!d.is_binary() && d.is_float16() != float16_) {
+    try {
+      sequence.convert_descriptors(float16_);
+    } catch (const Error& e) {
+      throw make_error(where, e.what());
+    }
+  }
   if (sequences_.size() >= std::numeric_limits<std::uint16_t>::max())
     throw make_error(where, "a map holds at most 65535 sequences");
   const std::size_t total = static_cast<std::size_t>(frame_count()) + sequence.size();

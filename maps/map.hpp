@@ -172,6 +172,10 @@ class Sequence {
   // Heap bytes of everything but the descriptors.
   std::size_t metadata_bytes() const;
 
+  // Float descriptors to float16 (true) or float32 (false) storage; a no-op when already
+  // so. The stored files no longer match, so storage() is dropped (the next save writes).
+  void convert_descriptors(bool float16);
+
   // Set by load_map only: the files this sequence was read from (never changed in place).
   const std::optional<SequenceStorage>& storage() const { return storage_; }
   void set_storage(SequenceStorage storage) { storage_ = std::move(storage); }
@@ -238,6 +242,12 @@ class Map {
   std::size_t correspondence_count() const { return targets_.size() / 2; }
   std::vector<Correspondence> correspondences() const;
 
+  // Float descriptors stored as float16 (half the memory and file size; costs decode them,
+  // map_io.hpp has the format). Setting it converts every sequence (float maps only, else
+  // throws); add_sequence converts a new sequence to the map's storage.
+  bool float16() const { return float16_; }
+  void set_float16(bool float16);
+
   // Appends a sequence (its frames have no correspondences yet). Throws when the name is
   // taken, the descriptors are not of this map's kind and size, or the map would exceed
   // 2^32 - 1 frames or 65535 sequences.
@@ -255,6 +265,7 @@ class Map {
 
   DescriptorSpec spec_;
   PositionFrame positions_;
+  bool float16_ = false;
   std::map<std::string, std::string> metadata_;
   std::vector<Sequence> sequences_;
   std::vector<FrameId> first_{0};           // sequence_count() + 1

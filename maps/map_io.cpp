@@ -510,6 +510,7 @@ void save_map(const Map& map, const std::string& dir, const SaveMapOptions& opti
   }
   m.correspondences = corr;
   m.pairs = map.correspondence_count();
+  m.float16 = map.float16();
   const std::string text = manifest_text(m, dir);
   {
     AtomicFileWriter w((tmp.path() / kManifest).string());
@@ -547,7 +548,7 @@ void run_tasks(std::size_t n, const std::function<void(std::size_t)>& fn) {
 }
 
 Sequence load_sequence(const fs::path& root, const fs::path& shown, const ManifestSequence& ms,
-                       const DescriptorSpec& spec, const LoadMapOptions& options) {
+                       const DescriptorSpec& spec, bool float16, const LoadMapOptions& options) {
   SequenceParts parts;
   parts.name = ms.name;
   parts.condition = ms.condition;
@@ -557,8 +558,13 @@ Sequence load_sequence(const fs::path& root, const fs::path& shown, const Manife
   const std::string dpath = (root / ms.descriptors.name).string();
   NpyReadOptions ro;
   ro.memory_map = options.memory_map;
+  ro.keep_float16 = float16;
   if (spec.kind == DescriptorKind::Binary) ro.bits = spec.dims;
   parts.descriptors = read_npy_descriptors(dpath, ro);
+  if (parts.descriptors.is_float16() != float16)
+    throw make_error(dpath, "holds " + parts.descriptors.storage_name() +
+                                " descriptors, the manifest says " +
+                                (float16 ? "float16" : "float32"));
   if (parts.descriptors.kind() != spec.kind || parts.descriptors.dims() != spec.dims)
     throw make_error(dpath, "holds " + to_string(parts.descriptors.kind()) + " descriptors of " +
                                 std::to_string(parts.descriptors.dims()) + ", the manifest says " +
@@ -647,10 +653,15 @@ Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadM
     if (i == 0)
       pairs = load_correspondences(root, m);
     else
-      sequences[i - 1] = load_sequence(root, fs::path(dir), m.sequences[i - 1], spec, options);
+      sequences[i - 1] =
+          load_sequence(root, fs::path(dir), m.sequences[i - 1], spec, m.float16, options);
   });
 
+  if (m.float16 && spec.kind != DescriptorKind::Float)
+    throw make_error(mpath, "descriptor_storage float16, but the descriptors are " +
+                                to_string(spec.kind));
   Map map(spec, m.positions);
+  if (m.float16) map.set_float16(true);
   map.metadata() = m.metadata;
   for (auto& s : sequences) map.add_sequence(std::move(*s));
   map.add_correspondences(pairs);

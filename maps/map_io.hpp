@@ -7,8 +7,8 @@
 //                                 counts, skipped images, and for every data file its name,
 //                                 size in bytes and CRC32
 //   MAP/<seq>.descriptors.npy     the descriptors, one row per frame (features/npy.hpp:
-//                                 '|u1' packed codes or '<f4'; numpy.load reads it), loaded
-//                                 memory-mapped
+//                                 '|u1' packed codes, '<f4', or '<f2' in a float16 map;
+//                                 numpy.load reads it), loaded memory-mapped
 //   MAP/<seq>.frames.csv          index,timestamp,source,x,y (empty = unknown; x/y metres in
 //                                 the map's local frame; doubles in shortest round-trip form)
 //   MAP/correspondences.csv       sequence,frame,other_sequence,other_frame - each pair once,
@@ -30,6 +30,10 @@
 // version meanwhile cannot give it a mix of two versions: when the folder it read was
 // replaced and removed under it, the load starts again on the new one.
 //
+// A float16 map (Map::float16(), `build-map --float16`) stores float descriptors as IEEE
+// binary16 and loads them so (half the memory of float32; the costs decode them); every
+// sequence of it is float16 - a sequence added to it is converted (rounded to nearest).
+//
 // Loading checks, in order: the manifest (format, version - another version is refused -,
 // every key present, no unknown key), the descriptor spec against the one the caller asks
 // for (the message names the differing field), every data file's size (always) and CRC32
@@ -45,7 +49,11 @@
 
 namespace seqloc {
 
+// Version 1: binary or float32 descriptors. Version 2 (written only for float16 maps, so that
+// every other map stays readable by older seqloc, which refuses version 2 by its number):
+// the same plus the top-level key `descriptor_storage: float16` and '<f2' descriptor files.
 inline constexpr int kMapFormatVersion = 1;
+inline constexpr int kMapFormatVersionFloat16 = 2;
 
 struct LoadMapOptions {
   bool verify_checksums = true;  // false skips the CRC32 pass, never the size checks

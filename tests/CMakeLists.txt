@@ -16,7 +16,7 @@ set(SEQLOC_INTEGRATION_TESTS
     test_bench_scaling test_cli test_eval_cli test_eval_real_data test_eval_robust_cli
     test_fabmap test_fabmap_real_data test_hostile_inputs test_localize_robust test_map_cli
     test_map_real_data test_real_data_confidence test_real_data_features test_real_data_graph
-    test_real_data_speeds test_redis_cluster test_results_script test_synth)
+    test_real_data_float16 test_real_data_speeds test_redis_cluster test_results_script test_synth)
 
 # One executable per test file, each a small program of its own.
 file(GLOB SEQLOC_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)

@@ -1,0 +1,70 @@
+// float16 storage on the real Nordland images (summer map, winter query) with the SeqSLAM
+// thumbnail floats (2048-d): the default search with exact candidates on the float32 map and
+// on its float16 copy (as `build-map --float16` stores it). Prints both online accuracies;
+// asserts they are within 0.005 (issue 15's bar). Skips when ../shared is absent.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+#include "features/describer.hpp"
+#include "features/image_list.hpp"
+#include "graph/cost_sources.hpp"
+#include "graph/lazy_search.hpp"
+#include "test_util.hpp"
+
+namespace seqloc {
+namespace {
+
+struct StorageRun {
+  double accuracy = 0;
+  std::vector<FrameRef> answers;
+};
+
+StorageRun run(const DescriptorMatrix& summer, const DescriptorMatrix& winter) {
+  DescriptorCosts costs({&summer});
+  PlainLayout layout({static_cast<std::uint32_t>(summer.rows())});
+  const SearchConfig cfg;  // the defaults
+  LazySearch search(layout, cfg);
+  StorageRun r;
+  std::size_t correct = 0;
+  for (std::size_t q = 0; q < winter.rows(); ++q) {
+    costs.set_query(winter, q);
+    std::vector<FrameRef> cands;
+    if (search.needs_candidates())
+      cands = exhaustive_candidates(costs, layout, cfg.relocalization_candidates);
+    const QueryAnswer a = search.step(costs, cands);
+    r.answers.push_back(a.real ? a.match : FrameRef{~0u, ~0u});
+    correct += a.real &&
+               std::llabs(static_cast<long long>(a.match.frame) - static_cast<long long>(q)) <= 1;
+  }
+  r.accuracy = static_cast<double>(correct) / static_cast<double>(winter.rows());
+  return r;
+}
+
+TEST(RealData, NordlandThumbnailFloat16MapKeepsTheAccuracy) {
+  const std::string base = test::shared_dir() + "/data/nordland_summer_winter";
+  if (!std::filesystem::exists(base + "/summer")) {
+    GTEST_SKIP() << "no " << base << " (../shared absent): real-data test skipped";
+  }
+  DescriptorConfig thumb;
+  thumb.method = "thumbnail";
+  const Describer d{thumb};
+  const auto summer = describe_images(d, list_images(base + "/summer")).descriptors;
+  const auto winter = describe_images(d, list_images(base + "/winter")).descriptors;
+  const DescriptorMatrix summer16 = summer.to_float16();
+  ASSERT_TRUE(summer16.is_float16());
+  const StorageRun f32 = run(summer, winter), f16 = run(summer16, winter);
+  std::size_t same = 0;
+  for (std::size_t q = 0; q < f32.answers.size(); ++q) same += f32.answers[q] == f16.answers[q];
+  std::printf("Nordland thumbnail (%zu-d): float32 map %.4f, float16 map %.4f, %zu of %zu "
+              "answers equal\n",
+              summer.dims(), f32.accuracy, f16.accuracy, same, f32.answers.size());
+  EXPECT_GE(f32.accuracy, 0.95);
+  EXPECT_LE(std::fabs(f32.accuracy - f16.accuracy), 0.005);
+}
+
+}  // namespace
+}  // namespace seqloc
