@@ -102,8 +102,10 @@ localizer:
   relocalization_interval: 2
   # Those periodic candidates only while the last answer's confidence is below this
   # (0 = the fixed schedule above; being lost or starting asks the index whatever it says).
-  # Measured in `seqloc bench scaling` (docs/scale.md); the default keeps the schedule,
-  # whose answers on Nordland and Corridor the tests check.
+  # Measured in `seqloc bench scaling` (docs/scale.md). Not the default: 0.9 keeps the
+  # accuracy on Nordland and Corridor (docs/graph-search.md) but breaks "no match" off the
+  # map (off_map_margin; 0.971 -> 0.000 of off-map queries), because the confidence measures
+  # the best path against paths the candidates seeded - ask less, and nothing contradicts it.
   relocalization_confidence: 0.0
   # Queries back a candidate's path is traced (along its speed, each past node costed as the
   # search costed it then) and joined to the best node of the query where that is cheapest:

@@ -615,11 +615,21 @@ DescriptorMatrix read_npy_descriptors(const std::string& path, const NpyReadOpti
   if (t.kind == Kind::F2 && opts.keep_float16) {
     // float16 kept as it is: no conversion, mapped when the layout allows; every value is
     // checked finite (exponent bits not all ones).
+    // In blocks without an early exit (the compiler vectorises the test; a mapped 8 GB map
+    // is checked at memory speed), the place of a bad value looked up only when there is one.
     auto check_half_rows = [&](std::size_t first, std::size_t count, const std::uint16_t* v) {
-      for (std::size_t i = 0; i < count * l.cols; ++i)
-        if ((v[i] & 0x7C00u) == 0x7C00u)
-          fail_value(path, first + i / l.cols, i % l.cols, half_to_float(v[i]),
-                     "non-finite value");
+      constexpr std::size_t kBlock = 4096;
+      const std::size_t n = count * l.cols;
+      for (std::size_t b = 0; b < n; b += kBlock) {
+        const std::size_t e = std::min(n, b + kBlock);
+        unsigned bad = 0;
+        for (std::size_t i = b; i < e; ++i) bad |= (v[i] & 0x7C00u) == 0x7C00u;
+        if (bad == 0) continue;
+        for (std::size_t i = b; i < e; ++i)
+          if ((v[i] & 0x7C00u) == 0x7C00u)
+            fail_value(path, first + i / l.cols, i % l.cols, half_to_float(v[i]),
+                       "non-finite value");
+      }
     };
     if (opts.memory_map && aligned) {
       if (auto map = map_file(f)) {

@@ -379,25 +379,68 @@ std::vector<Correspondence> parse_correspondences(CsvReader& csv, const manifest
 
 // --- public -------------------------------------------------------------------------------
 
-std::uint32_t file_crc32(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) throw make_error(path, "cannot open the file");
-  // Not zero-filled: only what read() wrote is used (a zeroed 4 MB buffer per file made
+namespace {
+// CRC32 of bytes [from, to) of the open file `fd`.
+std::uint32_t range_crc32(int fd, std::uint64_t from, std::uint64_t to, const std::string& path) {
+  // Not zero-filled: only what pread() wrote is used (a zeroed 4 MB buffer per file made
   // a load of a small map cost megabytes of memset).
   constexpr std::size_t kBuffer = 1 << 20;
   const std::unique_ptr<unsigned char[]> buf(new unsigned char[kBuffer]);
   std::uint32_t crc = 0;
-  while (true) {
-    const ssize_t n = ::read(fd, buf.get(), kBuffer);
-    if (n < 0) {
-      ::close(fd);
-      throw make_error(path, "cannot read the file");
-    }
-    if (n == 0) break;
+  while (from < to) {
+    const auto want = static_cast<std::size_t>(std::min<std::uint64_t>(kBuffer, to - from));
+    const ssize_t n = ::pread(fd, buf.get(), want, static_cast<off_t>(from));
+    if (n < 0) throw make_error(path, "cannot read the file");
+    if (n == 0) throw make_error(path, "ends early while its checksum is computed");
     crc = crc_update(crc, buf.get(), static_cast<std::size_t>(n));
+    from += static_cast<std::uint64_t>(n);
   }
-  ::close(fd);
   return crc;
+}
+}  // namespace
+
+std::uint32_t file_crc32(const std::string& path) {
+  return file_crc32(path, std::uint64_t{256} << 20);
+}
+
+std::uint32_t file_crc32(const std::string& path, std::uint64_t piece_bytes) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) throw make_error(path, "cannot open the file");
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    ::close(fd);
+    throw make_error(path, "cannot read the file");
+  }
+  const auto size = static_cast<std::uint64_t>(st.st_size);
+  // A big file (a float16 map of 10^6 x 4096 is 8 GB, one sequence) in pieces on every
+  // core, joined with zlib's crc32_combine: the load's checksum pass is one file's read
+  // otherwise. Measured in `seqloc bench float16-map` (docs/scale.md).
+  const std::size_t threads =
+      piece_bytes == 0 || size < 2 * piece_bytes
+          ? 1
+          : std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
+  std::vector<std::uint32_t> crcs(threads, 0);
+  std::vector<std::exception_ptr> errors(threads);
+  std::vector<std::uint64_t> bounds(threads + 1);
+  for (std::size_t t = 0; t <= threads; ++t) bounds[t] = size * t / threads;
+  auto piece = [&](std::size_t t) {
+    try {
+      crcs[t] = range_crc32(fd, bounds[t], bounds[t + 1], path);
+    } catch (...) {
+      errors[t] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(piece, t);
+  piece(0);
+  for (auto& th : pool) th.join();
+  ::close(fd);
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  uLong crc = crcs[0];
+  for (std::size_t t = 1; t < threads; ++t)
+    crc = ::crc32_combine(crc, crcs[t], static_cast<z_off_t>(bounds[t + 1] - bounds[t]));
+  return static_cast<std::uint32_t>(crc);
 }
 
 

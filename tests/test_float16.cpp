@@ -11,6 +11,8 @@
 #include <fstream>
 #include <random>
 
+#include <zlib.h>
+
 #include "engine/localizer.hpp"
 #include "features/distance.hpp"
 #include "features/npy.hpp"
@@ -180,6 +182,29 @@ TEST(Float16, NpyRoundTripCopiedAndMapped) {
     EXPECT_NE(msg.find("row 3, column 4"), std::string::npos) << msg;
     EXPECT_NE(msg.find(p), std::string::npos) << msg;
   }
+}
+
+TEST(Float16, ChecksumOfABigFileInPiecesIsTheOnePassChecksum) {
+  // Loads check a float16 map's 8 GB file in pieces on every core; small pieces here.
+  TempDir tmp;
+  const std::string p = tmp.file("bytes.bin");
+  {
+    std::ofstream out(p, std::ios::binary);
+    std::mt19937_64 rng(4);
+    for (int i = 0; i < 100'003; ++i) {
+      const auto v = static_cast<char>(rng());
+      out.write(&v, 1);
+    }
+  }
+  const std::uint32_t one = file_crc32(p, 0);
+  EXPECT_EQ(file_crc32(p, 4096), one);
+  EXPECT_EQ(file_crc32(p, 50'000), one);
+  EXPECT_EQ(file_crc32(p), one);
+  // zlib's one-pass CRC of the bytes (the manifest's value): 'bytes.bin' written above.
+  std::ifstream in(p, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(one, static_cast<std::uint32_t>(::crc32(0, reinterpret_cast<const Bytef*>(bytes.data()),
+                                                   static_cast<uInt>(bytes.size()))));
 }
 
 // A map of external float descriptors, one sequence "drive".
