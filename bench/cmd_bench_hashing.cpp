@@ -11,9 +11,11 @@
 #include <chrono>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 #include "bench/bench_harness.hpp"
 #include "bench/bench_worlds.hpp"
+#include "features/distance.hpp"
 #include "hashing/candidate_index.hpp"
 
 namespace seqloc::app {
@@ -37,18 +39,22 @@ Data binary_data(std::size_t n, std::size_t queries, std::uint64_t seed) {
   return d;
 }
 
-Data float_data(std::size_t n, std::size_t dims, std::size_t queries, std::uint64_t seed) {
+// float16: the map stored as float16 (the same numbers rounded; queries from the rounded rows).
+Data float_data(std::size_t n, std::size_t dims, std::size_t queries, std::uint64_t seed,
+                bool float16 = false) {
   std::mt19937_64 rng(seed);
-  Data d{DescriptorMatrix::floats(n, dims), DescriptorMatrix::floats(queries, dims)};
-  fill_unit_vectors(d.map, rng);             // unit vectors, as NetVLAD's
+  Data d{float16 ? DescriptorMatrix::floats16(n, dims) : DescriptorMatrix::floats(n, dims),
+         DescriptorMatrix::floats(queries, dims)};
+  fill_unit_vectors(d.map, rng);  // unit vectors, as NetVLAD's
+  std::vector<float> row;
   for (std::size_t q = 0; q < queries; ++q)  // noise of ~0.3 of the norm
-    add_noise(d.map.vec(rng() % n), d.queries.mutable_vec(q), dims, 0.3f, false, rng);
+    add_noise(float_row(d.map, rng() % n, row), d.queries.mutable_vec(q), dims, 0.3f, false, rng);
   return d;
 }
 
 void index_benchmark(benchmark::State& state, bool binary, std::size_t n, std::size_t dims,
-                     std::size_t queries, std::string spec) {
-  const Data d = binary ? binary_data(n, queries, 7) : float_data(n, dims, queries, 7);
+                     std::size_t queries, std::string spec, bool float16) {
+  const Data d = binary ? binary_data(n, queries, 7) : float_data(n, dims, queries, 7, float16);
   for (auto _ : state) {
     ExactScanIndex exact(FloatMetric::L2);
     exact.add_sequence(d.map);
@@ -93,6 +99,7 @@ struct Case {
   bool binary;
   std::size_t frames, dims, queries;
   const char* spec;
+  bool float16 = false;  // the map stored as float16
 };
 // LSH key bits grow with the map (about log2(frames) - 4) so buckets stay small.
 const Case kCases[] = {
@@ -104,6 +111,10 @@ const Case kCases[] = {
     {"float512_1M", false, 1'000'000, 512, 10, "kdtree:trees=4,checks=256"},
     {"float4096_10k", false, 10'000, 4096, 50, "kdtree:trees=4,checks=256"},
     {"float4096_100k", false, 100'000, 4096, 10, "kdtree:trees=4,checks=256"},
+    // What candidate_index auto chooses at 10^6 float frames (1024 checks), float32 and
+    // float16 maps, with enough planted queries for a recall to 0.01 (issue 15: >= 0.95).
+    {"float512_1M_auto", false, 1'000'000, 512, 200, "kdtree:trees=4,checks=1024"},
+    {"float512f16_1M_auto", false, 1'000'000, 512, 200, "kdtree:trees=4,checks=1024", true},
 };
 
 void register_hashing_benchmarks() {
@@ -111,7 +122,7 @@ void register_hashing_benchmarks() {
     benchmark::RegisterBenchmark(c.name,
                                  [c](benchmark::State& s) {
                                    index_benchmark(s, c.binary, c.frames, c.dims, c.queries,
-                                                   c.spec);
+                                                   c.spec, c.float16);
                                  })
         ->Iterations(1)
         ->UseManualTime()
@@ -155,6 +166,10 @@ BenchSuite make_hashing_suite() {
        "speedup", 10.0, "x"},
       {"LSH at 1M binary frames: recall@10 of the exact nearest", K::AtLeast, "binary256_1M",
        "recall10", 0.95, ""},
+      {"auto's kd-trees at 1M x 512 floats: recall@10 of the exact nearest", K::AtLeast,
+       "float512_1M_auto", "recall10", 0.95, ""},
+      {"auto's kd-trees at 1M x 512 float16: recall@10 of the exact nearest", K::AtLeast,
+       "float512f16_1M_auto", "recall10", 0.95, ""},
   };
   return s;
 }

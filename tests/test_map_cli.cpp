@@ -7,6 +7,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "features/npy.hpp"
 #include "maps/map_io.hpp"
 #include "test_util.hpp"
 
@@ -192,6 +193,51 @@ TEST_F(MapCli, InfoVerifiesChecksumsUnlessTold) {
   r = seqloc("map info " + out + " --no-verify");
   EXPECT_EQ(r.code, 0) << r.output;  // the changed byte is inside a path
   EXPECT_NE(r.output.find("checksum"), std::string::npos) << "says the checksums were skipped";
+}
+
+// build-map --float16: a version 2 map of float16 descriptors (map info says so), a drive
+// added by `map add` converted, and localize answering on it as on the float32 map.
+TEST(MapCliFloat16, BuildInfoAddAndLocalize) {
+  TempDir dir;
+  const DescriptorMatrix a = test::unit_vectors(3'000, 64, 41), b = test::unit_vectors(500, 64, 42);
+  write_npy(dir.file("a.npy"), a);
+  write_npy(dir.file("b.npy"), b);
+  DescriptorMatrix q = DescriptorMatrix::floats(200, 64);
+  for (std::size_t i = 0; i < q.rows(); ++i)
+    for (std::size_t d = 0; d < 64; ++d) q.mutable_vec(i)[d] = a.vec(1000 + i)[d] + 0.001f;
+  write_npy(dir.file("q.npy"), q);
+  const std::string def = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
+  auto run = [&](const std::string& args) { return test::run_seqloc(args, dir); };
+  auto r = run("build-map --external --float16 --config '" + def +
+               "' --drive a=a.npy --correspondences none --out m16");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("build-map --external --config '" + def + "' --drive a=a.npy --correspondences none --out m32");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(fs::file_size(dir.file("m16/a.descriptors.npy")) * 2,
+            fs::file_size(dir.file("m32/a.descriptors.npy")) + 128)  // the same 128-byte header
+      << "float16 rows are half the bytes";
+  r = run("map info m16");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("(format 2)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("stored as float16"), std::string::npos) << r.out;
+  r = run("map add m16 --config '" + def + "' --drive b=b.npy --correspondences none");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Map back = load_map(dir.file("m16"));
+  ASSERT_EQ(back.sequence_count(), 2u);
+  EXPECT_TRUE(back.sequence(1).descriptors().is_float16());
+  r = run("localize --map m16 --query q.npy --config '" + def + "' --out r16.csv");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("localize --map m32 --query q.npy --config '" + def + "' --out r32.csv");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string r16 = test::slurp(dir.file("r16.csv"));
+  EXPECT_NE(r16.find("\n0,a,1000,real"), std::string::npos) << r16.substr(0, 300);
+  EXPECT_NE(r16.find("\n199,a,1199,real"), std::string::npos);
+  // --float16 is for float descriptors: binary codes are refused with a message.
+  write_npy(dir.file("codes.npy"), test::random_codes(100, 256, 43));
+  r = run("build-map --external --float16 --config '" + def +
+          "' --drive c=codes.npy --correspondences none --out bad");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("float16 storage is for float descriptors"), std::string::npos) << r.out;
 }
 
 }  // namespace
