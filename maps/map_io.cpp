@@ -17,6 +17,8 @@
 #include <optional>
 #include <unordered_map>
 
+#include <opencv2/core/utility.hpp>
+
 
 #include "features/error.hpp"
 #include "features/npy.hpp"
@@ -378,25 +380,62 @@ std::vector<Correspondence> parse_correspondences(CsvReader& csv, const manifest
 
 // --- public -------------------------------------------------------------------------------
 
-std::uint32_t file_crc32(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) throw make_error(path, "cannot open the file");
-  // Not zero-filled: only what read() wrote is used (a zeroed 4 MB buffer per file made
+namespace {
+// CRC32 of bytes [from, to) of the open file `fd`.
+std::uint32_t range_crc32(int fd, std::uint64_t from, std::uint64_t to, const std::string& path) {
+  // Not zero-filled: only what pread() wrote is used (a zeroed 4 MB buffer per file made
   // a load of a small map cost megabytes of memset).
   constexpr std::size_t kBuffer = 1 << 20;
   const std::unique_ptr<unsigned char[]> buf(new unsigned char[kBuffer]);
   std::uint32_t crc = 0;
-  while (true) {
-    const ssize_t n = ::read(fd, buf.get(), kBuffer);
-    if (n < 0) {
-      ::close(fd);
-      throw make_error(path, "cannot read the file");
-    }
-    if (n == 0) break;
+  while (from < to) {
+    const auto want = static_cast<std::size_t>(std::min<std::uint64_t>(kBuffer, to - from));
+    const ssize_t n = ::pread(fd, buf.get(), want, static_cast<off_t>(from));
+    if (n < 0) throw make_error(path, "cannot read the file");
+    if (n == 0) throw make_error(path, "ends early while its checksum is computed");
     crc = crc_update(crc, buf.get(), static_cast<std::size_t>(n));
+    from += static_cast<std::uint64_t>(n);
+  }
+  return crc;
+}
+}  // namespace
+
+std::uint32_t file_crc32(const std::string& path) {
+  return file_crc32(path, std::uint64_t{256} << 20);
+}
+
+std::uint32_t file_crc32(const std::string& path, std::uint64_t piece_bytes) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) throw make_error(path, "cannot open the file");
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    ::close(fd);
+    throw make_error(path, "cannot read the file");
+  }
+  const auto size = static_cast<std::uint64_t>(st.st_size);
+  // A big file (a float16 map of 10^6 x 4096 is 8 GB, one sequence) in pieces on every
+  // core, joined with zlib's crc32_combine: the load's checksum pass is one file's read
+  // otherwise. Measured in `seqloc bench float16-map` (docs/scale.md).
+  const std::size_t threads =
+      piece_bytes == 0 || size < 2 * piece_bytes
+          ? 1
+          : static_cast<std::size_t>(std::max(1, std::min(8, cv::getNumThreads())));
+  std::vector<std::uint32_t> crcs(threads, 0);
+  std::vector<std::uint64_t> bounds(threads + 1);
+  for (std::size_t t = 0; t <= threads; ++t) bounds[t] = size * t / threads;
+  try {
+    parallel_for_index(threads, [&](std::size_t t) {
+      crcs[t] = range_crc32(fd, bounds[t], bounds[t + 1], path);
+    });
+  } catch (...) {
+    ::close(fd);
+    throw;
   }
   ::close(fd);
-  return crc;
+  uLong crc = crcs[0];
+  for (std::size_t t = 1; t < threads; ++t)
+    crc = ::crc32_combine(crc, crcs[t], static_cast<z_off_t>(bounds[t + 1] - bounds[t]));
+  return static_cast<std::uint32_t>(crc);
 }
 
 
@@ -509,6 +548,7 @@ void save_map(const Map& map, const std::string& dir, const SaveMapOptions& opti
   }
   m.correspondences = corr;
   m.pairs = map.correspondence_count();
+  m.float16 = map.float16();
   const std::string text = manifest_text(m, dir);
   {
     AtomicFileWriter w((tmp.path() / kManifest).string());
@@ -528,7 +568,7 @@ void run_tasks(std::size_t n, const std::function<void(std::size_t)>& fn) {
 }
 
 Sequence load_sequence(const fs::path& root, const fs::path& shown, const ManifestSequence& ms,
-                       const DescriptorSpec& spec, const LoadMapOptions& options) {
+                       const DescriptorSpec& spec, bool float16, const LoadMapOptions& options) {
   SequenceParts parts;
   parts.name = ms.name;
   parts.condition = ms.condition;
@@ -538,8 +578,13 @@ Sequence load_sequence(const fs::path& root, const fs::path& shown, const Manife
   const std::string dpath = (root / ms.descriptors.name).string();
   NpyReadOptions ro;
   ro.memory_map = options.memory_map;
+  ro.keep_float16 = float16;
   if (spec.kind == DescriptorKind::Binary) ro.bits = spec.dims;
   parts.descriptors = read_npy_descriptors(dpath, ro);
+  if (parts.descriptors.is_float16() != float16)
+    throw make_error(dpath, "holds " + parts.descriptors.storage_name() +
+                                " descriptors, the manifest says " +
+                                (float16 ? "float16" : "float32"));
   if (parts.descriptors.kind() != spec.kind || parts.descriptors.dims() != spec.dims)
     throw make_error(dpath, "holds " + to_string(parts.descriptors.kind()) + " descriptors of " +
                                 std::to_string(parts.descriptors.dims()) + ", the manifest says " +
@@ -628,10 +673,15 @@ Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadM
     if (i == 0)
       pairs = load_correspondences(root, m);
     else
-      sequences[i - 1] = load_sequence(root, fs::path(dir), m.sequences[i - 1], spec, options);
+      sequences[i - 1] =
+          load_sequence(root, fs::path(dir), m.sequences[i - 1], spec, m.float16, options);
   });
 
+  if (m.float16 && spec.kind != DescriptorKind::Float)
+    throw make_error(mpath, "descriptor_storage float16, but the descriptors are " +
+                                to_string(spec.kind));
   Map map(spec, m.positions);
+  if (m.float16) map.set_float16(true);
   map.metadata() = m.metadata;
   for (auto& s : sequences) map.add_sequence(std::move(*s));
   map.add_correspondences(pairs);
