@@ -108,6 +108,12 @@ std::string machine_line(const MachineInfo& m);
 // The JSON object (no trailing comma or newline), its members indented by `indent` spaces.
 std::string machine_json(const MachineInfo& m, int indent);
 
+// The shell command that runs this program (seqloc-bench) again with `args` ("map
+// --measure-load DIR"): a fresh process for load measurements. seqloc-bench puts the
+// "bench" of `seqloc bench` in front itself, so `args` must not start with it. Empty when
+// the program's path cannot be read.
+std::string self_command(const std::string& args);
+
 // Suites defined in other files, added after the ones of cmd_bench.cpp.
 std::vector<std::function<BenchSuite()>>& extra_bench_suites();
 struct RegisterBenchSuite {

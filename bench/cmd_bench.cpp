@@ -623,6 +623,14 @@ MachineInfo describe_machine() {
   return m;
 }
 
+std::string self_command(const std::string& args) {
+  char exe[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof exe - 1);
+  if (n <= 0) return "";
+  exe[n] = 0;
+  return "'" + std::string(exe) + "' " + args;
+}
+
 std::string machine_line(const MachineInfo& m) {
   char buf[512];
   std::string load;

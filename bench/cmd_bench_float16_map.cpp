@@ -95,15 +95,9 @@ struct LoadResult {
 
 LoadResult fresh_load(const std::string& path, bool verify) {
   LoadResult r;
-  char exe[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof exe - 1);
-  if (n <= 0) return r;
-  exe[n] = 0;
-  // This program is seqloc-bench (seqloc forwards `seqloc bench ARGS` to it): no "bench".
-  const bool bench_program = fs::path(exe).filename() == "seqloc-bench";
-  const std::string cmd = "'" + std::string(exe) + "'" + (bench_program ? "" : " bench") +
-                          " float16-map --measure-load '" + path + "'" +
-                          (verify ? "" : " --no-verify");
+  const std::string cmd = self_command("float16-map --measure-load '" + path + "'" +
+                                       (verify ? "" : " --no-verify"));
+  if (cmd.empty()) return r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
   std::size_t frames = 0;

@@ -155,11 +155,10 @@ void measure_load(const std::string& path) {
 
 // Runs measure_load in a fresh `seqloc` process; false when that is not possible.
 bool fresh_load(const std::string& path, double& secs, double& rss_per_frame) {
-  char exe[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof exe - 1);
-  if (n <= 0) return false;
-  exe[n] = 0;
-  const std::string cmd = "'" + std::string(exe) + "' bench map --measure-load '" + path + "'";
+  // Before: "<exe> bench map ...", which seqloc-bench refused ("bench bench"), so the fresh
+  // process rows were silently missing.
+  const std::string cmd = self_command("map --measure-load '" + path + "'");
+  if (cmd.empty()) return false;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return false;
   double growth = 0;

@@ -155,6 +155,29 @@ TEST(BenchScaling, EverySuiteStatesTheMachine) {
   expect_machine(j);
 }
 
+// `bench map` measures the load a command pays in a fresh child process of seqloc-bench;
+// the child was once started as "seqloc-bench bench map ...", which it refused, and the
+// fresh-process rows were silently missing (-1).
+TEST(BenchScaling, MapBenchMeasuresTheLoadInAFreshProcess) {
+  TempDir dir;
+  const CommandRun r =
+      test::run_seqloc("bench map --sizes 2000 --sequences 2 --skip-kdtree --json m.json", dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const YAML::Node j = load_json(dir.file("m.json"));
+  expect_machine(j);
+  bool found = false;
+  for (const auto& kv : j) {
+    if (!kv.second.IsSequence()) continue;
+    for (const auto& row : kv.second) {
+      if (!row["fresh_load_s"]) continue;
+      found = true;
+      EXPECT_GT(row["fresh_load_s"].as<double>(), 0.0) << r.out;
+      EXPECT_GE(row["fresh_rss_bytes_per_frame"].as<double>(), 0.0) << r.out;
+    }
+  }
+  EXPECT_TRUE(found) << r.out;
+}
+
 // The tracking times of the suite are those of queries that did not ask the candidate
 // index; the Localizer reports which did.
 TEST(BenchScaling, LocalizerSaysWhenItAskedTheCandidateIndex) {
