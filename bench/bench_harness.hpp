@@ -3,6 +3,7 @@
 // set of Google Benchmark benchmarks plus the targets it is measured against, reported as
 // ratios or rates measured in the same run. A suite in its own file registers itself with
 // a static RegisterBenchSuite.
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -107,6 +108,11 @@ MachineInfo describe_machine();
 std::string machine_line(const MachineInfo& m);
 // The JSON object (no trailing comma or newline), its members indented by `indent` spaces.
 std::string machine_json(const MachineInfo& m, int indent);
+
+// Seconds on the steady clock since t0.
+double seconds_since(std::chrono::steady_clock::time_point t0);
+// This process's resident set size in bytes (/proc/self/statm, second field, in pages).
+double resident_bytes();
 
 // The shell command that runs this program (seqloc-bench) again with `args` ("map
 // --measure-load DIR"): a fresh process for load measurements. seqloc-bench puts the

@@ -22,9 +22,6 @@ namespace seqloc::app {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 struct Data {
   DescriptorMatrix map, queries;

@@ -40,18 +40,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-// Resident set size in bytes (/proc/self/statm, second field, in pages).
-double resident_bytes() {
-  std::ifstream in("/proc/self/statm");
-  double size = 0, resident = 0;
-  in >> size >> resident;
-  return resident * static_cast<double>(sysconf(_SC_PAGESIZE));
-}
-
 // Freed memory back to the system, so that a later RSS difference is the new data only.
 double settled_rss() {
   malloc_trim(0);

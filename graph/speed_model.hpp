@@ -93,17 +93,7 @@ void for_each_transition(const ReferenceLayout& layout, const SpeedStates& state
   const std::int64_t len = layout.sequence_length(from.sequence);
   std::size_t nmoves = 0;
   const SpeedStates::Move* moves = states.moves(state, &nmoves);
-  const Span<FrameId> corr_ids = layout.correspondences(from.sequence, from.frame);
-  const std::size_t ncorr = corr_ids.size();
-  // The table's ids as (sequence, frame), once per expansion rather than once per move.
-  FrameRef corr_buf[16];
-  std::vector<FrameRef> corr_big;
-  FrameRef* corr = corr_buf;
-  if (ncorr > 16) {
-    corr_big.resize(ncorr);
-    corr = corr_big.data();
-  }
-  for (std::size_t c = 0; c < ncorr; ++c) corr[c] = layout.ref(corr_ids[c]);
+  const Span<FrameId> corr = layout.correspondences(from.sequence, from.frame);
   for (std::size_t mv = 0; mv < nmoves; ++mv) {
     const SpeedStates::Move& move = moves[mv];
     const float change = move.changed ? speed_change : 0.0f;
@@ -113,12 +103,13 @@ void for_each_transition(const ReferenceLayout& layout, const SpeedStates& state
       visit(FrameRef{from.sequence, static_cast<std::uint32_t>(k)}, move.state,
             change + pen * static_cast<float>(std::abs(d)));
     }
-    for (std::size_t c = 0; c < ncorr; ++c) {
-      const std::int64_t clen = layout.sequence_length(corr[c].sequence);
+    for (const FrameId id : corr) {
+      const FrameRef to = layout.ref(id);
+      const std::int64_t clen = layout.sequence_length(to.sequence);
       for (int d = config.step_min - 1; d <= config.step_max - 1; ++d) {
-        const std::int64_t k = static_cast<std::int64_t>(corr[c].frame) + move.step + d;
+        const std::int64_t k = static_cast<std::int64_t>(to.frame) + move.step + d;
         if (k < 0 || k >= clen) continue;
-        visit(FrameRef{corr[c].sequence, static_cast<std::uint32_t>(k)}, move.state,
+        visit(FrameRef{to.sequence, static_cast<std::uint32_t>(k)}, move.state,
               change + pen * static_cast<float>(std::abs(d)) + config.switch_cost * sigma);
       }
     }

@@ -26,6 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::TempDir;
 using test::unit_vectors;
+using test::vector_map;
 
 bool same_float(float a, float b) {
   return (std::isnan(a) && std::isnan(b)) || std::memcmp(&a, &b, sizeof a) == 0;
@@ -207,19 +208,6 @@ TEST(Float16, ChecksumOfABigFileInPiecesIsTheOnePassChecksum) {
                                                    static_cast<uInt>(bytes.size()))));
 }
 
-// A map of external float descriptors, one sequence "drive".
-Map vector_map(const DescriptorMatrix& m) {
-  DescriptorSpec spec;
-  spec.method = "external";
-  spec.kind = DescriptorKind::Float;
-  spec.dims = m.dims();
-  Map map(spec);
-  SequenceParts parts;
-  parts.name = "drive";
-  parts.descriptors = m.clone();
-  map.add_sequence(Sequence(std::move(parts)));
-  return map;
-}
 
 std::string manifest_of(const std::string& dir) { return test::slurp(dir + "/manifest.yaml"); }
 

@@ -16,6 +16,7 @@ namespace seqloc {
 namespace {
 
 using test::unit_vectors;
+using test::vector_map;
 
 TEST(AutoIndex, ChoosesExactForSmallMapsAndASizedIndexForBigOnes) {
   using K = DescriptorKind;
@@ -58,20 +59,6 @@ TEST(AutoIndex, SmallMapsGiveTheExactScansAnswersAndSaySo) {
   EXPECT_THROW(index->add_sequence(unit_vectors(5, 64, 4)), Error);
 }
 
-// A one-sequence map of random unit vectors, its spec "external" (descriptors computed
-// elsewhere).
-Map vector_map(const DescriptorMatrix& m) {
-  DescriptorSpec spec;
-  spec.method = "external";
-  spec.kind = DescriptorKind::Float;
-  spec.dims = m.dims();
-  Map map(spec);
-  SequenceParts parts;
-  parts.name = "drive";
-  parts.descriptors = m.clone();
-  map.add_sequence(Sequence(std::move(parts)));
-  return map;
-}
 
 TEST(AutoIndex, TheLocalizerReportsTheChoiceAndABigBinaryMapGetsLsh) {
   const Map small = vector_map(unit_vectors(1'000, 64, 5));

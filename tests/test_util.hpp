@@ -18,6 +18,7 @@
 
 #include "features/descriptor_matrix.hpp"
 #include "features/error.hpp"
+#include "maps/map.hpp"
 
 namespace seqloc::test {
 
@@ -108,6 +109,20 @@ inline DescriptorMatrix unit_vectors(std::size_t rows, std::size_t dims, std::ui
     for (std::size_t d = 0; d < dims; ++d) m.mutable_vec(r)[d] /= std::sqrt(s);
   }
   return m;
+}
+
+// A one-sequence map ("drive") of float descriptors computed elsewhere (spec "external").
+inline Map vector_map(const DescriptorMatrix& m) {
+  DescriptorSpec spec;
+  spec.method = "external";
+  spec.kind = DescriptorKind::Float;
+  spec.dims = m.dims();
+  Map map(spec);
+  SequenceParts parts;
+  parts.name = "drive";
+  parts.descriptors = m.clone();
+  map.add_sequence(Sequence(std::move(parts)));
+  return map;
 }
 
 // Names of the temporary (.tmp-*) and replaced (.old-*) save folders left in `parent`.

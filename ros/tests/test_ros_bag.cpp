@@ -52,6 +52,16 @@ class BagDrive : public ::testing::Test {
   TempDir dir;
 };
 
+// A metrics.csv of `seqloc eval` without its time rows: every metric that must not depend on
+// the machine.
+std::string untimed(const std::string& text) {
+  std::istringstream in(text);
+  std::string line, out;
+  while (std::getline(in, line))
+    if (line.find(",time_") == std::string::npos) out += line + "\n";
+  return out;
+}
+
 TEST_F(BagDrive, TheWholeNordlandSummerBagBuildsTheFolderMap) {
   const std::vector<std::string> images = list_images(nordland("summer"));
   ASSERT_EQ(images.size(), 1788u);
@@ -244,13 +254,6 @@ TEST_F(BagDrive, LocalizeEvalCalibrateAndMapAddReadABagAsTheFolder) {
                      " --query q.txt --methods graph --no-sweep --gt align:1 --out ev_folder",
                  dir);
   ASSERT_EQ(f.code, 0) << f.out;
-  auto untimed = [](const std::string& text) {  // every metric but the times
-    std::istringstream in(text);
-    std::string line, out;
-    while (std::getline(in, line))
-      if (line.find(",time_") == std::string::npos) out += line + "\n";
-    return out;
-  };
   const std::string metrics = untimed(slurp(dir.file("ev_bag/metrics.csv")));
   EXPECT_NE(metrics.find("graph,accuracy_at_configured_m,"), std::string::npos) << metrics;
   EXPECT_EQ(metrics, untimed(slurp(dir.file("ev_folder/metrics.csv"))));
@@ -333,13 +336,6 @@ TEST_F(BagDrive, FabMapAndEveryEvalMethodReadBagsAsTheFolders) {
         << m << "\n"
         << answers.substr(0, 400);
   EXPECT_EQ(slurp(dir.file("ev_bags/answers.csv")), answers);
-  auto untimed = [](const std::string& text) {  // every metric but the times
-    std::istringstream in(text);
-    std::string line, out;
-    while (std::getline(in, line))
-      if (line.find(",time_") == std::string::npos) out += line + "\n";
-    return out;
-  };
   const std::string metrics = untimed(slurp(dir.file("ev_folder/metrics.csv")));
   EXPECT_NE(metrics.find("fabmap-group,"), std::string::npos) << metrics;
   EXPECT_EQ(untimed(slurp(dir.file("ev_bags/metrics.csv"))), metrics);
