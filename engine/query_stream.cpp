@@ -11,11 +11,11 @@
 
 #include <opencv2/core/utility.hpp>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <opencv2/videoio/registry.hpp>
 
 #include "features/error.hpp"
+#include "features/image_file.hpp"
 #include "features/image_list.hpp"
 #include "features/npy.hpp"
 
@@ -24,20 +24,11 @@ namespace fs = std::filesystem;
 namespace seqloc {
 
 cv::Mat read_frame_image(std::size_t index, const std::string& path) {
-  std::error_code ec;
-  const auto st = fs::status(path, ec);
-  if (ec || !fs::exists(st)) throw FrameError(index, path + ": no such file");
-  if (!fs::is_regular_file(st)) throw FrameError(index, path + ": not a regular file");
-  cv::Mat img;
   try {
-    img = cv::imread(path, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    // OpenCV refuses images over its size limit (CV_IO_MAX_IMAGE_PIXELS) by throwing.
-    throw FrameError(index, path + ": cannot decode the image (" + std::string(e.err) + ")");
+    return read_image_file(path);
+  } catch (const Error& e) {
+    throw FrameError(index, e.what());
   }
-  if (img.empty())
-    throw FrameError(index, path + ": cannot read image (empty, corrupt or not an image)");
-  return img;
 }
 
 namespace {

@@ -5,10 +5,10 @@
 #include <random>
 
 #include <opencv2/core/persistence.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "features/error.hpp"
 #include "features/file_input.hpp"
+#include "features/image_file.hpp"
 #include "features/parallel.hpp"
 
 namespace seqloc::fabmap {
@@ -39,10 +39,7 @@ void parallel_indices(std::size_t n, unsigned threads, const std::function<void(
 }
 
 cv::Mat read_image(const std::string& path) {
-  require_regular_file(path);  // a FIFO would hang the decoder
-  cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (image.empty()) throw make_error(path, "cannot read the image");
-  return image;
+  return read_image_file(path);
 }
 
 cv::Mat channel_image(const cv::Mat& image, const ChannelSpec& spec) {

@@ -9,9 +9,9 @@
 #include <sstream>
 
 #include <opencv2/core/utility.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "features/error.hpp"
+#include "features/image_file.hpp"
 
 namespace seqloc {
 
@@ -201,22 +201,13 @@ DescribedImages describe_images(const Describer& describer, const std::vector<st
     for (int i = range.start; i < range.end; ++i) {
       const auto idx = static_cast<std::size_t>(i);
       try {
-        std::error_code ec;
-        const auto st = std::filesystem::status(paths[idx], ec);
-        // A FIFO or device in an image list would hang the decoder: not opened at all.
-        cv::Mat img;
-        if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
-          problems[idx] = "not a regular file";
-        else
-          img = cv::imread(paths[idx], cv::IMREAD_UNCHANGED);
-        if (!problems[idx].empty()) {
-        } else if (img.empty()) {
-          problems[idx] = "cannot read image (missing, corrupt or not an image)";
-        } else {
-          describer.describe(img, all, idx);
-        }
+        describer.describe(read_image_file(paths[idx]), all, idx);
       } catch (const std::exception& e) {
-        problems[idx] = e.what();
+        // "<path>: <problem>" from the reader: the list names the path itself.
+        std::string what = e.what();
+        const std::string prefix = paths[idx] + ": ";
+        if (what.compare(0, prefix.size(), prefix) == 0) what.erase(0, prefix.size());
+        problems[idx] = what;
       }
       const std::size_t d = ++done;
       if (options.progress) {

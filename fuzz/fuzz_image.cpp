@@ -1,10 +1,9 @@
-// Image bytes through the query path: decoded as `seqloc localize` reads a frame (OpenCV's
-// decoders, their size limit), then described with the default config (LDB over the
+// Image bytes through the query path: decoded as `seqloc localize` reads a frame (decode_image:
+// the formats it takes, OpenCV's decoders, their size limit), then described with the default config (LDB over the
 // grey and illumination-invariant channels) and the thumbnail method.
-#include <opencv2/imgcodecs.hpp>
-
 #include "features/describer.hpp"
 #include "features/descriptor_config.hpp"
+#include "features/image_file.hpp"
 #include "fuzz_util.hpp"
 
 namespace {
@@ -23,12 +22,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using namespace seqloc;
   cv::Mat img;
   try {
-    img = cv::imdecode(cv::Mat(1, static_cast<int>(size), CV_8U, const_cast<std::uint8_t*>(data)),
-                       cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-    return 0;  // the decoders' refusal (the query stream turns it into a FrameError)
+    img = decode_image("fuzz input", data, size);
+  } catch (const Error&) {
+    return 0;  // a refusal (the query stream turns it into a FrameError)
   }
-  if (img.empty()) return 0;
   for (bool thumbnail : {false, true}) {
     const Describer& d = describer(thumbnail);
     DescriptorMatrix out = d.kind() == DescriptorKind::Binary ? DescriptorMatrix::binary(1, d.dims())

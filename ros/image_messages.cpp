@@ -2,9 +2,9 @@
 
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/image_encodings.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "features/error.hpp"
+#include "features/image_file.hpp"
 
 namespace seqloc::ros1 {
 
@@ -73,17 +73,14 @@ cv::Mat image_from_message(const sensor_msgs::Image::ConstPtr& msg, std::string&
 
 cv::Mat image_from_message(const sensor_msgs::CompressedImage& msg, std::string& problem) {
   problem.clear();
-  cv::Mat img;
   try {
-    if (!msg.data.empty()) img = cv::imdecode(msg.data, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& ex) {
-    problem = "cannot decode the compressed image (" + std::string(ex.err) + ")";
+    return decode_image("compressed image (format '" + msg.format + "', " +
+                            std::to_string(msg.data.size()) + " bytes)",
+                        msg.data.data(), msg.data.size());
+  } catch (const Error& ex) {
+    problem = std::string("cannot decode the ") + ex.what();
     return {};
   }
-  if (img.empty())
-    problem = "cannot decode the compressed image (format '" + msg.format + "', " +
-              std::to_string(msg.data.size()) + " bytes)";
-  return img;
 }
 
 sensor_msgs::Image message_from_image(const cv::Mat& image) {

@@ -4,6 +4,9 @@
 #   scripts/fuzz.sh [RUNS]      executions per target (default 100000; CI uses the default,
 #                               longer runs: e.g. scripts/fuzz.sh 10000000, or
 #                               FUZZ_TIME=3600 for an hour per target)
+# The mutations start from a fixed seed (FUZZ_SEED, default 1), so a run is reproducible and
+# CI does not pass or fail by luck; a campaign for new findings sets FUZZ_SEED=0 (libFuzzer
+# then picks one) or a seed of its own.
 # Seeds: the test fixtures (.npy from tests/fixtures/make_fixtures.py), the shipped configs, a
 # small synthetic drive, map, pose file and FAB-MAP model made with the Release build, and
 # tests/fuzz_regressions/<target>/ (inputs that once failed; each is also a regression test
@@ -78,7 +81,7 @@ run_target() {  # target: runs it, prints one line, exit status 1 on a finding
   if ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=0 \
      UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
      "$B/fuzz/fuzz_$t" "${limit[@]}" -max_len=65536 -timeout=20 -rss_limit_mb=2048 \
-       -malloc_limit_mb=1024 -print_final_stats=1 -artifact_prefix="$B/fuzz/artifacts/$t-" \
+       -seed="${FUZZ_SEED:-1}" -malloc_limit_mb=1024 -print_final_stats=1 -artifact_prefix="$B/fuzz/artifacts/$t-" \
        "$B/fuzz/corpus/$t" "$SEEDS/$t" >"$log" 2>&1; then
     local runs
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
