@@ -34,8 +34,9 @@ const char* supported_image_formats() { return "PNG, JPEG, BMP, PNM, TIFF or Web
 cv::Mat decode_image(const std::string& name, const std::uint8_t* data, std::size_t size) {
   if (size == 0) throw make_error(name, "cannot read image (empty file)");
   if (image_format(data, size).empty())
-    throw make_error(name, std::string("not an image seqloc reads (") + supported_image_formats() +
-                               ")");
+    throw make_error(name, std::string("cannot read image (its bytes are not ") +
+                               supported_image_formats() +
+                               ": corrupt, or a format seqloc does not read)");
   if (size > static_cast<std::size_t>(INT32_MAX)) throw make_error(name, "image over 2 GB");
   cv::Mat img;
   try {

@@ -6,7 +6,8 @@
 // WebP, recognised by their first bytes (not by the file name). OpenCV would also try
 // OpenEXR, JPEG 2000, Radiance HDR, PFM, Sun raster and others; fuzzing this decoder found
 // those paths allocating gigabytes from a 16 kB file (OpenEXR's header attributes) and
-// aborting inside OpenJPEG, so bytes of any other format are refused with a message instead.
+// aborting inside OpenJPEG, so bytes of any other format are refused with a message instead
+// ("cannot read image (its bytes are not PNG, ...: corrupt, or a format seqloc does not read)").
 #include <cstddef>
 #include <cstdint>
 #include <string>

@@ -11,11 +11,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <exception>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <utility>
 
+#include "features/checksum.hpp"
 #include "features/error.hpp"
+#include "features/parallel.hpp"
 
 namespace seqloc {
 namespace {
@@ -513,6 +517,63 @@ std::shared_ptr<const void> map_file(const InputFile& f) {
                                      [len](const void* q) { ::munmap(const_cast<void*>(q), len); });
 }
 
+void fail_checksum(const std::string& path, std::uint32_t got, const NpyReadOptions& opts) {
+  throw make_error(path, "checksum mismatch: CRC32 " + hex32(got) + ", " + opts.crc32_origin +
+                             " " + hex32(*opts.crc32) + " (the file is corrupt or was changed)");
+}
+
+// The values of a mapped file checked by `check(first row, rows, their bytes)` in pieces on
+// every core, and - when opts.crc32 is set - the file's CRC32 computed in the same pass:
+// each block of rows is checksummed and then checked while it is in cache, the blocks' CRCs
+// joined in order (crc32_join). One read of the mapped pages instead of a checksum pass
+// and then a value pass (`seqloc bench float16-map`, docs/scale.md). The error of the
+// lowest failing piece is the one thrown, so the message names the first bad row as a
+// sequential check would.
+void check_mapped(const std::string& path, const unsigned char* base, std::size_t file_size,
+                  std::size_t data_offset, std::size_t row_bytes, std::size_t rows,
+                  const NpyReadOptions& opts,
+                  const std::function<void(std::size_t, std::size_t, const unsigned char*)>& check) {
+  const bool crc = opts.crc32.has_value();
+  const std::size_t block_rows = std::max<std::size_t>(1, (std::size_t{256} << 10) / std::max<std::size_t>(1, row_bytes));
+  const std::size_t piece_rows = block_rows * 32;  // ~8 MB a task
+  const std::size_t pieces = rows == 0 ? 0 : (rows + piece_rows - 1) / piece_rows;
+  std::vector<std::uint32_t> crcs(pieces, 0);
+  // With a checksum, a piece's bad value does not stop its CRC: a file that differs from
+  // its checksum is reported as that (corrupt or changed), not by the first odd value in it.
+  std::vector<std::exception_ptr> bad(pieces);
+  parallel_for_index(pieces, [&](std::size_t p) {
+    const std::size_t first = p * piece_rows, last = std::min(rows, first + piece_rows);
+    std::uint32_t c = 0;
+    for (std::size_t b = first; b < last; b += block_rows) {
+      const std::size_t n = std::min(block_rows, last - b);
+      const unsigned char* bytes = base + data_offset + b * row_bytes;
+      if (crc) c = crc32_update(c, bytes, n * row_bytes);
+      if (bad[p]) continue;
+      if (!crc) {
+        check(b, n, bytes);
+        continue;
+      }
+      try {
+        check(b, n, bytes);
+      } catch (...) {
+        bad[p] = std::current_exception();
+      }
+    }
+    crcs[p] = c;
+  });
+  if (!crc) return;
+  std::uint32_t c = crc32_update(0, base, data_offset);
+  for (std::size_t p = 0; p < pieces; ++p) {
+    const std::size_t first = p * piece_rows, last = std::min(rows, first + piece_rows);
+    c = crc32_join(c, crcs[p], (last - first) * row_bytes);
+  }
+  const std::size_t data_end = data_offset + rows * row_bytes;
+  if (file_size > data_end) c = crc32_update(c, base + data_end, file_size - data_end);
+  if (c != *opts.crc32) fail_checksum(path, c, opts);
+  for (const auto& e : bad)
+    if (e) std::rethrow_exception(e);
+}
+
 // --- writing ----------------------------------------------------------------------------
 
 std::string make_header(const std::string& descr, std::size_t rows, std::size_t cols) {
@@ -611,6 +672,12 @@ DescriptorMatrix read_npy_descriptors(const std::string& path, const NpyReadOpti
   const Layout l = check_layout(path, h, t);
   const std::size_t row_bytes = l.cols * t.size;
   const bool aligned = kHostLittleEndian && !t.swap && h.data_offset % 8 == 0;
+  // A file that is copied, not mapped: its checksum in a pass of its own, before its values.
+  auto verify_copied = [&] {
+    if (!opts.crc32) return;
+    const std::uint32_t c = file_crc32(path);
+    if (c != *opts.crc32) fail_checksum(path, c, opts);
+  };
 
   if (t.kind == Kind::F2 && opts.keep_float16) {
     // float16 kept as it is: no conversion, mapped when the layout allows; every value is
@@ -633,12 +700,16 @@ DescriptorMatrix read_npy_descriptors(const std::string& path, const NpyReadOpti
     };
     if (opts.memory_map && aligned) {
       if (auto map = map_file(f)) {
-        const auto* data = reinterpret_cast<const std::uint16_t*>(
-            static_cast<const unsigned char*>(map.get()) + h.data_offset);
-        check_half_rows(0, l.rows, data);
+        const auto* base = static_cast<const unsigned char*>(map.get());
+        check_mapped(path, base, f.size(), h.data_offset, row_bytes, l.rows, opts,
+                     [&](std::size_t first, std::size_t count, const unsigned char* bytes) {
+                       check_half_rows(first, count, reinterpret_cast<const std::uint16_t*>(bytes));
+                     });
+        const auto* data = reinterpret_cast<const std::uint16_t*>(base + h.data_offset);
         return DescriptorMatrix::wrap_floats16(data, l.rows, l.cols, std::move(map));
       }
     }
+    verify_copied();
     auto m = DescriptorMatrix::floats16(l.rows, l.cols);
     for_each_chunk(f, h.data_offset, row_bytes, l.rows,
                    [&](std::size_t first, std::size_t count, const unsigned char* bytes) {
@@ -652,13 +723,18 @@ DescriptorMatrix read_npy_descriptors(const std::string& path, const NpyReadOpti
   if (t.is_float()) {
     if (opts.memory_map && aligned && t.kind == Kind::F4) {
       if (auto map = map_file(f)) {
-        const auto* data = reinterpret_cast<const float*>(
-            static_cast<const unsigned char*>(map.get()) + h.data_offset);
-        for (std::size_t r = 0; r < l.rows; ++r)
-          check_finite_row(path, r, data + r * l.cols, l.cols, false);
+        const auto* base = static_cast<const unsigned char*>(map.get());
+        check_mapped(path, base, f.size(), h.data_offset, row_bytes, l.rows, opts,
+                     [&](std::size_t first, std::size_t count, const unsigned char* bytes) {
+                       const auto* v = reinterpret_cast<const float*>(bytes);
+                       for (std::size_t r = 0; r < count; ++r)
+                         check_finite_row(path, first + r, v + r * l.cols, l.cols, false);
+                     });
+        const auto* data = reinterpret_cast<const float*>(base + h.data_offset);
         return DescriptorMatrix::wrap_floats(data, l.rows, l.cols, std::move(map));
       }
     }
+    verify_copied();
     auto m = DescriptorMatrix::floats(l.rows, l.cols);
     for_each_chunk(f, h.data_offset, row_bytes, l.rows,
                    [&](std::size_t first, std::size_t count, const unsigned char* bytes) {
@@ -685,12 +761,18 @@ DescriptorMatrix read_npy_descriptors(const std::string& path, const NpyReadOpti
 
   if (opts.memory_map && aligned && words * 8 == row_bytes) {
     if (auto map = map_file(f)) {
-      const auto* base = static_cast<const unsigned char*>(map.get()) + h.data_offset;
-      for (std::size_t r = 0; r < l.rows; ++r) check_row(r, base + r * row_bytes);
+      const auto* file = static_cast<const unsigned char*>(map.get());
+      check_mapped(path, file, f.size(), h.data_offset, row_bytes, l.rows, opts,
+                   [&](std::size_t first, std::size_t count, const unsigned char* bytes) {
+                     for (std::size_t r = 0; r < count; ++r)
+                       check_row(first + r, bytes + r * row_bytes);
+                   });
+      const auto* base = file + h.data_offset;
       return DescriptorMatrix::wrap_binary(reinterpret_cast<const std::uint64_t*>(base), l.rows,
                                            bits, std::move(map));
     }
   }
+  verify_copied();
   auto m = DescriptorMatrix::binary(l.rows, bits);
   for_each_chunk(f, h.data_offset, row_bytes, l.rows,
                  [&](std::size_t first, std::size_t count, const unsigned char* bytes) {

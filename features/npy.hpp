@@ -18,6 +18,7 @@
 // is removed and seqloc::Error is thrown; a half-written file is never left behind.
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -58,6 +59,13 @@ struct NpyReadOptions {
   // instead of being converted to float32: half the memory; memory-mapped under the same
   // conditions as float32. Other dtypes are read as without it.
   bool keep_float16 = false;
+  // The file's CRC32 (features/checksum.hpp) when known, e.g. from a map's manifest: the
+  // reader checks it - in the same pass as the values when the file is memory-mapped, a
+  // piece at a time on every core while its bytes are in cache (one read of an 8 GB map
+  // instead of two) - and throws "<path>: checksum mismatch: CRC32 <got>, <crc32_origin>
+  // <expected> (the file is corrupt or was changed)" when they differ.
+  std::optional<std::uint32_t> crc32;
+  std::string crc32_origin = "expected";
 };
 
 // Reads descriptors: float dtypes -> a Float matrix [N, D]; uint8 [N, B] -> a Binary

@@ -529,7 +529,11 @@ Map build_external_map(const std::vector<DriveInput>& drives, const BuildOptions
   if (file.empty())
     throw make_error("drive '" + d.name + "'",
                      "external descriptors need the drive's descriptors (.npy)");
-  DescriptorMatrix probe = read_npy_descriptors(file, NpyReadOptions{0, true});
+  DescriptorMatrix probe = read_npy_descriptors(file, [] {
+    NpyReadOptions o;
+    o.memory_map = true;
+    return o;
+  }());
   Map map(external_descriptor_spec(probe.kind(), probe.dims()));
   append(map, nullptr, drives, options);
   stamp_created(map);

@@ -18,12 +18,6 @@ namespace fs = std::filesystem;
 
 namespace seqloc::manifest {
 
-std::string hex32(std::uint32_t v) {
-  char buf[9];
-  std::snprintf(buf, sizeof buf, "%08x", v);
-  return buf;
-}
-
 namespace {
 
 using yaml::check_keys;

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "features/checksum.hpp"  // hex32
 #include "maps/map.hpp"
 
 namespace seqloc::manifest {
@@ -52,8 +53,5 @@ Manifest parse_manifest(const std::string& text, const std::string& path);
 
 // The manifest as YAML text; `where` names the map in messages.
 std::string manifest_text(const Manifest& manifest, const std::string& where);
-
-// 8 lower-case hex digits.
-std::string hex32(std::uint32_t v);
 
 }  // namespace seqloc::manifest

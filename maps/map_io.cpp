@@ -42,18 +42,6 @@ constexpr const char* kCorrHeader = "sequence,frame,other_sequence,other_frame";
 
 // --- checksums and file helpers -----------------------------------------------------------
 
-std::uint32_t crc_update(std::uint32_t crc, const void* data, std::size_t bytes) {
-  const auto* p = static_cast<const Bytef*>(data);
-  uLong c = crc;
-  while (bytes > 0) {
-    const auto n = static_cast<uInt>(std::min<std::size_t>(bytes, 1u << 30));
-    c = ::crc32(c, p, n);
-    p += n;
-    bytes -= n;
-  }
-  return static_cast<std::uint32_t>(c);
-}
-
 void fsync_dir(const fs::path& dir) {
   const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
   if (fd < 0) return;  // best effort: the files themselves are already synced
@@ -110,7 +98,7 @@ class CsvFileWriter {
   static constexpr std::size_t kChunk = 1 << 20;
   void flush() {
     writer_.write(buf_.data(), buf_.size());
-    crc_ = crc_update(crc_, buf_.data(), buf_.size());
+    crc_ = crc32_update(crc_, buf_.data(), buf_.size());
     bytes_ += buf_.size();
     buf_.clear();
   }
@@ -380,63 +368,6 @@ std::vector<Correspondence> parse_correspondences(CsvReader& csv, const manifest
 
 // --- public -------------------------------------------------------------------------------
 
-namespace {
-// CRC32 of bytes [from, to) of the open file `fd`.
-std::uint32_t range_crc32(int fd, std::uint64_t from, std::uint64_t to, const std::string& path) {
-  // Not zero-filled: only what pread() wrote is used (a zeroed 4 MB buffer per file made
-  // a load of a small map cost megabytes of memset).
-  constexpr std::size_t kBuffer = 1 << 20;
-  const std::unique_ptr<unsigned char[]> buf(new unsigned char[kBuffer]);
-  std::uint32_t crc = 0;
-  while (from < to) {
-    const auto want = static_cast<std::size_t>(std::min<std::uint64_t>(kBuffer, to - from));
-    const ssize_t n = ::pread(fd, buf.get(), want, static_cast<off_t>(from));
-    if (n < 0) throw make_error(path, "cannot read the file");
-    if (n == 0) throw make_error(path, "ends early while its checksum is computed");
-    crc = crc_update(crc, buf.get(), static_cast<std::size_t>(n));
-    from += static_cast<std::uint64_t>(n);
-  }
-  return crc;
-}
-}  // namespace
-
-std::uint32_t file_crc32(const std::string& path) {
-  return file_crc32(path, std::uint64_t{256} << 20);
-}
-
-std::uint32_t file_crc32(const std::string& path, std::uint64_t piece_bytes) {
-  const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) throw make_error(path, "cannot open the file");
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) {
-    ::close(fd);
-    throw make_error(path, "cannot read the file");
-  }
-  const auto size = static_cast<std::uint64_t>(st.st_size);
-  // A big file (a float16 map of 10^6 x 4096 is 8 GB, one sequence) in pieces on every
-  // core, joined with zlib's crc32_combine: the load's checksum pass is one file's read
-  // otherwise. Measured in `seqloc bench float16-map` (docs/scale.md).
-  const std::size_t threads =
-      piece_bytes == 0 || size < 2 * piece_bytes
-          ? 1
-          : static_cast<std::size_t>(std::max(1, std::min(8, cv::getNumThreads())));
-  std::vector<std::uint32_t> crcs(threads, 0);
-  std::vector<std::uint64_t> bounds(threads + 1);
-  for (std::size_t t = 0; t <= threads; ++t) bounds[t] = size * t / threads;
-  try {
-    parallel_for_index(threads, [&](std::size_t t) {
-      crcs[t] = range_crc32(fd, bounds[t], bounds[t + 1], path);
-    });
-  } catch (...) {
-    ::close(fd);
-    throw;
-  }
-  ::close(fd);
-  uLong crc = crcs[0];
-  for (std::size_t t = 1; t < threads; ++t)
-    crc = ::crc32_combine(crc, crcs[t], static_cast<z_off_t>(bounds[t + 1] - bounds[t]));
-  return static_cast<std::uint32_t>(crc);
-}
 
 
 std::vector<MapFile> map_files(const std::string& dir) {
@@ -580,7 +511,25 @@ Sequence load_sequence(const fs::path& root, const fs::path& shown, const Manife
   ro.memory_map = options.memory_map;
   ro.keep_float16 = float16;
   if (spec.kind == DescriptorKind::Binary) ro.bits = spec.dims;
-  parts.descriptors = read_npy_descriptors(dpath, ro);
+  if (options.verify_checksums) {
+    // Checked by the reader, in the pass that checks the values (one read of the file).
+    ro.crc32 = ms.descriptors.crc32;
+    ro.crc32_origin = "the manifest says";
+  }
+  try {
+    parts.descriptors = read_npy_descriptors(dpath, ro);
+  } catch (const Error&) {
+    // A file refused before its checksum was reached (a damaged header, say) that also
+    // differs from its checksum is reported as corrupt or changed, as the other files are.
+    if (options.verify_checksums) {
+      const std::uint32_t crc = file_crc32(dpath);
+      if (crc != ms.descriptors.crc32)
+        throw make_error(dpath, "checksum mismatch: CRC32 " + hex32(crc) + ", the manifest says " +
+                                    hex32(ms.descriptors.crc32) +
+                                    " (the file is corrupt or was changed)");
+    }
+    throw;
+  }
   if (parts.descriptors.is_float16() != float16)
     throw make_error(dpath, "holds " + parts.descriptors.storage_name() +
                                 " descriptors, the manifest says " +
@@ -638,15 +587,18 @@ Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadM
                                 " (map vs config)");
   }
 
-  // Sizes always, checksums unless told not to, before anything is parsed. Files are
+  // Sizes always, checksums unless told not to, before anything is parsed (the descriptor
+  // files' checksums by their reader, in the pass that checks their values). Files are
   // independent, so they are checked - and then parsed - in parallel (a million-frame map
   // is ~180 MB to checksum and ~75 MB of CSV to parse, within one second on two cores).
-  std::vector<const ManifestFile*> files;
+  std::vector<const ManifestFile*> files, checked_here;
   for (const auto& s : m.sequences) {
     files.push_back(&s.descriptors);
     files.push_back(&s.frames_file);
+    checked_here.push_back(&s.frames_file);  // descriptors: by their reader (load_sequence)
   }
   files.push_back(&m.correspondences);
+  checked_here.push_back(&m.correspondences);
   for (const ManifestFile* f : files) {
     const fs::path p = root / f->name;
     std::error_code ec;
@@ -658,12 +610,12 @@ Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadM
                                        std::to_string(f->bytes) + " (truncated or replaced)");
   }
   if (options.verify_checksums)
-    run_tasks(files.size(), [&](std::size_t i) {
-      const std::string p = (root / files[i]->name).string();
+    run_tasks(checked_here.size(), [&](std::size_t i) {
+      const std::string p = (root / checked_here[i]->name).string();
       const std::uint32_t crc = file_crc32(p);
-      if (crc != files[i]->crc32)
+      if (crc != checked_here[i]->crc32)
         throw make_error(p, "checksum mismatch: CRC32 " + hex32(crc) + ", the manifest says " +
-                                hex32(files[i]->crc32) + " (the file is corrupt or was changed)");
+                                hex32(checked_here[i]->crc32) + " (the file is corrupt or was changed)");
     });
 
   std::vector<std::optional<Sequence>> sequences(m.sequences.size());

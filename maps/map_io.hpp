@@ -44,6 +44,7 @@
 #include <utility>
 #include <vector>
 
+#include "features/checksum.hpp"
 #include "maps/map.hpp"
 #include "maps/map_lock.hpp"
 
@@ -92,11 +93,6 @@ struct MapFile {
 // The files of the map at `dir` (manifest first), read from its manifest only.
 std::vector<MapFile> map_files(const std::string& dir);
 
-// CRC32 (zlib's, as `python -c "import zlib; zlib.crc32(open(f,'rb').read())"`).
-std::uint32_t file_crc32(const std::string& path);
-// The same, a file of at least 2 * piece_bytes read in pieces on every core (at most 8) and
-// the pieces' CRCs combined (zlib's crc32_combine); 0 = one piece. file_crc32(path) uses
-// pieces of 256 MB.
-std::uint32_t file_crc32(const std::string& path, std::uint64_t piece_bytes);
+// file_crc32 (the files' CRC32 as the manifest records it): features/checksum.hpp.
 
 }  // namespace seqloc

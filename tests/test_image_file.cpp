@@ -76,7 +76,8 @@ TEST(ImageFile, RefusesTheFormatsWhoseDecodersFuzzingBroke) {
     const std::string f = dir.file("frame" + ext);
     write_bytes(f, bytes);
     const std::string msg = test::error_message([&] { read_image_file(f); });
-    EXPECT_EQ(msg, f + ": not an image seqloc reads (PNG, JPEG, BMP, PNM, TIFF or WebP)");
+    EXPECT_EQ(msg, f + ": cannot read image (its bytes are not PNG, JPEG, BMP, PNM, TIFF or WebP: "
+                       "corrupt, or a format seqloc does not read)");
   }
 }
 
@@ -89,7 +90,7 @@ TEST(ImageFile, TheOpenExrHeaderThatAskedForGigabytesIsRefused) {
                                         std::istreambuf_iterator<char>());
   ASSERT_GT(bytes.size(), 1000u);
   const std::string msg = test::error_message([&] { decode_image("q.exr", bytes.data(), bytes.size()); });
-  EXPECT_EQ(msg.rfind("q.exr: not an image seqloc reads", 0), 0u) << msg;
+  EXPECT_EQ(msg.rfind("q.exr: cannot read image (its bytes are not PNG", 0), 0u) << msg;
 }
 
 TEST(ImageFile, CorruptTruncatedEmptyMissingAndSpecialFilesNameTheFile) {
@@ -106,7 +107,7 @@ TEST(ImageFile, CorruptTruncatedEmptyMissingAndSpecialFilesNameTheFile) {
             cut + ": cannot read image (corrupt or truncated)");
   EXPECT_EQ(test::error_message([&] { read_image_file(empty); }),
             empty + ": cannot read image (empty file)");
-  EXPECT_EQ(test::error_message([&] { read_image_file(text); }).rfind(text + ": not an image", 0), 0u);
+  EXPECT_EQ(test::error_message([&] { read_image_file(text); }).rfind(text + ": cannot read image (its bytes", 0), 0u);
   EXPECT_EQ(test::error_message([&] { read_image_file(dir.file("none.png")); }),
             dir.file("none.png") + ": no such file");
   EXPECT_NE(test::error_message([&] { read_image_file(fifo); }).find(fifo + ": not a regular file"),

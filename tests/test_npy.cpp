@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "features/checksum.hpp"
 #include "features/descriptor_matrix.hpp"
 #include "features/error.hpp"
 
@@ -352,6 +353,64 @@ TEST(npyMmap, MappedReadStillValidates) {
   NpyReadOptions opts;
   opts.memory_map = true;
   expect_read_error(fixture("f32_nan.npy"), {"nan at row 2, column 3"}, opts);
+}
+
+// --- the file's checksum, checked by the reader (NpyReadOptions::crc32) -----------------
+
+TEST(npyChecksum, MappedAndCopiedReadsCheckTheWholeFilesCrc) {
+  for (bool map : {false, true})
+    for (const char* name : {"f32_le_v1.npy", "f32_be_v1.npy", "f16_le.npy", "u8_codes32.npy",
+                             "u64_le.npy", "u64_be.npy", "f64_le.npy"}) {
+      SCOPED_TRACE(std::string(name) + (map ? " mapped" : " copied"));
+      NpyReadOptions opts;
+      opts.memory_map = map;
+      opts.keep_float16 = true;
+      const auto plain = read_npy_descriptors(fixture(name), opts);
+      const std::uint32_t crc = file_crc32(fixture(name));
+      opts.crc32 = crc;
+      EXPECT_TRUE(same_contents(read_npy_descriptors(fixture(name), opts), plain));
+      opts.crc32 = crc ^ 1u;
+      opts.crc32_origin = "the manifest says";
+      expect_read_error(fixture(name),
+                        {"checksum mismatch: CRC32 " + hex32(crc) + ", the manifest says " +
+                         hex32(crc ^ 1u) + " (the file is corrupt or was changed)"},
+                        opts);
+    }
+}
+
+TEST(npyChecksum, AFileOfManyPiecesIsCheckedAsOneAndABadValueIsFoundWhereItIs) {
+  // 5000 x 1024 float32 (20 MB): the mapped check runs in pieces of about 8 MB on every core.
+  TempDir dir;
+  const std::string path = dir.file("big.npy");
+  auto m = DescriptorMatrix::floats(5000, 1024);
+  for (std::size_t r = 0; r < m.rows(); ++r)
+    for (std::size_t c = 0; c < 1024; ++c)
+      m.mutable_vec(r)[c] = static_cast<float>((r * 1024 + c) % 977) * 0.01f;
+  write_npy(path, m);
+  NpyReadOptions opts;
+  opts.memory_map = true;
+  opts.crc32 = file_crc32(path);
+  const auto got = read_npy_descriptors(path, opts);
+  EXPECT_TRUE(is_memory_mapped(got));
+  EXPECT_TRUE(same_contents(got, m));
+
+  std::string bytes = read_bytes(path);
+  const std::size_t header = bytes.size() - 5000 * 1024 * 4;
+  // One finite value changed in the middle of the file: only the checksum can tell.
+  std::string changed = bytes;
+  changed[header + (2600 * 1024 + 5) * 4] ^= 0x01;
+  write_bytes(path, changed);
+  expect_read_error(path, {"checksum mismatch"}, opts);
+  // A NaN at row 4000 with the file's own checksum: the value is named.
+  std::string nan = bytes;
+  const float q = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(&nan[header + (4000 * 1024 + 7) * 4], &q, 4);
+  write_bytes(path, nan);
+  opts.crc32 = file_crc32(path);
+  expect_read_error(path, {"non-finite value nan at row 4000, column 7"}, opts);
+  // The same NaN against the old checksum: the file is corrupt, first of all.
+  opts.crc32 = file_crc32(path) ^ 0x80u;
+  expect_read_error(path, {"checksum mismatch"}, opts);
 }
 
 TEST(npyMmap, MappingOutlivesTheFileNameAndMoves) {
