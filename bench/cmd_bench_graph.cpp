@@ -115,6 +115,7 @@ LocalizerConfig speeds_localizer_config() {
   s.background_frames = 64;
   s.margin_window = 100;
   s.off_map_margin = 5.0f;
+  s.relocalization_confidence = 0.0f;  // as configs/speeds.yaml: "no match" needs the schedule
   s.max_nodes = 256;
   s.relocalization_trace = 32;
   return c;

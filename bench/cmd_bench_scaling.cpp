@@ -16,10 +16,11 @@
 //   - memory: map bytes per frame, the approximate index, resident memory growth while
 //     building and over the stream, and the peak.
 //   - float kinds of other sizes (float512, float4096: NetVLAD-sized vectors), and for every
-//     case the shipped config as shipped (candidate_index auto, whatever it chose), the same
-//     with the exact scan (the accuracy the index must keep) and with
-//     relocalization_confidence 0.9 (the index asked only when the search is unsure): time
-//     per query, accuracy and the share of queries that asked the index.
+//     case the shipped config as shipped (candidate_index auto, whatever it chose; the index
+//     asked only when the search is unsure, relocalization_confidence 0.9), the same with the
+//     exact scan (the accuracy the index must keep) and on the fixed schedule
+//     (relocalization_confidence 0: candidates every 2 queries): time per query, accuracy
+//     and the share of queries that asked the index.
 // Ratios against the exhaustive search come from the same run. Every case runs once (one
 // Google Benchmark iteration); the times are per-query wall-clock percentiles measured
 // inside it (on a loaded machine a p99 of a query longer than ~0.1 ms includes preemption).
@@ -59,7 +60,6 @@ constexpr std::size_t kMinFrames = 100;        // smaller maps leave no room for
 constexpr std::size_t kMaxFrames = 2'000'000;  // 2M floats of 256 dims: 2 GB of descriptors
 constexpr double kMaxMapBytes = 8.2e9;  // map descriptors a case may hold (24 GB machine):
                                         // 10^6 x 4096 float16 (8.19 GB) and no more
-constexpr float kGate = 0.9f;                  // relocalization_confidence of the gated run
 constexpr std::size_t kCandidates = 10;        // the shipped relocalization_candidates
 constexpr int kFlipAnds = 3;                   // binary queries: each bit flipped with p = 1/8
 constexpr float kFloatNoise = 0.3f;            // float queries: noise of 0.3 of the norm
@@ -355,15 +355,16 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     shipped_exact.candidate_index = "exact";
     const StreamRun exact_run = run_stream(map, shipped_exact, w);
     const Percentiles exact_times = percentiles(exact_run.all_us);
-    // The index asked only when the search is unsure (relocalization_confidence), with the
-    // chosen index and with the exact scan.
-    LocalizerConfig gated = shipped;
-    gated.search.relocalization_confidence = kGate;
-    const StreamRun gated_run = run_stream(map, gated, w);
-    const Percentiles gated_times = percentiles(gated_run.all_us);
-    LocalizerConfig gated_exact = gated;
-    gated_exact.candidate_index = "exact";
-    const StreamRun gated_exact_run = run_stream(map, gated_exact, w);
+    // The fixed schedule (relocalization_confidence 0: candidates every 2 queries however
+    // sure the search is), with the chosen index and with the exact scan: what the gate
+    // saves.
+    LocalizerConfig schedule = shipped;
+    schedule.search.relocalization_confidence = 0.0f;
+    const StreamRun schedule_run = run_stream(map, schedule, w);
+    const Percentiles schedule_times = percentiles(schedule_run.all_us);
+    LocalizerConfig schedule_exact = schedule;
+    schedule_exact.candidate_index = "exact";
+    const StreamRun schedule_exact_run = run_stream(map, schedule_exact, w);
     const double peak = peak_rss_mb();
 
     const Percentiles ex = percentiles(exhaustive_us), ex_scan = percentiles(exact_us),
@@ -400,14 +401,15 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     c["shipped_exact_accuracy_2"] = static_cast<double>(exact_run.within2) / nq;
     c["shipped_exact_accuracy_online_2"] = static_cast<double>(exact_run.online) / nq;
     c["shipped_accuracy_loss"] = c["shipped_exact_accuracy_2"] - c["shipped_accuracy_2"];
-    c["gated_median_us"] = gated_times.median;
-    c["gated_p99_us"] = gated_times.p99;
-    c["gated_accuracy_2"] = static_cast<double>(gated_run.within2) / nq;
-    c["gated_accuracy_online_2"] = static_cast<double>(gated_run.online) / nq;
-    c["gated_asked_share"] = static_cast<double>(gated_run.searched) / nq;
-    c["gated_exact_accuracy_2"] = static_cast<double>(gated_exact_run.within2) / nq;
-    c["gated_exact_asked_share"] = static_cast<double>(gated_exact_run.searched) / nq;
-    c["gated_accuracy_loss"] = c["shipped_exact_accuracy_2"] - c["gated_accuracy_2"];
+    c["schedule_median_us"] = schedule_times.median;
+    c["schedule_p99_us"] = schedule_times.p99;
+    c["schedule_accuracy_2"] = static_cast<double>(schedule_run.within2) / nq;
+    c["schedule_accuracy_online_2"] = static_cast<double>(schedule_run.online) / nq;
+    c["schedule_asked_share"] = static_cast<double>(schedule_run.searched) / nq;
+    c["schedule_exact_accuracy_2"] = static_cast<double>(schedule_exact_run.within2) / nq;
+    c["schedule_exact_asked_share"] = static_cast<double>(schedule_exact_run.searched) / nq;
+    // The gate against the fixed schedule with the same (exact) candidates.
+    c["gate_accuracy_loss"] = c["schedule_exact_accuracy_2"] - c["shipped_exact_accuracy_2"];
     c["exhaustive_median_us"] = ex.median;
     c["exhaustive_p95_us"] = ex.p95;
     c["exhaustive_queries"] = static_cast<double>(scan_rows.size());
@@ -511,11 +513,10 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
         "  resident MB above the case's start. Queries: binary = the map frame with each bit "
         "flipped with p = 1/8; float = the map vector + noise of 0.3 of its norm, renormalised.\n";
 
-  os << "\nScaling: the shipped config (candidate_index auto) vs the exact scan, and the index "
-        "asked only when unsure (relocalization_confidence "
-     << kGate << ")\n";
+  os << "\nScaling: the shipped config (candidate_index auto, the index asked only when unsure) "
+        "vs the exact scan, and the fixed schedule (relocalization_confidence 0)\n";
   print("  %-6s %-13s | %8s %8s %6s %6s | %8s %8s %6s | %8s %8s %6s %6s %6s | %s\n", "frames",
-        "kind", "median", "p99", "asked", "acc2", "ex med", "ex p99", "ex acc", "gated", "p99",
+        "kind", "median", "p99", "asked", "acc2", "ex med", "ex p99", "ex acc", "sched", "p99",
         "asked", "acc2", "ex acc", "chosen index");
   for (const auto& [cs, m] : rows) {
     auto v = [&](const char* k) { return counter(*m, k); };
@@ -524,14 +525,14 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
           size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16).c_str(),
           v("shipped_median_us"), v("shipped_p99_us"), v("shipped_asked_share"),
           v("shipped_accuracy_2"), v("shipped_exact_median_us"), v("shipped_exact_p99_us"),
-          v("shipped_exact_accuracy_2"), v("gated_median_us"), v("gated_p99_us"),
-          v("gated_asked_share"), v("gated_accuracy_2"), v("gated_exact_accuracy_2"),
+          v("shipped_exact_accuracy_2"), v("schedule_median_us"), v("schedule_p99_us"),
+          v("schedule_asked_share"), v("schedule_accuracy_2"), v("schedule_exact_accuracy_2"),
           cs.shipped_index->c_str());
   }
   os << "  median / p99: us a query over all but the first; asked: share of queries that asked "
         "the candidate index; acc2: final path within 2 frames;\n"
-        "  ex: the same config with candidate_index exact; gated: relocalization_confidence "
-        "set, with the chosen index (ex acc: with the exact scan).\n";
+        "  ex: the same config with candidate_index exact; sched: relocalization_confidence 0 "
+        "(candidates every 2 queries), with the chosen index (ex acc: with the exact scan).\n";
 }
 
 void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Results& r,
@@ -652,10 +653,8 @@ BenchSuite make_scaling_suite() {
       {"shipped p99, 1M float512", K::AtMost, f512_1m, "shipped_p99_us", 1000.0, "us"},
       {"shipped accuracy loss vs exact scan, 1M float512", K::AtMost, f512_1m,
        "shipped_accuracy_loss", 0.005, ""},
-      {"gated (relocalization_confidence) p99, 100k float4096", K::AtMost, f4k100k,
-       "gated_p99_us", 1000.0, "us"},
-      {"gated accuracy loss vs exact scan, 100k float4096", K::AtMost, f4k100k,
-       "gated_accuracy_loss", 0.005, ""},
+      {"the gate's accuracy loss vs the fixed schedule (exact scans), 100k float4096", K::AtMost,
+       f4k100k, "gate_accuracy_loss", 0.005, ""},
       // Issue 15: float16 maps (the map load and resident memory of 10^6 x 4096 float16 are
       // measured by `bench float16-map`).
       {"shipped median, 1M float4096-f16", K::AtMost, h4k1m, "shipped_median_us", 100.0, "us"},

@@ -50,6 +50,7 @@ localizer:
   # search goes on as before). 0 = never. Measured on Nordland (map of summer 1-1200, whole
   # winter drive): 4 answers 94% of the off-map queries "no match" and keeps 93% of the
   # on-map ones right (0: 1.5% and 96%); at speed 1 on the whole map 0.953 instead of 0.974.
+  # (With off_map_margin > 0, relocalization_confidence below must be 0.)
   distinct_radius: 20
   margin_window: 64
   off_map_margin: 0.0
@@ -102,11 +103,12 @@ localizer:
   relocalization_interval: 2
   # Those periodic candidates only while the last answer's confidence is below this
   # (0 = the fixed schedule above; being lost or starting asks the index whatever it says).
-  # Measured in `seqloc bench scaling` (docs/scale.md). Not the default: 0.9 keeps the
-  # accuracy on Nordland and Corridor (docs/graph-search.md) but breaks "no match" off the
-  # map (off_map_margin; 0.971 -> 0.000 of off-map queries), because the confidence measures
-  # the best path against paths the candidates seeded - ask less, and nothing contradicts it.
-  relocalization_confidence: 0.0
+  # 0.9 keeps the accuracy of the fixed schedule on Nordland, Corridor and the synthetic
+  # worlds while asking the index for 1-2% of the queries instead of half of them (the time
+  # targets of big float maps, `seqloc bench scaling`, docs/scale.md). It must be 0 with
+  # off_map_margin > 0 (refused otherwise): "no match" needs the paths elsewhere that the
+  # periodic candidates seed (0.971 -> 0.000 of off-map queries with the gate).
+  relocalization_confidence: 0.9
   # Queries back a candidate's path is traced (along its speed, each past node costed as the
   # search costed it then) and joined to the best node of the query where that is cheapest:
   # the candidate enters with a sequence's evidence, not one frame's. 0 = not traced (the

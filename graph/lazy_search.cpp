@@ -48,11 +48,16 @@ bool LazySearch::is_lost(const Node& n) const {
   return static_cast<float>(hidden) > config_.lost_fraction * static_cast<float>(n.hist_len);
 }
 
+bool LazySearch::evidence_broke() const {
+  constexpr std::size_t kWarmUp = 8;  // queries before the averages mean anything
+  return head_samples_ >= kWarmUp && head_short_ - head_long_ > sigma_;
+}
+
 bool LazySearch::needs_candidates() const {
   if (rows_.empty()) return true;
   if (config_.relocalization_interval > 0 && next_query_ % config_.relocalization_interval == 0 &&
       (config_.relocalization_confidence <= 0 ||
-       last_confidence_ < config_.relocalization_confidence))
+       last_confidence_ < config_.relocalization_confidence || evidence_broke()))
     return true;
   // Recently lost: one real node by chance (a random frame off the map that happens to look
   // alike) ends "lost", so candidates keep coming until lost_window queries in a row were
@@ -522,6 +527,16 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     answer.confidence = answer.real ? on : 1.0f - on;
   }
   last_confidence_ = answer.confidence;
+  {
+    const float c = std::min(head.cost, config_.non_match_cost);
+    if (head_samples_ == 0) {
+      head_short_ = head_long_ = c;
+    } else {
+      head_short_ += 0.25f * (c - head_short_);
+      head_long_ += (c - head_long_) / 64.0f;
+    }
+    ++head_samples_;
+  }
   answer.lost = is_lost(head);
   answer.relocalized = was_lost_ && !answer.lost;
   answer.evaluations = evaluations_ + background_.size() + backfill_evaluations;

@@ -145,6 +145,15 @@ class LazySearch {
   bool was_lost_ = false;
   std::size_t since_lost_ = 1000;  // queries since the best path was last lost
   float last_confidence_ = 0;      // of the last answer (relocalization_confidence)
+  // The best path's node costs (a hidden node's as m), exponential averages over about 4
+  // and 64 queries. The gate (relocalization_confidence) asks the index also when the short
+  // one rises a sigma over the long one: the evidence along the path broke off (the drive
+  // left the map, or jumped) while no path elsewhere is left to give the margin a meaning -
+  // without this a confident path ran on through an off-map stretch and never found the
+  // place where the drive came back (tests/test_calibrate.cpp).
+  float head_short_ = 0, head_long_ = 0;
+  std::size_t head_samples_ = 0;
+  bool evidence_broke() const;
   float junction_ = 0;
   bool fixed_ = false;  // the stream has had a clear fix (off-map answers only after one)
   std::deque<Past> past_;  // the best node of the last relocalization_trace + 1 queries, newest first

@@ -195,7 +195,7 @@ struct SearchConfig {
   // Those periodic candidates only while the last answer's confidence is below this value
   // (0 = on the fixed schedule): the index is asked when the search is unsure, not every
   // few queries of a confident track. Being lost or starting asks it whatever this says.
-  float relocalization_confidence = 0.0f;
+  float relocalization_confidence = 0.9f;
   // Queries back a candidate's path is traced along its speed (0 = not traced): with a
   // QueryHistory the search costs those past nodes as it costed them then and joins the
   // path to the best node of the query where that is cheapest (LazySearch::step).

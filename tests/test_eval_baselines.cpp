@@ -191,6 +191,7 @@ TEST(EvalBaselines, GraphAndExactFindTheRevisit) {
   const DescriptorMatrix q = revisit(seqs[0], 40, 60, 50, 9);
   const Map map = make_map(std::move(seqs));
   LocalizerConfig cfg;
+  cfg.search.relocalization_confidence = 0;  // the fixed schedule: a scan every 2 queries
   const MethodRun graph = run_graph(map, q, cfg);
   const MethodRun exact = run_exact(map, q, cfg);
   ASSERT_TRUE(graph.decides && exact.decides);

@@ -380,6 +380,21 @@ TEST(GraphSearch, SpeedModelMarginIsHighOnTheMapLowOffItAndThePathComesBack) {
   cfg.non_match_cost = 10.0f;  // no node is hidden by its cost
   // Candidates every 2 queries: the paths elsewhere that the margin is measured against.
   cfg.relocalization_interval = 2;
+  cfg.relocalization_confidence = 0.0f;  // on the fixed schedule, not only when unsure
+  {
+    // With the gate (the default) a sure path asks no candidates, so off the map nothing
+    // contradicts it; the rise of its node costs asks for them, and the path comes back.
+    SearchConfig gated = cfg;
+    gated.relocalization_confidence = SearchConfig{}.relocalization_confidence;
+    ASSERT_GT(gated.relocalization_confidence, 0.0f);
+    LazySearch s(layout, gated);
+    const auto a = test::run_lazy(costs, s, layout);
+    std::size_t right = 0, asked_off = 0;
+    for (std::size_t q = 115; q < n; ++q) right += a[q].real && a[q].match.frame == 200 + (q - 110);
+    for (std::size_t q = 50; q < 110; ++q) asked_off += a[q].used_candidates;
+    EXPECT_EQ(right, n - 115);
+    EXPECT_GT(asked_off, 10u);
+  }
   LazySearch search(layout, cfg);
   const auto answers = test::run_lazy(costs, search, layout);
   auto mean_confidence = [&](std::size_t a, std::size_t b) {
@@ -416,6 +431,7 @@ TEST(GraphSearch, OffMapMarginAnswersNoMatchOffTheMapAndRealBackOnIt) {
   cfg.non_match_cost = 10.0f;
   cfg.relocalization_interval = 2;
   cfg.off_map_margin = 8.0f;
+  cfg.relocalization_confidence = 0.0f;  // the off-map decision needs the periodic candidates
   LazySearch search(layout, cfg);
   const auto answers = test::run_lazy(costs, search, layout);
   std::size_t hidden_off = 0, right_on = 0, right_back = 0;

@@ -87,8 +87,12 @@ TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
   expect(replace("  decay: 0.98\n", "  decay: 1.5\n"), "decay");
   expect(replace("  normalisation: local_contrast\n", "  normalisation: zscore\n"), "zscore");
   expect(replace("  candidate_index: auto\n", "  candidate_index: magic\n"), "magic");
-  expect(replace("  relocalization_confidence: 0.0\n", "  relocalization_confidence: 2\n"),
+  expect(replace("  relocalization_confidence: 0.9\n", "  relocalization_confidence: 2\n"),
          "relocalization_confidence must be in [0, 1]");
+  // The gate and the off-map decision exclude each other (the gate withholds the candidates
+  // the decision compares with).
+  expect(replace("  off_map_margin: 0.0\n", "  off_map_margin: 4\n"),
+         "relocalization_confidence must be 0 when off_map_margin is above 0");
   expect(replace("  max_nodes: 32\n", "  max_nodes: lots\n"), "max_nodes");
   expect(replace("  relocalization_trace: 0\n", "  relocalization_trace: 1000\n"),
          "relocalization_trace must be at most 256");

@@ -57,7 +57,7 @@ struct SearchSettings {
   std::size_t relocalization_candidates = 10;
   float relocalization_cost = 12.0f;
   std::size_t relocalization_interval = 2;
-  float relocalization_confidence = 0.0f;  // 0: every relocalization_interval queries
+  float relocalization_confidence = 0.9f;  // 0: every relocalization_interval queries
   std::size_t relocalization_trace = 0;
   std::size_t max_lag = 500;
 };
