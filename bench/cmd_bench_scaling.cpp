@@ -343,7 +343,7 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
       approx_found += std::any_of(got.begin(), got.end(),
                                   [&](const Candidate& c) { return near_truth(c.frame.frame, q); });
     }
-    // The shipped config (configs/default.yaml: candidates every 2 queries, m = 1.5) with the
+    // The shipped config (configs/default.yaml: candidates when unsure, m = 1.5) with the
     // approximate index instead of the exact scan, which at 1M frames would take minutes.
     // The shipped config as shipped (candidate_index auto): what it chose for this map.
     LocalizerConfig shipped;
@@ -484,7 +484,7 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
         "  reloc ex / ap: the exact scan / the approximate index (lsh for binary, kdtree for "
         "float, as below);\n"
         "  shipped / p99: mean and p99 over all queries but the first (which builds the index) "
-        "with the shipped config (candidates every 2 queries, m = 1.5) and the index auto chose;"
+        "with the shipped config (the index asked when unsure, m = 1.5) and the index auto chose;"
         "\n  exhaustive: every frame costed, the nearest taken (FI); speedup = exhaustive / graph "
         "median.\n";
 
