@@ -47,8 +47,9 @@ include(GNUInstallDirs)
 configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/seqloc/version.hpp @ONLY)
 
 # One library per module; dependencies point one way:
-# apps -> eval -> engine -> graph / hashing / maps -> features; eval -> fabmap -> features;
+# apps -> eval -> engine -> graph / hashing / maps -> features -> io; eval -> fabmap -> features;
 # api (the public C++ API) -> engine; python -> api, eval; synth (the synthetic world) -> features.
+add_subdirectory(io)
 add_subdirectory(features)
 add_subdirectory(synth)
 add_subdirectory(maps)

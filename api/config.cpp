@@ -2,7 +2,7 @@
 
 #include "api/convert.hpp"
 #include "features/descriptor_config.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "seqloc/config_yaml.hpp"
 
 namespace seqloc::api {

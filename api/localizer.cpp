@@ -8,7 +8,7 @@
 #include "api/convert.hpp"
 #include "engine/localizer.hpp"
 #include "engine/query_stream.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::api {
 

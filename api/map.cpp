@@ -5,7 +5,7 @@
 #include <ctime>
 
 #include "api/convert.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "maps/build.hpp"
 #include "maps/correspondences.hpp"
 #include "maps/map.hpp"

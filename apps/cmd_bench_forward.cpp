@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "apps/command_registry.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::app {
 namespace {

@@ -13,16 +13,17 @@
 #include "apps/command_registry.hpp"
 #include "apps/drive_inputs.hpp"
 #include "apps/progress.hpp"
+#include "engine/localizer_config.hpp"
+#include "engine/query_stream.hpp"
 #include "eval/calibrate.hpp"
 #include "eval/eval_metrics.hpp"
 #include "eval/eval_truth.hpp"
-#include "engine/localizer_config.hpp"
-#include "engine/query_stream.hpp"
-#include "features/error.hpp"
 #include "features/json_text.hpp"
+#include "io/atomic_file.hpp"
+#include "io/error.hpp"
 
 #include <nlohmann/json.hpp>
-#include "features/npy.hpp"
+#include "io/npy.hpp"
 #include "maps/map_io.hpp"
 
 namespace seqloc::app {

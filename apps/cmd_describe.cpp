@@ -10,9 +10,10 @@
 #include "features/describer.hpp"
 #include "features/descriptor_config.hpp"
 #include "features/distance.hpp"
-#include "features/error.hpp"
-#include "features/image_list.hpp"
-#include "features/npy.hpp"
+#include "io/atomic_file.hpp"
+#include "io/error.hpp"
+#include "io/image_list.hpp"
+#include "io/npy.hpp"
 
 namespace seqloc::app {
 namespace {

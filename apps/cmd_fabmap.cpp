@@ -16,9 +16,10 @@
 #include "eval/eval_metrics.hpp"
 #include "eval/eval_truth.hpp"
 #include "fabmap/model.hpp"
-#include "features/error.hpp"
-#include "features/image_list.hpp"
-#include "features/npy.hpp"
+#include "io/atomic_file.hpp"
+#include "io/error.hpp"
+#include "io/image_list.hpp"
+#include "io/npy.hpp"
 #include "maps/map_io.hpp"
 
 namespace seqloc::app {

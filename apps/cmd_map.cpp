@@ -13,12 +13,12 @@
 #include <vector>
 
 #include "apps/command_registry.hpp"
-#include "apps/map_publish.hpp"
 #include "apps/map_lock_cli.hpp"
+#include "apps/map_publish.hpp"
 #include "apps/progress.hpp"
 #include "features/descriptor_config.hpp"
-#include "features/error.hpp"
-#include "features/npy.hpp"
+#include "io/error.hpp"
+#include "io/npy.hpp"
 #include "maps/build.hpp"
 #include "maps/map_config.hpp"
 #include "maps/map_io.hpp"

@@ -6,7 +6,7 @@
 #include "apps/map_lock_cli.hpp"
 #include "apps/progress.hpp"
 #include "engine/link.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "maps/map_io.hpp"
 
 namespace seqloc::app {

@@ -6,8 +6,8 @@
 #include "apps/command_registry.hpp"
 #include "apps/map_publish.hpp"
 #include "apps/progress.hpp"
-#include "features/error.hpp"
 #include "hashing/index_spec.hpp"
+#include "io/error.hpp"
 #include "maps/map_io.hpp"
 #ifdef SEQLOC_HAVE_REDIS
 #include "hashing/redis/cluster.hpp"

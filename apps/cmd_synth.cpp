@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "apps/command_registry.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "synth/synth.hpp"
 #include "synth/synth_matrix.hpp"
 

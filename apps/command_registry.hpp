@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::app {
 

@@ -4,7 +4,7 @@
 #include <iostream>
 
 #include "apps/command_registry.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "seqloc/version.hpp"
 
 namespace seqloc::app {

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "engine/localizer_config.hpp"
-#include "features/descriptor_matrix.hpp"
+#include "io/descriptor_matrix.hpp"
 #include "maps/map.hpp"
 
 namespace seqloc::app {

@@ -30,13 +30,13 @@
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 
-#include "bench/bench_harness.hpp"
 #include "apps/command_registry.hpp"
+#include "bench/bench_harness.hpp"
 #include "features/distance.hpp"
-#include "features/error.hpp"
 #include "features/json_text.hpp"
 #include "features/ldb.hpp"
 #include "features/sequence_distance.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::app {
 namespace {

@@ -26,8 +26,9 @@
 
 #include "apps/command_registry.hpp"
 #include "bench/bench_harness.hpp"
-#include "features/error.hpp"
-#include "features/npy.hpp"
+#include "io/atomic_file.hpp"
+#include "io/error.hpp"
+#include "io/npy.hpp"
 #include "maps/map_io.hpp"
 
 namespace fs = std::filesystem;

@@ -26,9 +26,9 @@
 #include <string>
 #include <vector>
 
-#include "bench/bench_harness.hpp"
 #include "apps/command_registry.hpp"
-#include "features/error.hpp"
+#include "bench/bench_harness.hpp"
+#include "io/error.hpp"
 #include "maps/correspondences.hpp"
 #include "maps/map_io.hpp"
 #include "maps/topology.hpp"

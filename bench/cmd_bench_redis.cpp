@@ -24,13 +24,13 @@
 
 #include "bench/bench_harness.hpp"
 #include "bench/bench_worlds.hpp"
-#include "features/error.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/index_spec.hpp"
 #include "hashing/lsh_index.hpp"
 #include "hashing/redis/cluster.hpp"
 #include "hashing/redis/index.hpp"
 #include "hashing/redis/publish.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::app {
 namespace {

@@ -41,10 +41,10 @@
 #include "bench/bench_worlds.hpp"
 #include "engine/localizer.hpp"
 #include "features/distance.hpp"
-#include "features/error.hpp"
 #include "features/json_text.hpp"
 #include "hashing/auto_index.hpp"
 #include "hashing/candidate_index.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::app {
 namespace {

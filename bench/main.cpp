@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "apps/command_registry.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "seqloc/version.hpp"
 
 namespace seqloc::app {

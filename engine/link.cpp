@@ -1,9 +1,9 @@
 #include "engine/link.hpp"
 
-#include "features/error.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/lazy_search.hpp"
 #include "hashing/candidate_index.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -4,9 +4,9 @@
 #include <set>
 
 #include "features/descriptor_config.hpp"
-#include "features/error.hpp"
-#include "features/yaml_fields.hpp"
 #include "hashing/candidate_index.hpp"
+#include "io/error.hpp"
+#include "io/yaml_fields.hpp"
 
 namespace seqloc {
 

@@ -7,7 +7,7 @@
 #include <boost/accumulators/statistics/extended_p_square.hpp>
 #include <boost/accumulators/statistics/stats.hpp>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -14,10 +14,10 @@
 #include <opencv2/videoio.hpp>
 #include <opencv2/videoio/registry.hpp>
 
-#include "features/error.hpp"
-#include "features/image_file.hpp"
-#include "features/image_list.hpp"
-#include "features/npy.hpp"
+#include "io/error.hpp"
+#include "io/image_file.hpp"
+#include "io/image_list.hpp"
+#include "io/npy.hpp"
 
 namespace fs = std::filesystem;
 

@@ -12,8 +12,8 @@
 #include <opencv2/core.hpp>
 
 #include "features/describer.hpp"
-#include "features/descriptor_matrix.hpp"
-#include "features/error.hpp"
+#include "io/descriptor_matrix.hpp"
+#include "io/error.hpp"
 #include "maps/map.hpp"
 #include "maps/recorded_drive.hpp"
 

@@ -7,8 +7,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "features/error.hpp"
 #include "graph/lazy_search.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -5,7 +5,7 @@
 #include <cstring>
 
 #include "eval/eval_baselines.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

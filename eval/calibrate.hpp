@@ -21,11 +21,11 @@
 #include <string>
 #include <vector>
 
+#include "engine/localizer_config.hpp"
 #include "eval/eval_baselines.hpp"
 #include "eval/eval_metrics.hpp"
 #include "eval/eval_truth.hpp"
-#include "engine/localizer_config.hpp"
-#include "features/descriptor_matrix.hpp"
+#include "io/descriptor_matrix.hpp"
 #include "maps/map.hpp"
 
 namespace seqloc {

@@ -7,10 +7,10 @@
 #include <numeric>
 
 #include "engine/localizer.hpp"
-#include "features/error.hpp"
 #include "features/sequence_distance.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/exact_search.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

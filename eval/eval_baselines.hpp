@@ -18,12 +18,12 @@
 #include <string>
 #include <vector>
 
-#include "eval/eval_metrics.hpp"
 #include "engine/localizer_config.hpp"
-#include "features/descriptor_matrix.hpp"
+#include "eval/eval_metrics.hpp"
 #include "features/distance.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/search_types.hpp"
+#include "io/descriptor_matrix.hpp"
 #include "maps/map.hpp"
 
 namespace seqloc {

@@ -8,7 +8,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "fabmap/fabmap.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

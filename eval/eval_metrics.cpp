@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <sstream>
 
-#include "features/error.hpp"
 #include "features/json_text.hpp"
+#include "io/error.hpp"
 
 #include <nlohmann/json.hpp>
 

@@ -5,7 +5,7 @@
 #include <cstring>
 #include <sstream>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include <nlohmann/json.hpp>
 
 namespace seqloc {

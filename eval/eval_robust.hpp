@@ -14,7 +14,7 @@
 #include "eval/eval_baselines.hpp"
 #include "eval/eval_metrics.hpp"
 #include "eval/eval_truth.hpp"
-#include "features/descriptor_matrix.hpp"
+#include "io/descriptor_matrix.hpp"
 
 #include <nlohmann/json_fwd.hpp>
 #include "graph/cost_sources.hpp"

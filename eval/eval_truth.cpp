@@ -7,9 +7,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "features/csv.hpp"
-#include "features/error.hpp"
-#include "features/file_input.hpp"
+#include "io/csv.hpp"
+#include "io/error.hpp"
+#include "io/file_input.hpp"
 #include "maps/positions.hpp"
 #include "maps/topology.hpp"
 

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::fabmap {
 

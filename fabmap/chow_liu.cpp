@@ -7,7 +7,7 @@
 #include <boost/graph/adjacency_list.hpp>
 #include <boost/graph/kruskal_min_spanning_tree.hpp>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::fabmap {
 

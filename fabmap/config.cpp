@@ -1,8 +1,8 @@
 #include "fabmap/config.hpp"
 
 #include "features/descriptor_config.hpp"
-#include "features/error.hpp"
-#include "features/yaml_fields.hpp"
+#include "io/error.hpp"
+#include "io/yaml_fields.hpp"
 
 namespace seqloc::fabmap {
 

@@ -1,6 +1,6 @@
 #pragma once
 // The `fabmap:` section of a YAML config (configs/fabmap.yaml documents every key). Read
-// strictly (features/yaml_fields.hpp): unknown, missing or mistyped keys are errors.
+// strictly (io/yaml_fields.hpp): unknown, missing or mistyped keys are errors.
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -11,9 +11,9 @@
 #include "fabmap/bags.hpp"
 #include "fabmap/chow_liu.hpp"
 #include "fabmap/inference.hpp"
-#include "features/image_prep.hpp"
 #include "fabmap/local_features.hpp"
 #include "fabmap/vocabulary.hpp"
+#include "features/image_prep.hpp"
 
 namespace seqloc::fabmap {
 

@@ -7,7 +7,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -6,10 +6,10 @@
 
 #include <opencv2/core/persistence.hpp>
 
-#include "features/error.hpp"
-#include "features/file_input.hpp"
-#include "features/image_file.hpp"
-#include "features/parallel.hpp"
+#include "io/error.hpp"
+#include "io/file_input.hpp"
+#include "io/image_file.hpp"
+#include "io/parallel.hpp"
 
 namespace seqloc::fabmap {
 

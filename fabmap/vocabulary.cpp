@@ -13,9 +13,10 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/flann.hpp>
 
-#include "features/error.hpp"
-#include "features/file_input.hpp"
-#include "features/npy.hpp"
+#include "io/atomic_file.hpp"
+#include "io/error.hpp"
+#include "io/file_input.hpp"
+#include "io/npy.hpp"
 
 namespace seqloc {
 

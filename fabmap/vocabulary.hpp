@@ -29,7 +29,7 @@ namespace seqloc {
 
 // Versioned YAML documents through OpenCV's FileStorage, shared by the vocabulary and the
 // FAB-MAP model: `format`, `format_version`, the caller's nodes, then `end: 1` (so a
-// truncated file is always detected). Saved atomically (features/npy.hpp).
+// truncated file is always detected). Saved atomically (io/npy.hpp).
 void save_fs_document(const std::string& path, const std::string& format, int version,
                       const std::function<void(cv::FileStorage&)>& write_body);
 // Opens and checks format, version and end marker; throws seqloc::Error naming `path`.

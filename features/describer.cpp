@@ -10,8 +10,8 @@
 
 #include <opencv2/core/utility.hpp>
 
-#include "features/error.hpp"
-#include "features/image_file.hpp"
+#include "io/error.hpp"
+#include "io/image_file.hpp"
 
 namespace seqloc {
 

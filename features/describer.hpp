@@ -11,9 +11,9 @@
 
 #include <opencv2/core.hpp>
 
-#include "features/descriptor_matrix.hpp"
 #include "features/image_prep.hpp"
 #include "features/ldb.hpp"
+#include "io/descriptor_matrix.hpp"
 
 namespace seqloc {
 

@@ -5,10 +5,11 @@
 #include <fstream>
 #include <set>
 
-#include "features/error.hpp"
-#include "features/file_input.hpp"
-#include "features/npy.hpp"
-#include "features/yaml_fields.hpp"
+#include "io/atomic_file.hpp"
+#include "io/error.hpp"
+#include "io/file_input.hpp"
+#include "io/npy.hpp"
+#include "io/yaml_fields.hpp"
 
 namespace fs = std::filesystem;
 

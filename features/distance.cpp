@@ -9,7 +9,7 @@
 
 #include <Eigen/Dense>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 namespace {

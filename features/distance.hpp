@@ -21,7 +21,7 @@
 
 #include <Eigen/Core>
 
-#include "features/descriptor_matrix.hpp"
+#include "io/descriptor_matrix.hpp"
 
 namespace seqloc {
 

@@ -14,7 +14,7 @@
 #include <algorithm>
 
 #include "features/distance.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 namespace {

@@ -4,7 +4,7 @@
 #include <limits>
 #include <string>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -8,8 +8,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "features/descriptor_matrix.hpp"
-#include "features/error.hpp"
+#include "io/descriptor_matrix.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -4,7 +4,7 @@
 #include <cstring>
 #include <string>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 namespace {

@@ -18,8 +18,8 @@
 #include <limits>
 #include <vector>
 
-#include "features/descriptor_matrix.hpp"
 #include "features/distance.hpp"
+#include "io/descriptor_matrix.hpp"
 
 namespace seqloc {
 

@@ -3,8 +3,8 @@
 // grey and illumination-invariant channels) and the thumbnail method.
 #include "features/describer.hpp"
 #include "features/descriptor_config.hpp"
-#include "features/image_file.hpp"
 #include "fuzz_util.hpp"
+#include "io/image_file.hpp"
 
 namespace {
 const seqloc::Describer& describer(bool thumbnail) {

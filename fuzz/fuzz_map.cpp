@@ -7,7 +7,7 @@
 #include <string>
 
 #include "fuzz_util.hpp"
-#include "features/csv.hpp"
+#include "io/csv.hpp"
 #include "maps/manifest.hpp"
 #include "maps/map_io.hpp"
 #include "maps/map_parse.hpp"

@@ -1,6 +1,6 @@
-// .npy descriptors and matrices (features/npy.hpp), copied and memory-mapped.
-#include "features/npy.hpp"
+// .npy descriptors and matrices (io/npy.hpp), copied and memory-mapped.
 #include "fuzz_util.hpp"
+#include "io/npy.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace seqloc;

@@ -1,6 +1,6 @@
-// The lazy-graph tools' one-text-file-per-image descriptors (features/text_descriptors.hpp).
-#include "features/text_descriptors.hpp"
+// The lazy-graph tools' one-text-file-per-image descriptors (io/text_descriptors.hpp).
 #include "fuzz_util.hpp"
+#include "io/text_descriptors.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace seqloc;

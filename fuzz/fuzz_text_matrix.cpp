@@ -1,6 +1,6 @@
-// The lazy-graph tools' "rows cols" text matrices (features/text_descriptors.hpp).
-#include "features/text_descriptors.hpp"
+// The lazy-graph tools' "rows cols" text matrices (io/text_descriptors.hpp).
 #include "fuzz_util.hpp"
+#include "io/text_descriptors.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace seqloc;

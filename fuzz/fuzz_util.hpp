@@ -12,7 +12,7 @@
 #include <filesystem>
 #include <string>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::fuzz {
 

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <numeric>
 
-#include "features/error.hpp"
-#include "features/npy.hpp"
-#include "features/text_descriptors.hpp"
+#include "io/error.hpp"
+#include "io/npy.hpp"
+#include "io/text_descriptors.hpp"
 
 namespace seqloc {
 

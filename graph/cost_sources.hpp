@@ -4,9 +4,9 @@
 #include <string>
 #include <vector>
 
-#include "features/descriptor_matrix.hpp"
 #include "features/distance.hpp"
 #include "graph/search_types.hpp"
+#include "io/descriptor_matrix.hpp"
 
 namespace seqloc {
 

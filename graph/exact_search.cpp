@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "features/error.hpp"
 #include "graph/lazy_search.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

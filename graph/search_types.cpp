@@ -5,7 +5,7 @@
 #include <numeric>
 #include <stdexcept>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

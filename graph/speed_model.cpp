@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

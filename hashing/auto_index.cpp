@@ -1,6 +1,6 @@
 #include "hashing/auto_index.hpp"
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "features/descriptor_matrix.hpp"
 #include "features/distance.hpp"
-#include "features/error.hpp"
 #include "features/frame_ref.hpp"
+#include "io/descriptor_matrix.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -1,9 +1,9 @@
 #include <algorithm>
 #include <limits>
 
-#include "features/error.hpp"
 #include "features/target_clones.hpp"
 #include "hashing/candidate_index.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -1,9 +1,9 @@
-#include "features/error.hpp"
 #include "hashing/auto_index.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/index_spec.hpp"
 #include "hashing/kdtree_index.hpp"
 #include "hashing/lsh_index.hpp"
+#include "io/error.hpp"
 #ifdef SEQLOC_HAVE_REDIS
 #include "hashing/redis/index.hpp"
 #endif

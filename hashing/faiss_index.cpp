@@ -17,8 +17,8 @@
 #include <faiss/index_factory.h>
 #include <faiss/index_io.h>
 
-#include "features/error.hpp"
 #include "hashing/index_spec.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

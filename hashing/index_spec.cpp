@@ -2,7 +2,7 @@
 
 #include <cctype>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

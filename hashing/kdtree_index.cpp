@@ -4,8 +4,8 @@
 #include <numeric>
 #include <queue>
 
-#include "features/error.hpp"
-#include "features/npy.hpp"
+#include "io/error.hpp"
+#include "io/npy.hpp"
 
 namespace seqloc {
 

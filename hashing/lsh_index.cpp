@@ -4,8 +4,8 @@
 #include <numeric>
 #include <random>
 
-#include "features/error.hpp"
 #include "features/target_clones.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

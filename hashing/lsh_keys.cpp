@@ -6,7 +6,7 @@
 #include <string>
 
 #include "features/distance.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -12,7 +12,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "features/descriptor_matrix.hpp"
+#include "io/descriptor_matrix.hpp"
 
 namespace seqloc {
 

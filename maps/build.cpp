@@ -12,9 +12,9 @@
 #include <opencv2/videoio.hpp>
 #include <opencv2/videoio/registry.hpp>
 
-#include "features/error.hpp"
-#include "features/image_list.hpp"
-#include "features/npy.hpp"
+#include "io/error.hpp"
+#include "io/image_list.hpp"
+#include "io/npy.hpp"
 #include "maps/positions.hpp"
 #include "maps/recorded_drive.hpp"
 #include "seqloc/version.hpp"

@@ -7,7 +7,7 @@
 
 #include <flann/flann.hpp>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -8,10 +8,10 @@
 #include <yaml-cpp/yaml.h>
 
 #include "features/descriptor_config.hpp"
-#include "features/error.hpp"
-#include "features/file_input.hpp"
-#include "features/yaml_fields.hpp"
-#include "features/csv.hpp"
+#include "io/csv.hpp"
+#include "io/error.hpp"
+#include "io/file_input.hpp"
+#include "io/yaml_fields.hpp"
 #include "maps/map_io.hpp"
 
 namespace fs = std::filesystem;

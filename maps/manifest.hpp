@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "features/checksum.hpp"  // hex32
+#include "io/checksum.hpp"  // hex32
 #include "maps/map.hpp"
 
 namespace seqloc::manifest {

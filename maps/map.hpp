@@ -27,9 +27,9 @@
 #include <vector>
 
 #include "features/describer.hpp"
-#include "features/descriptor_matrix.hpp"
 #include "features/frame_links.hpp"
 #include "features/frame_ref.hpp"
+#include "io/descriptor_matrix.hpp"
 #include "maps/path_pool.hpp"
 
 namespace seqloc {

@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "features/descriptor_config.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -20,13 +20,14 @@
 #include <opencv2/core/utility.hpp>
 
 
-#include "features/error.hpp"
-#include "features/npy.hpp"
-#include "features/parallel.hpp"
-#include "features/csv.hpp"
-#include "maps/map_parse.hpp"
+#include "io/atomic_file.hpp"
+#include "io/csv.hpp"
+#include "io/error.hpp"
+#include "io/npy.hpp"
+#include "io/parallel.hpp"
 #include "maps/manifest.hpp"
 #include "maps/map_lock.hpp"
+#include "maps/map_parse.hpp"
 
 namespace fs = std::filesystem;
 
@@ -492,7 +493,7 @@ void save_map(const Map& map, const std::string& dir, const SaveMapOptions& opti
 
 namespace {
 
-// Runs fn(0) .. fn(n - 1) on all cores (features/parallel.hpp). Every task runs; the error
+// Runs fn(0) .. fn(n - 1) on all cores (io/parallel.hpp). Every task runs; the error
 // of the lowest failing index is rethrown, so messages do not depend on timing.
 void run_tasks(std::size_t n, const std::function<void(std::size_t)>& fn) {
   parallel_for_index(n, fn);

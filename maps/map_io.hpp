@@ -6,7 +6,7 @@
 //                                 sequence: name, condition, source, frame and position
 //                                 counts, skipped images, and for every data file its name,
 //                                 size in bytes and CRC32
-//   MAP/<seq>.descriptors.npy     the descriptors, one row per frame (features/npy.hpp:
+//   MAP/<seq>.descriptors.npy     the descriptors, one row per frame (io/npy.hpp:
 //                                 '|u1' packed codes, '<f4', or '<f2' in a float16 map;
 //                                 numpy.load reads it), loaded memory-mapped
 //   MAP/<seq>.frames.csv          index,timestamp,source,x,y (empty = unknown; x/y metres in
@@ -44,7 +44,7 @@
 #include <utility>
 #include <vector>
 
-#include "features/checksum.hpp"
+#include "io/checksum.hpp"
 #include "maps/map.hpp"
 #include "maps/map_lock.hpp"
 
@@ -93,6 +93,6 @@ struct MapFile {
 // The files of the map at `dir` (manifest first), read from its manifest only.
 std::vector<MapFile> map_files(const std::string& dir);
 
-// file_crc32 (the files' CRC32 as the manifest records it): features/checksum.hpp.
+// file_crc32 (the files' CRC32 as the manifest records it): io/checksum.hpp.
 
 }  // namespace seqloc

@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <system_error>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace fs = std::filesystem;
 

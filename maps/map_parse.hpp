@@ -6,7 +6,7 @@
 #include <utility>
 #include <vector>
 
-#include "features/csv.hpp"
+#include "io/csv.hpp"
 #include "maps/manifest.hpp"
 #include "maps/map.hpp"
 

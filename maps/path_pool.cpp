@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <limits>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -6,8 +6,8 @@
 #include <initializer_list>
 #include <unordered_map>
 
-#include "features/error.hpp"
-#include "features/csv.hpp"
+#include "io/csv.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -6,7 +6,7 @@
 
 #include <opencv2/core/utility.hpp>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -18,7 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "features/describer.hpp"
-#include "features/descriptor_matrix.hpp"
+#include "io/descriptor_matrix.hpp"
 #include "maps/map.hpp"
 
 namespace seqloc {

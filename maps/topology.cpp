@@ -4,7 +4,7 @@
 #include <boost/graph/filtered_graph.hpp>
 #include <boost/property_map/property_map.hpp>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -12,7 +12,7 @@
 #include <rosbag/view.h>
 #include <sensor_msgs/NavSatFix.h>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "maps/positions.hpp"
 #include "ros/image_messages.hpp"
 

@@ -3,8 +3,8 @@
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/image_encodings.h>
 
-#include "features/error.hpp"
-#include "features/image_file.hpp"
+#include "io/error.hpp"
+#include "io/image_file.hpp"
 
 namespace seqloc::ros1 {
 

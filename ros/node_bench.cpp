@@ -13,7 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "ros/image_messages.hpp"
 #include "ros/ros_process.hpp"
 

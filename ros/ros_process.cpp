@@ -13,7 +13,7 @@
 #include <filesystem>
 #include <thread>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 extern char** environ;
 

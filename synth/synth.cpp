@@ -17,9 +17,9 @@
 #include <system_error>
 #include <thread>
 
-#include "features/csv.hpp"
-#include "features/error.hpp"
-#include "features/parallel.hpp"
+#include "io/csv.hpp"
+#include "io/error.hpp"
+#include "io/parallel.hpp"
 
 namespace seqloc {
 namespace fs = std::filesystem;

@@ -8,8 +8,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "features/error.hpp"
-#include "features/npy.hpp"
+#include "io/atomic_file.hpp"
+#include "io/error.hpp"
+#include "io/npy.hpp"
 
 namespace seqloc {
 

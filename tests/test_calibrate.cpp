@@ -13,10 +13,10 @@
 #include <random>
 #include <sstream>
 
+#include "engine/localizer_config.hpp"
 #include "eval/calibrate.hpp"
 #include "eval/eval_baselines.hpp"
-#include "engine/localizer_config.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

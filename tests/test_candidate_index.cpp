@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <random>
 
-#include "features/error.hpp"
 #include "hashing/candidate_index.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -12,7 +12,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "engine/results.hpp"
-#include "features/npy.hpp"
+#include "io/npy.hpp"
 #include "maps/map_io.hpp"
 #include "test_util.hpp"
 

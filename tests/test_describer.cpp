@@ -9,7 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "features/describer.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -5,7 +5,7 @@
 #include <fstream>
 
 #include "features/descriptor_config.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

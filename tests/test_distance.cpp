@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "features/distance.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -10,8 +10,8 @@
 #include <random>
 
 #include "eval/eval_baselines.hpp"
-#include "features/error.hpp"
 #include "features/sequence_distance.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 namespace {

@@ -6,7 +6,7 @@
 
 #include "eval/eval_metrics.hpp"
 #include "eval/eval_truth.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "maps/positions.hpp"
 #include "test_util.hpp"
 

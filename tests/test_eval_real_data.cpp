@@ -10,7 +10,7 @@
 #include "eval/eval_baselines.hpp"
 #include "eval/eval_report.hpp"
 #include "features/describer.hpp"
-#include "features/image_list.hpp"
+#include "io/image_list.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -11,7 +11,7 @@
 #include <map>
 #include <sstream>
 
-#include "features/image_list.hpp"
+#include "io/image_list.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

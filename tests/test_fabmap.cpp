@@ -10,17 +10,17 @@
 #include <set>
 #include <sstream>
 
-#include "eval/eval_fabmap.hpp"
 #include "engine/localizer.hpp"
+#include "eval/eval_fabmap.hpp"
 #include "fabmap/chow_liu.hpp"
 #include "fabmap/config.hpp"
 #include "fabmap/fabmap.hpp"
 #include "fabmap/inference.hpp"
 #include "fabmap/model.hpp"
-#include "features/describer.hpp"
-#include "features/error.hpp"
-#include "features/image_list.hpp"
 #include "fabmap/vocabulary.hpp"
+#include "features/describer.hpp"
+#include "io/error.hpp"
+#include "io/image_list.hpp"
 #include "maps/map_io.hpp"
 #include "test_util.hpp"
 

@@ -12,7 +12,7 @@
 #include "eval/eval_truth.hpp"
 #include "fabmap/model.hpp"
 #include "features/describer.hpp"
-#include "features/image_list.hpp"
+#include "io/image_list.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

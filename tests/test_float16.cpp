@@ -15,8 +15,8 @@
 
 #include "engine/localizer.hpp"
 #include "features/distance.hpp"
-#include "features/npy.hpp"
 #include "hashing/candidate_index.hpp"
+#include "io/npy.hpp"
 #include "maps/map_io.hpp"
 #include "test_util.hpp"
 

@@ -5,11 +5,11 @@
 #include <algorithm>
 #include <cmath>
 
-#include "features/error.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/exact_search.hpp"
 #include "graph/lazy_search.hpp"
 #include "graph_test_util.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 namespace {

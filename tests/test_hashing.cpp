@@ -6,11 +6,11 @@
 #include <algorithm>
 #include <random>
 
-#include "features/error.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/lsh_index.hpp"
-#include "test_util.hpp"
 #include "hashing_test_util.hpp"
+#include "io/error.hpp"
+#include "test_util.hpp"
 
 namespace seqloc {
 namespace {

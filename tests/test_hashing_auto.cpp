@@ -8,8 +8,8 @@
 #include <random>
 
 #include "engine/localizer.hpp"
-#include "features/error.hpp"
 #include "hashing/auto_index.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -8,8 +8,8 @@
 #include <random>
 #include <string>
 
-#include "features/error.hpp"
 #include "hashing/candidate_index.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 #ifdef SEQLOC_HAVE_FAISS

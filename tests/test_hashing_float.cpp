@@ -4,10 +4,10 @@
 #include <algorithm>
 #include <random>
 
-#include "features/error.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/kdtree_index.hpp"
 #include "hashing/lsh_index.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -12,16 +12,16 @@
 #include <regex>
 #include <sstream>
 
-#include "eval/eval_baselines.hpp"
-#include "eval/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
 #include "engine/query_stream.hpp"
+#include "eval/eval_baselines.hpp"
+#include "eval/eval_truth.hpp"
 #include "fabmap/config.hpp"
 #include "fabmap/model.hpp"
-#include "features/descriptor_config.hpp"
 #include "features/describer.hpp"
-#include "features/npy.hpp"
-#include "features/text_descriptors.hpp"
+#include "features/descriptor_config.hpp"
+#include "io/npy.hpp"
+#include "io/text_descriptors.hpp"
 #include "maps/map_config.hpp"
 #include "maps/map_io.hpp"
 #include "maps/positions.hpp"

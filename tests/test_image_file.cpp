@@ -1,4 +1,4 @@
-// The one image decoder (features/image_file): the formats it takes, by their bytes; the
+// The one image decoder (io/image_file): the formats it takes, by their bytes; the
 // ones it refuses; every refusal a seqloc::Error naming the file.
 #include <gtest/gtest.h>
 
@@ -10,8 +10,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "features/error.hpp"
-#include "features/image_file.hpp"
+#include "io/error.hpp"
+#include "io/image_file.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -4,8 +4,8 @@
 #include <sstream>
 
 #include "engine/query_stream.hpp"
-#include "features/error.hpp"
-#include "features/image_list.hpp"
+#include "io/error.hpp"
+#include "io/image_list.hpp"
 #include "maps/build.hpp"
 #include "test_util.hpp"
 

@@ -6,8 +6,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "features/error.hpp"
 #include "features/image_prep.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

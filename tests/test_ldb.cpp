@@ -4,9 +4,9 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "features/descriptor_matrix.hpp"
-#include "features/error.hpp"
 #include "features/ldb.hpp"
+#include "io/descriptor_matrix.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -9,7 +9,7 @@
 
 #include "engine/localizer.hpp"
 #include "engine/localizer_config.hpp"
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "synth/synth.hpp"
 #include "test_util.hpp"
 

@@ -10,8 +10,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "features/error.hpp"
-#include "features/npy.hpp"
+#include "io/error.hpp"
+#include "io/npy.hpp"
 #include "maps/build.hpp"
 #include "maps/positions.hpp"
 #include "test_util.hpp"

@@ -7,7 +7,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "features/npy.hpp"
+#include "io/npy.hpp"
 #include "maps/map_io.hpp"
 #include "test_util.hpp"
 

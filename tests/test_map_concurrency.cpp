@@ -9,7 +9,7 @@
 #include <fstream>
 #include <thread>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "maps/map_io.hpp"
 #include "maps/map_lock.hpp"
 #include "test_util.hpp"

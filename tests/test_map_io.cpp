@@ -9,9 +9,9 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "features/error.hpp"
-#include "features/npy.hpp"
-#include "features/csv.hpp"
+#include "io/csv.hpp"
+#include "io/error.hpp"
+#include "io/npy.hpp"
 #include "maps/map_io.hpp"
 #include "maps/map_parse.hpp"
 #include "test_util.hpp"

@@ -6,7 +6,7 @@
 #include <random>
 #include <set>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "maps/correspondences.hpp"
 #include "maps/map.hpp"
 #include "maps/positions.hpp"

@@ -6,11 +6,11 @@
 #include <cmath>
 #include <fstream>
 
-#include "features/error.hpp"
-#include "synth/synth.hpp"
+#include "io/error.hpp"
 #include "maps/build.hpp"
 #include "maps/map_io.hpp"
 #include "maps/topology.hpp"
+#include "synth/synth.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

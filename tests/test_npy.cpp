@@ -1,7 +1,7 @@
-// Tests of features/npy: reading files written by NumPy (tests/fixtures/make_fixtures.py,
+// Tests of io/npy: reading files written by NumPy (tests/fixtures/make_fixtures.py,
 // whose formulas are repeated here), refusing bad input with a message naming the file
 // and the problem, atomic writing, and memory mapping.
-#include "features/npy.hpp"
+#include "io/npy.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -20,9 +20,10 @@
 #include <string>
 #include <vector>
 
-#include "features/checksum.hpp"
-#include "features/descriptor_matrix.hpp"
-#include "features/error.hpp"
+#include "io/atomic_file.hpp"
+#include "io/checksum.hpp"
+#include "io/descriptor_matrix.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 namespace {

@@ -1,4 +1,4 @@
-// features/parallel.hpp against the plain loop: every index once, the lowest failing
+// io/parallel.hpp against the plain loop: every index once, the lowest failing
 // index's error whatever the timing, progress on the calling thread, at most `threads` at once.
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <thread>
 #include <vector>
 
-#include "features/parallel.hpp"
+#include "io/parallel.hpp"
 
 namespace seqloc {
 namespace {

@@ -7,7 +7,7 @@
 
 #include "features/describer.hpp"
 #include "features/distance.hpp"
-#include "features/image_list.hpp"
+#include "io/image_list.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

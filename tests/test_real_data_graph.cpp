@@ -8,10 +8,10 @@
 #include <filesystem>
 
 #include "features/describer.hpp"
-#include "features/image_list.hpp"
 #include "features/sequence_distance.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/lazy_search.hpp"
+#include "io/image_list.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -11,9 +11,9 @@
 #include <filesystem>
 
 #include "features/describer.hpp"
-#include "features/image_list.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/lazy_search.hpp"
+#include "io/image_list.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -10,7 +10,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "features/image_list.hpp"
+#include "io/image_list.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -10,12 +10,12 @@
 #include <random>
 
 #include "engine/localizer.hpp"
-#include "features/error.hpp"
-#include "features/npy.hpp"
 #include "hashing/candidate_index.hpp"
 #include "hashing/lsh_index.hpp"
-#include "test_util.hpp"
 #include "hashing_test_util.hpp"
+#include "io/error.hpp"
+#include "io/npy.hpp"
+#include "test_util.hpp"
 #ifdef SEQLOC_HAVE_REDIS
 #include "hashing/redis/cluster.hpp"
 #include "hashing/redis/index.hpp"

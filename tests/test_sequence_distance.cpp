@@ -4,8 +4,8 @@
 #include <random>
 #include <vector>
 
-#include "features/error.hpp"
 #include "features/sequence_distance.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

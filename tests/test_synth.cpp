@@ -14,7 +14,7 @@
 #include <sstream>
 #include <string>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;

@@ -9,7 +9,7 @@
 #include <fstream>
 
 #include "eval/eval_truth.hpp"
-#include "features/npy.hpp"
+#include "io/npy.hpp"
 #include "synth/synth_matrix.hpp"
 #include "test_util.hpp"
 

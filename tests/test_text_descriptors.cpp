@@ -1,6 +1,6 @@
-// Tests of features/text_descriptors: the one-file-per-image text descriptors and the
+// Tests of io/text_descriptors: the one-file-per-image text descriptors and the
 // "rows cols" text matrices of the lazy-graph matching tools.
-#include "features/text_descriptors.hpp"
+#include "io/text_descriptors.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "features/error.hpp"
-#include "features/image_list.hpp"
+#include "io/error.hpp"
+#include "io/image_list.hpp"
 
 namespace seqloc {
 namespace {

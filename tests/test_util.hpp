@@ -16,8 +16,8 @@
 
 #include <opencv2/core.hpp>
 
-#include "features/descriptor_matrix.hpp"
-#include "features/error.hpp"
+#include "io/descriptor_matrix.hpp"
+#include "io/error.hpp"
 #include "maps/map.hpp"
 
 namespace seqloc::test {

@@ -21,7 +21,7 @@
 #include <string_view>
 #include <vector>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 struct redisContext;
 

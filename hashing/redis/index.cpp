@@ -4,7 +4,7 @@
 #include <cstring>
 #include <sstream>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -4,9 +4,9 @@
 #include <cstring>
 #include <sstream>
 
-#include "features/error.hpp"
 #include "hashing/redis/cluster.hpp"
 #include "hashing/redis/index.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
-#include "features/descriptor_matrix.hpp"
 #include "hashing/lsh_keys.hpp"
+#include "io/descriptor_matrix.hpp"
 
 namespace seqloc {
 

@@ -13,7 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "features/image_list.hpp"
+#include "io/image_list.hpp"
 #include "ros/image_messages.hpp"
 #include "tests/test_util.hpp"
 

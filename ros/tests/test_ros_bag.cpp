@@ -7,7 +7,7 @@
 #include <cstring>
 #include <fstream>
 
-#include "features/image_list.hpp"
+#include "io/image_list.hpp"
 #include "maps/map_io.hpp"
 #include "ros/tests/bag_fixtures.hpp"
 

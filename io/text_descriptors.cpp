@@ -1,4 +1,4 @@
-#include "features/text_descriptors.hpp"
+#include "io/text_descriptors.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -12,8 +12,9 @@
 #include <string_view>
 #include <system_error>
 
-#include "features/error.hpp"
-#include "features/image_list.hpp"
+#include "io/atomic_file.hpp"
+#include "io/error.hpp"
+#include "io/image_list.hpp"
 
 namespace seqloc {
 namespace {

@@ -1,4 +1,4 @@
-#include "features/csv.hpp"
+#include "io/csv.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

@@ -33,8 +33,8 @@
 #include <string>
 #include <vector>
 
-#include "features/descriptor_matrix.hpp"
-#include "features/npy.hpp"
+#include "io/descriptor_matrix.hpp"
+#include "io/npy.hpp"
 
 namespace seqloc {
 
@@ -54,7 +54,7 @@ DescriptorMatrix read_text_descriptors(const std::vector<std::string>& files);
 
 // The regular, non-hidden files of `folder` whose names end in `extension` ("" = any),
 // as full paths in natural order of their names (seqloc::natural_less of
-// features/image_list.hpp). Throws if the folder cannot be read.
+// io/image_list.hpp). Throws if the folder cannot be read.
 std::vector<std::string> list_text_descriptor_files(const std::string& folder,
                                                     const std::string& extension = ".txt");
 

@@ -13,8 +13,8 @@
 // 0-d or >2-d arrays, a zero dimension, a file shorter or longer than the header says,
 // and NaN / Inf in float data (the message names row and column).
 //
-// Writing is always atomic: the bytes go to a temporary file in the target's folder,
-// which is fsync'ed and then renamed over the target. On any failure the temporary file
+// Writing is always atomic (io/atomic_file.hpp): the bytes go to a temporary file in the
+// target's folder, which is fsync'ed and then renamed over the target. On any failure the temporary file
 // is removed and seqloc::Error is thrown; a half-written file is never left behind.
 #include <cstddef>
 #include <cstdint>
@@ -22,7 +22,7 @@
 #include <string>
 #include <vector>
 
-#include "features/descriptor_matrix.hpp"
+#include "io/descriptor_matrix.hpp"
 
 namespace seqloc {
 
@@ -59,7 +59,7 @@ struct NpyReadOptions {
   // instead of being converted to float32: half the memory; memory-mapped under the same
   // conditions as float32. Other dtypes are read as without it.
   bool keep_float16 = false;
-  // The file's CRC32 (features/checksum.hpp) when known, e.g. from a map's manifest: the
+  // The file's CRC32 (io/checksum.hpp) when known, e.g. from a map's manifest: the
   // reader checks it - in the same pass as the values when the file is memory-mapped, a
   // piece at a time on every core while its bytes are in cache (one read of an 8 GB map
   // instead of two) - and throws "<path>: checksum mismatch: CRC32 <got>, <crc32_origin>
@@ -115,32 +115,5 @@ void write_npy_matrix(const std::string& path, const std::uint32_t* data, std::s
 
 // IEEE 754 binary16 bits -> float32 (exact: subnormals, +-0, +-Inf and NaN included).
 float half_to_float(std::uint16_t bits);
-
-// Writes a file atomically: a temporary file in the folder of `path` (a hidden name
-// starting with '.'), filled by write(), fsync'ed and renamed over `path` by commit().
-// Destroying the writer without commit() - e.g. while an exception unwinds - removes the
-// temporary file. Errors throw seqloc::Error naming `path`.
-class AtomicFileWriter;
-// `text` written to `path` through an AtomicFileWriter: the old file or all of the new one.
-void write_file_atomically(const std::string& path, const std::string& text);
-
-class AtomicFileWriter {
- public:
-  explicit AtomicFileWriter(std::string path);
-  ~AtomicFileWriter();
-  AtomicFileWriter(const AtomicFileWriter&) = delete;
-  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
-
-  void write(const void* data, std::size_t bytes);
-  void write(const std::string& text) { write(text.data(), text.size()); }
-  void commit();
-
- private:
-  void discard() noexcept;
-
-  std::string path_;
-  std::string temp_path_;
-  int fd_ = -1;
-};
 
 }  // namespace seqloc

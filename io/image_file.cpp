@@ -1,12 +1,12 @@
-#include "features/image_file.hpp"
+#include "io/image_file.hpp"
 
 #include <cstring>
 #include <filesystem>
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "features/error.hpp"
-#include "features/file_input.hpp"
+#include "io/error.hpp"
+#include "io/file_input.hpp"
 
 namespace seqloc {
 

@@ -1,4 +1,4 @@
-#include "features/file_input.hpp"
+#include "io/file_input.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -7,7 +7,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

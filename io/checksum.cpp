@@ -1,4 +1,4 @@
-#include "features/checksum.hpp"
+#include "io/checksum.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -12,8 +12,8 @@
 
 #include <opencv2/core/utility.hpp>
 
-#include "features/error.hpp"
-#include "features/parallel.hpp"
+#include "io/error.hpp"
+#include "io/parallel.hpp"
 
 namespace seqloc {
 

@@ -1,4 +1,4 @@
-#include "features/descriptor_matrix.hpp"
+#include "io/descriptor_matrix.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 
 #include <opencv2/core/hal/hal.hpp>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc {
 

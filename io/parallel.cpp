@@ -1,4 +1,4 @@
-#include "features/parallel.hpp"
+#include "io/parallel.hpp"
 
 #include <algorithm>
 #include <atomic>

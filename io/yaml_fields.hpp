@@ -7,7 +7,7 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "features/error.hpp"
+#include "io/error.hpp"
 
 namespace seqloc::yaml {
 

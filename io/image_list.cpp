@@ -1,12 +1,12 @@
-#include "features/image_list.hpp"
+#include "io/image_list.hpp"
 
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
 #include <fstream>
 
-#include "features/error.hpp"
-#include "features/file_input.hpp"
+#include "io/error.hpp"
+#include "io/file_input.hpp"
 
 namespace fs = std::filesystem;
 
