@@ -3,7 +3,7 @@
 //
 // A drive is a folder of images (natural order: frame2 before frame10), a text list of
 // image paths, a video file (every k-th frame), a recording a registered reader claims
-// (a ROS bag topic, "drive.bag:/camera/image_raw": maps/recorded_drive.hpp; every k-th
+// (a ROS bag topic, "drive.bag:/camera/image_raw": io/recorded_drive.hpp; every k-th
 // frame, or one per minimum distance), or a .npy of descriptors only. Its
 // descriptors are computed with the configured Describer on all cores, or taken from a
 // .npy aligned with its frames (assumed to be of the configured descriptor: only their
@@ -34,7 +34,7 @@ struct DriveInput {
   std::string poses;           // optional pose CSV
   std::string descriptors;     // optional precomputed descriptors (.npy), one row per frame
   std::size_t video_step = 1;  // video, recording: keep frames 0, k, 2k, ...
-  // A recording (a ROS bag, "drive.bag:/topic": maps/recorded_drive.hpp) only:
+  // A recording (a ROS bag, "drive.bag:/topic": io/recorded_drive.hpp) only:
   std::string poses_topic;    // its topic of positions, matched to the images by time stamp
   double min_distance_m = 0;  // > 0: keep a frame only this many metres after the last kept
 };

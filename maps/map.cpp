@@ -7,18 +7,6 @@
 
 namespace seqloc {
 
-std::string to_string(PositionKind kind) {
-  switch (kind) {
-    case PositionKind::None:
-      return "none";
-    case PositionKind::Metric:
-      return "metric";
-    case PositionKind::LatLon:
-      return "latlon";
-  }
-  return "?";
-}
-
 std::string to_string(SourceKind kind) {
   switch (kind) {
     case SourceKind::Images:

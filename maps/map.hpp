@@ -30,6 +30,7 @@
 #include "features/frame_links.hpp"
 #include "features/frame_ref.hpp"
 #include "io/descriptor_matrix.hpp"
+#include "io/position.hpp"
 #include "maps/path_pool.hpp"
 
 namespace seqloc {
@@ -50,20 +51,8 @@ struct Correspondence {
   }
 };
 
-// Metres in the map's local frame (see PositionFrame). NaN x and y = unknown.
-struct Position {
-  double x = std::nan("");
-  double y = std::nan("");
-  bool known() const { return std::isfinite(x) && std::isfinite(y); }
-};
-
-// What positions mean in a map. Metric: x/y metres exactly as the inputs gave them (a CSV's
-// x/y or UTM easting/northing from file names). LatLon: lat/lon degrees projected to
-// east/north metres about the origin (positions.hpp, LocalProjection). A map holds one kind;
-// a drive of the other kind is refused, since the two frames cannot be related.
-enum class PositionKind : std::uint8_t { None, Metric, LatLon };
-std::string to_string(PositionKind kind);
-
+// Position (metres, NaN = unknown) and PositionKind are io/position.hpp's (a recording's
+// frames carry them).
 struct PositionFrame {
   PositionKind kind = PositionKind::None;
   double origin_lat = 0.0;  // degrees, LatLon only

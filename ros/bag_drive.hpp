@@ -1,5 +1,5 @@
 #pragma once
-// ROS 1 bags as recorded drives (maps/recorded_drive.hpp): "drive.bag:/camera/image_raw"
+// ROS 1 bags as recorded drives (io/recorded_drive.hpp): "drive.bag:/camera/image_raw"
 // names a bag and its image topic (sensor_msgs/Image or sensor_msgs/CompressedImage);
 // "drive.bag" alone takes the bag's only image topic. Positions come from a topic of the same
 // bag (sensor_msgs/NavSatFix: lat/lon; nav_msgs/Odometry, geometry_msgs/PoseStamped: x/y
@@ -12,7 +12,7 @@
 #include <memory>
 #include <string>
 
-#include "maps/recorded_drive.hpp"
+#include "io/recorded_drive.hpp"
 
 namespace seqloc::ros1 {
 
@@ -31,7 +31,7 @@ BagSpec parse_bag_spec(const std::string& spec);
 std::unique_ptr<RecordedDrive> open_bag_drive(const std::string& spec,
                                               const RecordedDriveOptions& options);
 
-// Registers the bag reader with maps/recorded_drive.hpp (idempotent).
+// Registers the bag reader with io/recorded_drive.hpp (idempotent).
 void register_bag_reader();
 
 }  // namespace seqloc::ros1

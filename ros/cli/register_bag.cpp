@@ -1,5 +1,5 @@
 // Compiled into the `seqloc` program when ROS is built: bag drives ("drive.bag:/topic") for
-// build-map, map add, localize, eval and calibrate (maps/recorded_drive.hpp).
+// build-map, map add, localize, eval and calibrate (io/recorded_drive.hpp).
 #include "ros/bag_drive.hpp"
 
 namespace {
