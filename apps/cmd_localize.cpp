@@ -63,7 +63,7 @@ void run_localize(const LocalizeArgs& a) {
   const LocalizerConfig cfg = load_localizer_config(a.config);
   std::unique_ptr<Map> map;
   std::unique_ptr<Localizer> loc;
-  std::unique_ptr<QueryStream> stream;
+  std::unique_ptr<FrameSource> stream;
   std::vector<std::string> names;
   if (!a.matrix.empty()) {
     if (!a.map.empty() || !a.query.empty())

@@ -2,20 +2,14 @@
 
 #include <algorithm>
 #include <cctype>
-#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <functional>
 #include <sstream>
-#include <thread>
 
 #include <opencv2/core/utility.hpp>
 
-#include <opencv2/videoio.hpp>
-#include <opencv2/videoio/registry.hpp>
-
 #include "io/error.hpp"
-#include "io/image_file.hpp"
 #include "io/image_list.hpp"
 #include "io/npy.hpp"
 
@@ -23,96 +17,9 @@ namespace fs = std::filesystem;
 
 namespace seqloc {
 
-cv::Mat read_frame_image(std::size_t index, const std::string& path) {
-  try {
-    return read_image_file(path);
-  } catch (const Error& e) {
-    throw FrameError(index, e.what());
-  }
-}
-
 namespace {
 
-class ImageListStream : public QueryStream {
- public:
-  explicit ImageListStream(std::vector<std::string> paths) : paths_(std::move(paths)) {}
-  bool next(QueryFrame& f) override {
-    if (pos_ >= paths_.size()) return false;
-    f = QueryFrame{};
-    f.index = pos_;
-    f.source_index = pos_;
-    f.name = paths_[pos_];
-    ++pos_;
-    f.image = read_frame_image(f.index, f.name);
-    return true;
-  }
-  std::size_t size_hint() const override { return paths_.size(); }
-
- private:
-  std::vector<std::string> paths_;
-  std::size_t pos_ = 0;
-};
-
-class StdinStream : public QueryStream {
- public:
-  explicit StdinStream(std::istream& in) : in_(in) {}
-  bool next(QueryFrame& f) override {
-    std::string line;
-    while (std::getline(in_, line)) {
-      while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
-      if (line.empty()) continue;
-      f = QueryFrame{};
-      f.index = f.source_index = pos_++;
-      f.name = line;
-      f.image = read_frame_image(f.index, line);
-      return true;
-    }
-    return false;
-  }
-
- private:
-  std::istream& in_;
-  std::size_t pos_ = 0;
-};
-
-class CaptureStream : public QueryStream {
- public:
-  CaptureStream(cv::VideoCapture cap, std::string name, std::size_t every, bool device)
-      : cap_(std::move(cap)),
-        name_(std::move(name)),
-        every_(std::max<std::size_t>(every, 1)),
-        device_(device) {}
-  bool next(QueryFrame& f) override {
-    cv::Mat img;
-    int misses = 0;
-    while (true) {
-      if (!cap_.read(img) || img.empty()) {
-        // A video file ends at its first empty read; a camera may drop frames for a while.
-        if (!device_ || ++misses >= kCameraPatience) return false;
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
-        continue;
-      }
-      misses = 0;
-      const std::size_t source = source_++;
-      if (source % every_ != 0) continue;
-      f = QueryFrame{};
-      f.index = pos_++;
-      f.source_index = source;
-      f.name = name_ + ":" + std::to_string(source);
-      f.image = img;
-      return true;
-    }
-  }
-
- private:
-  cv::VideoCapture cap_;
-  std::string name_;
-  std::size_t every_;
-  bool device_;
-  std::size_t source_ = 0, pos_ = 0;
-};
-
-class DescriptorStream : public QueryStream {
+class DescriptorStream : public FrameSource {
  public:
   DescriptorStream(DescriptorMatrix m, std::string path)
       : m_(std::move(m)), path_(std::move(path)) {}
@@ -134,43 +41,9 @@ class DescriptorStream : public QueryStream {
   std::size_t pos_ = 0;
 };
 
-// A recording's kept frames; a frame that does not decode is a FrameError (the stream goes on).
-class RecordedStream : public QueryStream {
- public:
-  explicit RecordedStream(std::unique_ptr<RecordedDrive> drive) : drive_(std::move(drive)) {}
-  bool next(QueryFrame& f) override {
-    RecordedFrame r;
-    if (!drive_->next(r)) return false;
-    f = QueryFrame{};
-    f.index = pos_++;
-    f.source_index = r.index;
-    f.name = r.name;
-    if (r.image.empty()) throw FrameError(f.index, r.name + ": " + r.problem);
-    f.image = std::move(r.image);
-    return true;
-  }
-  std::size_t size_hint() const override { return drive_->size_hint(); }
-
- private:
-  std::unique_ptr<RecordedDrive> drive_;
-  std::size_t pos_ = 0;
-};
-
-// A video file, through FFmpeg when OpenCV has it (as maps/build.cpp reads a video drive, so
-// the frames are those the map was built from).
-cv::VideoCapture open_video(const std::string& path) {
-  cv::VideoCapture cap;
-  if (cv::videoio_registry::hasBackend(cv::CAP_FFMPEG))
-    cap.open(path, cv::CAP_FFMPEG);
-  else
-    cap.open(path);
-  if (!cap.isOpened()) throw make_error(path, "cannot open video (unsupported or corrupt)");
-  return cap;
-}
-
 // The frames of a map sequence, by source number, from a source that is read in order (a
 // video, a recording): next() reads on to the frame of the next row.
-class SequenceFramesStream : public QueryStream {
+class SequenceFramesStream : public FrameSource {
  public:
   // read(frame) gives the source's next frame (false at its end; an empty image with a
   // problem for a frame that does not decode).
@@ -213,7 +86,7 @@ class SequenceFramesStream : public QueryStream {
 };
 
 // A sequence's image files (row order), numbered by its indices.
-class SequenceImagesStream : public QueryStream {
+class SequenceImagesStream : public FrameSource {
  public:
   explicit SequenceImagesStream(const Sequence& s) : s_(s) {}
   bool next(QueryFrame& f) override {
@@ -242,39 +115,20 @@ std::string lower_extension(const std::string& path) {
 
 }  // namespace
 
-std::unique_ptr<QueryStream> open_query_stream(const std::string& spec, std::istream& in,
+std::unique_ptr<FrameSource> open_query_stream(const std::string& spec, std::istream& in,
                                                std::size_t every,
                                                const RecordedDriveOptions& recorded) {
-  if (spec == "-") return std::make_unique<StdinStream>(in);
-  if (const RecordedDriveReader* reader = find_recorded_drive_reader(spec)) {
-    RecordedDriveOptions o = recorded;
-    o.every = std::max<std::size_t>(every, 1);
-    return std::make_unique<RecordedStream>(reader->open(spec, o));
-  }
-  if (const std::string why = unclaimed_recording_problem(spec); !why.empty())
-    throw make_error(spec, why);
-  if (spec.rfind("camera:", 0) == 0) {
-    const std::string num = spec.substr(7);
-    if (num.empty() || !std::all_of(num.begin(), num.end(), ::isdigit))
-      throw make_error(spec, "expected camera:N with N a device number");
-    cv::VideoCapture cap(std::stoi(num));
-    if (!cap.isOpened()) throw make_error(spec, "cannot open capture device " + num);
-    return std::make_unique<CaptureStream>(std::move(cap), spec, every, true);
-  }
+  // A regular .npy file is a stream of descriptors; everything else is the frame source's
+  // (which refuses what is neither images, a video, a camera nor a recording, naming it).
   std::error_code ec;
-  if (fs::is_directory(spec, ec)) return std::make_unique<ImageListStream>(list_images(spec));
-  if (!fs::exists(spec, ec)) throw make_error(spec, "no such folder or file");
-  if (!fs::is_regular_file(spec, ec))
-    throw make_error(spec, "not a regular file (a FIFO or device is not a query stream; use - "
-                           "for paths on standard input)");
-  const std::string ext = lower_extension(spec);
-  if (ext == ".npy") return std::make_unique<DescriptorStream>(read_npy_descriptors(spec), spec);
-  if (is_video_file(spec))
-    return std::make_unique<CaptureStream>(open_video(spec), spec, every, false);
-  return std::make_unique<ImageListStream>(read_image_list(spec));
+  if (spec != "-" && spec.rfind("camera:", 0) != 0 && lower_extension(spec) == ".npy" &&
+      !find_recorded_drive_reader(spec) && unclaimed_recording_problem(spec).empty() &&
+      fs::is_regular_file(spec, ec))
+    return std::make_unique<DescriptorStream>(read_npy_descriptors(spec), spec);
+  return open_frame_source(spec, in, every, recorded);
 }
 
-std::unique_ptr<QueryStream> open_sequence_frames(const Sequence& s) {
+std::unique_ptr<FrameSource> open_sequence_frames(const Sequence& s) {
   const std::string where = "map sequence " + s.name();
   switch (s.source_kind()) {
     case SourceKind::Images:
@@ -296,20 +150,19 @@ std::unique_ptr<QueryStream> open_sequence_frames(const Sequence& s) {
       std::error_code ec;
       if (!fs::is_regular_file(source, ec))
         throw make_error(where, source + ": the video is gone (no such file)");
-      auto cap = std::make_shared<cv::VideoCapture>(open_video(source));
-      auto frame = std::make_shared<std::size_t>(0);
-      return std::make_unique<SequenceFramesStream>(
-          s, source, [cap, frame, source](RecordedFrame& r) {
-            if (!cap->grab()) return false;
-            r.index = (*frame)++;
-            r.name = source + ":" + std::to_string(r.index);
-            cv::Mat img;
-            if (cap->retrieve(img) && !img.empty())
-              r.image = img.clone();  // the backend may reuse its buffer
-            else
-              r.problem = "cannot decode the frame";
-            return true;
-          });
+      std::shared_ptr<FrameSource> video = open_video_file(source);
+      return std::make_unique<SequenceFramesStream>(s, source, [video](RecordedFrame& r) {
+        QueryFrame f;
+        try {
+          if (!video->next(f)) return false;
+          r.image = std::move(f.image);
+        } catch (const FrameError&) {
+          r.problem = "cannot decode the frame";
+        }
+        r.index = f.source_index;
+        r.name = f.name;
+        return true;
+      });
     }
     case SourceKind::Descriptors:
       break;
@@ -322,7 +175,7 @@ namespace {
 // Every frame of a stream described in batches of 64 on all cores (each image on its own, so
 // the result does not depend on the number of threads). Unreadable frames are listed in
 // one error naming `path`.
-DescriptorMatrix describe_stream(const Describer& d, QueryStream& stream, const std::string& path,
+DescriptorMatrix describe_stream(const Describer& d, FrameSource& stream, const std::string& path,
                                  std::vector<std::string>* names) {
   const DescriptorSpec& spec = d.spec();
   auto empty_like = [&](std::size_t rows) {

@@ -93,7 +93,7 @@ void for_blocks(const Map& map, const std::vector<fabmap::WordCounts>& map_words
 }  // namespace
 
 std::vector<fabmap::WordCounts> fabmap_stream_words(const fabmap::FabMapModel& model,
-                                                    QueryStream& frames, const std::string& where,
+                                                    FrameSource& frames, const std::string& where,
                                                     const fabmap::TrainProgress& progress,
                                                     std::vector<std::string>* names) {
   std::vector<fabmap::WordCounts> out;
@@ -206,7 +206,7 @@ MethodRun run_fabmap_words(const Map& map, const std::vector<fabmap::WordCounts>
   return run;
 }
 
-MethodRun run_fabmap(const Map& map, QueryStream& queries, const fabmap::FabMapModel& model,
+MethodRun run_fabmap(const Map& map, FrameSource& queries, const fabmap::FabMapModel& model,
                      const fabmap::FabMapConfig& cfg, std::size_t k, FabMapRunStats* stats) {
   model.check_config(cfg, "fabmap");
   const auto t0 = Clock::now();

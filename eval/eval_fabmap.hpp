@@ -51,7 +51,7 @@ struct FabMapRunStats {
 // on all cores (deterministic). Throws seqloc::Error naming `where` and the frames that
 // cannot be read. `names` (optional) receives the frames' names.
 std::vector<fabmap::WordCounts> fabmap_stream_words(const fabmap::FabMapModel& model,
-                                                    QueryStream& frames, const std::string& where,
+                                                    FrameSource& frames, const std::string& where,
                                                     const fabmap::TrainProgress& progress = {},
                                                     std::vector<std::string>* names = nullptr);
 // The word counts of the map's frames in map order (map_columns); throws seqloc::Error
@@ -61,7 +61,7 @@ std::vector<fabmap::WordCounts> fabmap_map_words(const fabmap::FabMapModel& mode
 
 // Describes the map's frames and the query frames with the model (all cores), then
 // run_fabmap_words.
-MethodRun run_fabmap(const Map& map, QueryStream& queries, const fabmap::FabMapModel& model,
+MethodRun run_fabmap(const Map& map, FrameSource& queries, const fabmap::FabMapModel& model,
                      const fabmap::FabMapConfig& cfg, std::size_t k = 20,
                      FabMapRunStats* stats = nullptr);
 

@@ -1,4 +1,4 @@
-// maps/recorded_drive.hpp without ROS: a bag path with no reader registered is refused saying
+// Recorded drives without ROS: a bag path with no reader registered is refused saying
 // why; a registered reader's frames build the map that the same images as files build (same
 // codes), with its stamps, positions and grouping; a frame that does not decode is listed or
 // skipped; the query side (open_query_stream, read_query_drive) reads the same frames.
@@ -177,7 +177,7 @@ TEST_F(RecordedDrives, QueryStreamsReadTheRecordingsFrames) {
 }
 
 // The codes of every frame a stream gives, described one by one.
-std::string stream_codes(QueryStream& s, std::vector<std::size_t>* source_indices = nullptr) {
+std::string stream_codes(FrameSource& s, std::vector<std::size_t>* source_indices = nullptr) {
   const Describer d{DescriptorConfig{}};
   std::string out;
   QueryFrame f;
