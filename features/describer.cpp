@@ -11,6 +11,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "io/error.hpp"
+#include "io/frame_source.hpp"
 #include "io/image_file.hpp"
 
 namespace seqloc {
@@ -187,39 +188,93 @@ DescriptorMatrix Describer::group(const DescriptorMatrix& per_image) const {
                       config_.method != "thumbnail" || config_.thumbnail.unit_norm);
 }
 
+DescribedFrames describe_frames(const Describer& describer, FrameSource& source,
+                                const std::function<void(std::size_t, std::size_t)>& progress) {
+  const auto empty_like = [&](std::size_t rows) {
+    return describer.kind() == DescriptorKind::Binary
+               ? DescriptorMatrix::binary(rows, describer.dims())
+               : DescriptorMatrix::floats(rows, describer.dims());
+  };
+  const std::size_t hint = source.size_hint() > 0 ? source.size_hint() : source.estimated_frames();
+  DescribedFrames out;
+  std::vector<DescriptorMatrix> parts;
+  std::vector<QueryFrame> batch;
+  std::size_t done = 0;
+  std::mutex progress_mutex;
+  while (source.next_batch(batch, kDescribeBatch) > 0) {
+    const std::size_t n = batch.size();
+    DescriptorMatrix m = empty_like(n);
+    std::vector<std::string> problems(n);
+    cv::parallel_for_(cv::Range(0, static_cast<int>(n)), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        QueryFrame& f = batch[k];
+        std::string what;
+        if (!f.problem.empty())
+          what = f.problem;
+        else if (f.image.empty())
+          what = "cannot decode the frame";
+        else
+          try {
+            describer.describe(f.image, m, k);
+          } catch (const std::exception& e) {
+            what = e.what();
+          }
+        // "<name>: <problem>" from the reader: the list names the frame itself.
+        const std::string prefix = f.name + ": ";
+        if (what.compare(0, prefix.size(), prefix) == 0) what.erase(0, prefix.size());
+        problems[k] = std::move(what);
+        f.image.release();
+        if (progress) {
+          std::lock_guard<std::mutex> lock(progress_mutex);
+          ++done;
+          progress(done, std::max(done, hint));
+        }
+      }
+    });
+    std::size_t good = 0;
+    for (const auto& p : problems) good += p.empty();
+    DescriptorMatrix g = empty_like(good);
+    std::size_t r = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!problems[k].empty()) {
+        out.skipped.push_back({batch[k].source_index, batch[k].name, problems[k]});
+        continue;
+      }
+      std::memcpy(
+          g.is_binary() ? static_cast<void*>(g.mutable_code(r))
+                        : static_cast<void*>(g.mutable_vec(r)),
+          m.is_binary() ? static_cast<const void*>(m.code(k)) : static_cast<const void*>(m.vec(k)),
+          m.row_bytes());
+      ++r;
+      out.kept.push_back(batch[k].source_index);
+    }
+    out.frames += n;
+    if (good > 0) parts.push_back(std::move(g));
+  }
+  if (parts.size() == 1) {
+    out.descriptors = std::move(parts[0]);
+    return out;
+  }
+  out.descriptors = empty_like(out.kept.size());
+  std::size_t r = 0;
+  for (const auto& p : parts)
+    for (std::size_t i = 0; i < p.rows(); ++i, ++r)
+      std::memcpy(
+          p.is_binary() ? static_cast<void*>(out.descriptors.mutable_code(r))
+                        : static_cast<void*>(out.descriptors.mutable_vec(r)),
+          p.is_binary() ? static_cast<const void*>(p.code(i)) : static_cast<const void*>(p.vec(i)),
+          p.row_bytes());
+  return out;
+}
+
 DescribedImages describe_images(const Describer& describer, const std::vector<std::string>& paths,
                                 const DescribeOptions& options) {
   const std::size_t n = paths.size();
   if (n == 0) throw Error("no images to describe");
-  DescriptorMatrix all = describer.kind() == DescriptorKind::Binary
-                             ? DescriptorMatrix::binary(n, describer.dims())
-                             : DescriptorMatrix::floats(n, describer.dims());
-  std::vector<std::string> problems(n);
-  std::atomic<std::size_t> done{0};
-  std::mutex progress_mutex;
-  cv::parallel_for_(cv::Range(0, static_cast<int>(n)), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i) {
-      const auto idx = static_cast<std::size_t>(i);
-      try {
-        describer.describe(read_image_file(paths[idx]), all, idx);
-      } catch (const std::exception& e) {
-        // "<path>: <problem>" from the reader: the list names the path itself.
-        std::string what = e.what();
-        const std::string prefix = paths[idx] + ": ";
-        if (what.compare(0, prefix.size(), prefix) == 0) what.erase(0, prefix.size());
-        problems[idx] = what;
-      }
-      const std::size_t d = ++done;
-      if (options.progress) {
-        std::lock_guard<std::mutex> lock(progress_mutex);
-        options.progress(d, n);
-      }
-    }
-  });
-  DescribedImages out;
-  std::vector<BadImage> bad;
-  for (std::size_t i = 0; i < n; ++i)
-    if (!problems[i].empty()) bad.push_back({i, paths[i], problems[i]});
+  const std::unique_ptr<FrameSource> source = open_image_files(paths);
+  DescribedFrames got = describe_frames(describer, *source, options.progress);
+  std::vector<BadImage>& bad = got.skipped;
   if (!bad.empty() && !options.skip_unreadable) {
     std::string msg =
         std::to_string(bad.size()) + " of " + std::to_string(n) + " images could not be described:";
@@ -229,26 +284,9 @@ DescribedImages describe_images(const Describer& describer, const std::vector<st
     throw Error(msg);
   }
   if (bad.size() == n) throw Error("none of the " + std::to_string(n) + " images could be read");
-  if (bad.empty()) {
-    out.descriptors = std::move(all);
-    out.kept.resize(n);
-    for (std::size_t i = 0; i < n; ++i) out.kept[i] = i;
-    return out;
-  }
-  out.descriptors = all.kind() == DescriptorKind::Binary
-                        ? DescriptorMatrix::binary(n - bad.size(), all.dims())
-                        : DescriptorMatrix::floats(n - bad.size(), all.dims());
-  std::size_t r = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!problems[i].empty()) continue;
-    std::memcpy(all.is_binary() ? static_cast<void*>(out.descriptors.mutable_code(r))
-                                : static_cast<void*>(out.descriptors.mutable_vec(r)),
-                all.is_binary() ? static_cast<const void*>(all.code(i))
-                                : static_cast<const void*>(all.vec(i)),
-                all.row_bytes());
-    out.kept.push_back(i);
-    ++r;
-  }
+  DescribedImages out;
+  out.descriptors = std::move(got.descriptors);
+  out.kept = std::move(got.kept);
   out.skipped = std::move(bad);
   return out;
 }

@@ -14,6 +14,7 @@
 #include "features/image_prep.hpp"
 #include "features/ldb.hpp"
 #include "io/descriptor_matrix.hpp"
+#include "io/frame_source.hpp"
 
 namespace seqloc {
 
@@ -95,10 +96,29 @@ struct DescribedImages {
   std::vector<BadImage> skipped;  // only with skip_unreadable
 };
 
-// Reads and describes images on all cores (OpenCV's parallel_for_). Unless
+// Reads and describes images on all cores: the files through the frame source
+// (io/frame_source.hpp, decoded in parallel batches), described by describe_frames. Unless
 // skip_unreadable, throws seqloc::Error listing every unreadable or empty image.
 DescribedImages describe_images(const Describer& describer, const std::vector<std::string>& paths,
                                 const DescribeOptions& options = {});
+
+// Frames read and described a batch at a time (memory: one batch of images).
+inline constexpr std::size_t kDescribeBatch = 64;
+struct DescribedFrames {
+  DescriptorMatrix descriptors;   // one row per frame described, in the source's order
+  std::vector<std::size_t> kept;  // source_index of each row
+  // Frames that could not be read or described: {source_index, name, problem}, the problem
+  // without the frame's name in front.
+  std::vector<BadImage> skipped;
+  std::size_t frames = 0;  // frames the source gave (described + skipped)
+};
+// Every frame of `source` described: batches of kDescribeBatch frames read (next_batch),
+// each batch described on all cores (OpenCV's parallel_for_; each image on its own, so the
+// result does not depend on the number of threads). `progress` gets (done, total) after
+// every frame, from worker threads but never two at once; total is the source's size_hint,
+// else its estimated_frames, and at least done.
+DescribedFrames describe_frames(const Describer& describer, FrameSource& source,
+                                const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 // Groups n consecutive rows into one: rows [0, n), [n, 2n), ...; a shorter last group
 // is kept. Codes: per-bit majority, a tie (even group) decided by the group's first

@@ -6,13 +6,9 @@
 #include <cstring>
 #include <ctime>
 #include <filesystem>
-#include <mutex>
-
-#include <opencv2/core/utility.hpp>
-#include <opencv2/videoio.hpp>
-#include <opencv2/videoio/registry.hpp>
 
 #include "io/error.hpp"
+#include "io/frame_source.hpp"
 #include "io/image_list.hpp"
 #include "io/npy.hpp"
 #include "maps/positions.hpp"
@@ -34,8 +30,6 @@ bool has_extension(const std::string& path, std::initializer_list<const char*> e
   return false;
 }
 
-bool is_video_path(const std::string& p) { return is_video_file(p); }
-
 std::string absolute(const std::string& p) {
   std::error_code ec;
   const fs::path a = fs::absolute(p, ec);
@@ -49,18 +43,6 @@ std::string utc_now() {
   char buf[32];
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return buf;
-}
-
-void copy_row(const DescriptorMatrix& src, std::size_t r, DescriptorMatrix& dst, std::size_t to) {
-  if (src.is_binary())
-    std::memcpy(dst.mutable_code(to), src.code(r), src.row_bytes());
-  else
-    std::memcpy(dst.mutable_vec(to), src.vec(r), src.row_bytes());
-}
-
-DescriptorMatrix empty_like(DescriptorKind kind, std::size_t rows, std::size_t dims) {
-  return kind == DescriptorKind::Binary ? DescriptorMatrix::binary(rows, dims)
-                                        : DescriptorMatrix::floats(rows, dims);
 }
 
 // A drive's frames before they become a Sequence: one entry per map frame.
@@ -140,90 +122,41 @@ DriveFrames read_video(const Describer* describer, const DescriptorSpec& spec, c
   std::error_code ec;
   if (fs::file_size(d.path, ec) == 0 || ec)
     throw make_error(d.path, "cannot open the video (empty file)");
-  // FFmpeg reads every common container; asking for it directly also keeps OpenCV from
-  // trying (and logging about) GStreamer and image-sequence backends first.
-  cv::VideoCapture cap;
-  if (cv::videoio_registry::hasBackend(cv::CAP_FFMPEG))
-    cap.open(d.path, cv::CAP_FFMPEG);
-  else
-    cap.open(d.path);
-  if (!cap.isOpened())
-    throw make_error(d.path, "cannot open the video (corrupt, or a format OpenCV cannot read)");
-  const double fps = cap.get(cv::CAP_PROP_FPS);
-  const double count = cap.get(cv::CAP_PROP_FRAME_COUNT);
-  std::size_t total =
-      count > 0 ? static_cast<std::size_t>(std::ceil(count / static_cast<double>(d.video_step)))
-                : 0;
+  const std::unique_ptr<FrameSource> video = open_video_file(d.path, d.video_step);
   // Timestamps from the frame number and the container's frame rate: exact for constant
   // frame rates and independent of how a backend reports positions while seeking.
+  const double fps = video->frame_rate();
   auto time_of = [&](std::size_t frame) {
     return fps > 0 ? static_cast<double>(frame) / fps : std::nan("");
   };
   const bool precomputed = !d.descriptors.empty();
-  std::vector<DescriptorMatrix> parts;
   std::vector<std::size_t> kept;
-  std::vector<std::string> problems;
-  std::vector<cv::Mat> batch;
-  std::vector<std::size_t> batch_no;
-  std::size_t done = 0;
-  std::mutex progress_mutex;
-  auto flush = [&] {
-    if (batch.empty()) return;
-    DescriptorMatrix m = empty_like(spec.kind, batch.size(), spec.dims);
-    std::vector<std::string> bad(batch.size());
-    cv::parallel_for_(cv::Range(0, static_cast<int>(batch.size())), [&](const cv::Range& r) {
-      for (int i = r.start; i < r.end; ++i) {
-        const auto k = static_cast<std::size_t>(i);
-        try {
-          if (batch[k].empty())
-            bad[k] = "cannot decode the frame";
-          else
-            describer->describe(batch[k], m, k);
-        } catch (const std::exception& e) {
-          bad[k] = e.what();
-        }
-        if (options.progress) {
-          std::lock_guard<std::mutex> lock(progress_mutex);
-          ++done;
-          total = std::max(total, done);
-          options.progress({d.name, done, total});
-        }
+  DescriptorMatrix all;
+  if (precomputed) {
+    // Only the frame numbers: the descriptors are the file's.
+    while (true) {
+      QueryFrame f;
+      try {
+        if (!video->next(f)) break;
+      } catch (const FrameError&) {
       }
-    });
-    std::size_t good = 0;
-    for (const auto& b : bad) good += b.empty();
-    DescriptorMatrix g = empty_like(spec.kind, good, spec.dims);
-    std::size_t r = 0;
-    for (std::size_t k = 0; k < batch.size(); ++k) {
-      if (!bad[k].empty()) {
-        out.skipped.push_back({batch_no[k], out.video + "#" + std::to_string(batch_no[k]), bad[k]});
-        continue;
-      }
-      copy_row(m, k, g, r++);
-      kept.push_back(batch_no[k]);
+      kept.push_back(f.source_index);
     }
-    if (good > 0) parts.push_back(std::move(g));
-    batch.clear();
-    batch_no.clear();
-  };
-  std::size_t frame = 0;
-  while (cap.grab()) {
-    if (frame % d.video_step == 0) {
-      if (precomputed) {
-        kept.push_back(frame);
-      } else {
-        cv::Mat img;
-        cap.retrieve(img);
-        batch.push_back(img.clone());  // the backend may reuse its buffer
-        batch_no.push_back(frame);
-        if (batch.size() >= 64) flush();
-      }
-    }
-    ++frame;
+  } else {
+    std::function<void(std::size_t, std::size_t)> progress;
+    if (options.progress)
+      progress = [&](std::size_t done, std::size_t total) {
+        options.progress({d.name, done, total});
+      };
+    DescribedFrames got = describe_frames(*describer, *video, progress);
+    for (auto& b : got.skipped) b.path = out.video + "#" + std::to_string(b.index);
+    out.skipped = std::move(got.skipped);
+    kept = std::move(got.kept);
+    all = std::move(got.descriptors);
   }
-  flush();
-  out.input_frames = frame;
-  if (frame == 0) throw make_error(d.path, "the video has no frames (empty or unreadable)");
+  const std::size_t frames = video->input_frames();
+  out.input_frames = frames;
+  if (frames == 0) throw make_error(d.path, "the video has no frames (empty or unreadable)");
   if (precomputed) {
     const auto n = static_cast<std::size_t>(spec.group);
     const std::size_t groups = (kept.size() + n - 1) / n;
@@ -238,10 +171,6 @@ DriveFrames read_video(const Describer* describer, const DescriptorSpec& spec, c
       throw make_error(d.path, msg);
     }
     if (kept.empty()) throw make_error(d.path, "no frame of the video could be described");
-    DescriptorMatrix all = empty_like(spec.kind, kept.size(), spec.dims);
-    std::size_t r = 0;
-    for (const auto& p : parts)
-      for (std::size_t i = 0; i < p.rows(); ++i) copy_row(p, i, all, r++);
     group_into(*describer, std::move(all), kept, out);
   }
   for (std::size_t i : out.indices) out.times.push_back(time_of(i));
@@ -411,7 +340,7 @@ std::string drive_input_kind(const std::string& path) {
   if (!unclaimed.empty()) throw make_error(path, unclaimed);
   if (!fs::exists(path, ec)) throw make_error(path, "no such folder or file");
   if (has_extension(path, {".npy"})) return "descriptors";
-  if (is_video_path(path)) return "video";
+  if (is_video_file(path)) return "video";
   return "list";
 }
 
