@@ -41,8 +41,6 @@
 namespace seqloc::app {
 namespace {
 
-const char* const kMapMethods = "graph,exact,fi,ablem,seqslam";
-
 struct EvalArgs {
   std::string map, query, methods, out, config;
   std::string speeds, detour, detour_images, matrix, matrix_kind = "cost";
@@ -50,7 +48,7 @@ struct EvalArgs {
   bool no_verify = false, seqslam_online = false, no_sweep = false;
   RecordedDriveOptions recorded;  // a bag query (drive.bag:/topic)
   std::size_t ablem_length = 300, sweep_points = 15, matrix_side = 900;
-  bool matrix_jpeg = false;
+  bool matrix_jpeg = false, list_methods = false;
   std::string fabmap_model, fabmap_config, fabmap_colour_model, fabmap_colour_config;
   std::string fabmap_group = "5:2";
   int seqslam_ds = 10;
@@ -227,13 +225,9 @@ void plot_matrix(const std::string& path, std::size_t n, std::size_t nq,
 
 void write_text(const std::string& path, const std::string& text) { write_file_atomically(path, text); }
 
-// FAB-MAP's inputs for one model: the model, its config, and the word counts of the map's
-// and the queries' images (computed once, shared by fabmap and fabmap-group).
-struct FabMapInputs {
-  fabmap::FabMapConfig config;
-  fabmap::FabMapModel model;
-  std::vector<fabmap::WordCounts> map_words, query_words;
-};
+// FAB-MAP's inputs for one model (eval/eval_methods.hpp's FabMapWords), computed once and
+// shared by the methods of that model.
+using FabMapInputs = FabMapWords;
 FabMapInputs& fabmap_inputs(const std::string& model_path, const std::string& config_path,
                             const Map& map, const EvalArgs& a, std::size_t queries,
                             const std::vector<std::string>& query_names,
@@ -293,12 +287,18 @@ std::vector<DerivedStream> derived_streams(const EvalArgs& a, std::size_t querie
   return out;
 }
 
-bool is_search(const std::string& m) { return m == "graph" || m == "exact"; }
+bool is_search(const std::string& m) { return eval_method(m, "--methods").search.has_value(); }
 
-// --no-sweep: the accuracy "curve" of a search is its run at the configured m alone.
-std::vector<AccuracyPoint> configured_point(const GroundTruth& gt, const LocalizerConfig& cfg,
-                                            const MethodRun& run) {
-  return {{cfg.search.non_match_cost, accuracy_counts(gt, run.decided)}};
+// The harness's options of the registry's methods.
+MethodOptions method_options(const EvalArgs& a, bool fabmap = true) {
+  MethodOptions o;
+  o.sweep = !a.no_sweep;
+  o.sweep_points = a.sweep_points;
+  o.ablem_length = a.ablem_length;
+  o.seqslam_ds = a.seqslam_ds;
+  o.seqslam_online = a.seqslam_online;
+  if (fabmap) o.fabmap_group = parse_group(a.fabmap_group);
+  return o;
 }
 
 // Robustness rows of the drive itself ("plain", from the runs already made, for every method
@@ -313,7 +313,7 @@ std::vector<RobustnessRow> robustness_rows(
   std::vector<std::string> searches;
   for (const MethodRun& r : runs) {
     if (r.decides) rows.push_back(robustness_row("plain", gt, r, m));  // graph-fabmap too
-    if (is_search(r.name)) searches.push_back(r.name);
+    if (eval_method(r.name).search) searches.push_back(r.name);
   }
   for (const DerivedStream& s : streams) {
     const GroundTruth t = derive_truth(gt, s);
@@ -426,10 +426,15 @@ void run_eval_matrix(const EvalArgs& a) {
     throw make_error("--matrix", "replaces --map and --query; give one or the other");
   if (a.matrix_kind != "cost" && a.matrix_kind != "similarity")
     throw make_error("--matrix-values", "'" + a.matrix_kind + "' is neither cost nor similarity");
-  const auto methods = split(a.methods.empty() ? "graph,exact" : a.methods, ',');
+  const auto can_run_on_matrix = [](const EvalMethod& m) { return static_cast<bool>(m.run_matrix); };
+  std::vector<std::string> methods = split(a.methods, ',');
+  if (methods.empty())  // every method that runs on a matrix (graph, exact)
+    for (const EvalMethod& m : eval_methods())
+      if (m.run_matrix) methods.push_back(m.name);
   for (const auto& m : methods)
-    if (!is_search(m))
-      throw make_error("--methods", "'" + m + "' cannot run on a matrix (graph and exact can)");
+    if (!eval_method(m, "--methods").run_matrix)
+      throw make_error("--methods", "'" + m + "' cannot run on a matrix (" +
+                                        eval_method_names(can_run_on_matrix) + " can)");
   LocalizerConfig cfg;
   if (!a.config.empty()) cfg = load_localizer_config(a.config);
   const auto kind =
@@ -448,23 +453,15 @@ void run_eval_matrix(const EvalArgs& a) {
   std::filesystem::create_directories(a.out);
   std::printf("%zu queries (%zu with a match) against %zu frames; ground truth: %s\n", mat.rows(),
               gt.queries_with_match(), mat.cols(), gt.rule.c_str());
-  auto run_on = [&](const std::string& m, const MatrixCosts& c, const LocalizerConfig& conf) {
-    return m == "graph" ? run_graph_matrix(c, conf) : run_exact_matrix(c, conf);
-  };
+  const MethodOptions options = method_options(a, false);  // graph, exact: no FAB-MAP
   std::vector<MethodRun> runs;
   std::vector<MethodReport> reports;
   runs.reserve(methods.size());
   for (const auto& m : methods) {
     const auto t0 = std::chrono::steady_clock::now();
-    runs.push_back(run_on(m, mat, cfg));
-    auto acc =
-        a.no_sweep
-            ? configured_point(gt, cfg, runs.back())
-            : accuracy_over_m(
-                  gt, cfg, m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
-                  [&](const LocalizerConfig& c) { return run_on(m, mat, c); }, &runs.back())
-                  .points;
-    reports.push_back(make_report(gt, runs.back(), std::move(acc), 200, cfg.search.non_match_cost));
+    MethodResult r = run_eval_method_on_matrix(eval_method(m), mat, cfg, gt, options);
+    runs.push_back(std::move(r.run));
+    reports.push_back(std::move(r.report));
     print_report(reports.back(),
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
@@ -483,7 +480,7 @@ void run_eval_matrix(const EvalArgs& a) {
   set_lazy_vs_exact(ctx, runs, reports);
   ctx.robustness =
       robustness_rows(runs, gt, cfg, streams, [&](const std::string& m, const DerivedStream& s) {
-        return run_on(m, derive_matrix(mat, detour.get(), s), cfg);
+        return eval_method(m).run_matrix(derive_matrix(mat, detour.get(), s), cfg);
       });
   write_outputs(
       a, ctx, gt, runs, reports, [](std::uint32_t) { return std::string("matrix"); }, mat.cols(),
@@ -493,25 +490,26 @@ void run_eval_matrix(const EvalArgs& a) {
 }
 
 void run_eval(const EvalArgs& a) {
+  if (a.list_methods) {
+    std::fputs(eval_methods_table().c_str(), stdout);
+    return;
+  }
+  if (a.out.empty()) throw make_error("--out", "is required (the output folder)");
   if (!a.matrix.empty()) return run_eval_matrix(a);
   if (a.map.empty() || a.query.empty())
     throw make_error("eval", "give --map and --query (or --matrix)");
-  const auto methods = split(a.methods.empty() ? kMapMethods : a.methods, ',');
-  for (const auto& m : methods)
-    if (!kColours.count(m))
-      throw make_error("--methods", "unknown method '" + m +
-                                        "' (graph, exact, fi, ablem, seqslam, fabmap, "
-                                        "fabmap-group, fabmap-colour, fabmap-colour-group, "
-                                        "graph-fabmap)");
+  std::vector<std::string> methods = split(a.methods, ',');
+  if (methods.empty()) methods = default_eval_methods();  // graph, exact, fi, ablem, seqslam
+  for (const auto& m : methods) eval_method(m, "--methods");  // unknown: the registered ones
   for (const auto& m : methods) {
-    const bool colour = m.rfind("fabmap-colour", 0) == 0;
-    if (!colour && m.find("fabmap") != std::string::npos &&
-        (a.fabmap_model.empty() || a.fabmap_config.empty()))
+    const EvalMethod& method = eval_method(m);
+    if (method.has_need(kNeedsFabMapModel) && (a.fabmap_model.empty() || a.fabmap_config.empty()))
       throw make_error("--methods", m + " needs --fabmap-model and --fabmap-config (seqloc fabmap train)");
-    if (colour && (a.fabmap_colour_model.empty() || a.fabmap_colour_config.empty()))
+    if (method.has_need(kNeedsColourFabMapModel) &&
+        (a.fabmap_colour_model.empty() || a.fabmap_colour_config.empty()))
       throw make_error("--methods", m + " needs --fabmap-colour-model and --fabmap-colour-config");
   }
-  const fabmap::Grouping group = parse_group(a.fabmap_group);
+  const MethodOptions options = method_options(a);
   // Bad robustness options fail before the long work.
   if (!a.speeds.empty()) parse_speeds(a.speeds);
   if (!a.detour.empty()) parse_detour(a.detour);
@@ -537,56 +535,26 @@ void run_eval(const EvalArgs& a) {
               queries.rows(), gt.queries_with_match(), map.frame_count(), gt.rule.c_str());
 
   std::unique_ptr<FabMapInputs> fab_plain, fab_colour;  // loaded when a fabmap method runs
+  MethodInputs inputs;
+  inputs.map = &map;
+  inputs.queries = &queries;
+  inputs.config = &cfg;
+  inputs.truth = &gt;
+  inputs.options = options;
+  inputs.fabmap = [&](FabMapStack stack) -> const FabMapWords& {
+    const bool colour = stack == FabMapStack::Colour;
+    return fabmap_inputs(colour ? a.fabmap_colour_model : a.fabmap_model,
+                         colour ? a.fabmap_colour_config : a.fabmap_config, map, a, queries.rows(),
+                         in.query_images, colour ? fab_colour : fab_plain);
+  };
   std::vector<MethodRun> runs;
   std::vector<MethodReport> reports;
   runs.reserve(methods.size());
   for (const auto& m : methods) {
     const auto t0 = std::chrono::steady_clock::now();
-    std::vector<AccuracyPoint> acc;
-    if (m == "graph-fabmap") {
-      // The graph search with FAB-MAP's -log p (single frames, plain model) as its costs,
-      // re-run per m like the graph.
-      FabMapInputs& f = fabmap_inputs(a.fabmap_model, a.fabmap_config, map, a, queries.rows(),
-                                      in.query_images, fab_plain);
-      fabmap::FabMapConfig c = f.config;
-      c.grouping = fabmap::Grouping{};
-      const MatrixCosts costs = fabmap_matrix_costs(map, f.map_words, f.query_words, f.model, c);
-      runs.push_back(run_graph_matrix(map, costs, cfg));
-      runs.back().name = m;
-      if (a.no_sweep)
-        acc = configured_point(gt, cfg, runs.back());
-      else
-        acc = accuracy_over_m(
-                  gt, cfg, m_grid(runs.back().best, a.sweep_points, cfg.search.non_match_cost),
-                  [&](const LocalizerConfig& c) { return run_graph_matrix(map, costs, c); },
-                  &runs.back())
-                  .points;
-    } else if (m.rfind("fabmap", 0) == 0) {
-      const bool colour = m.rfind("fabmap-colour", 0) == 0;
-      FabMapInputs& f =
-          fabmap_inputs(colour ? a.fabmap_colour_model : a.fabmap_model,
-                        colour ? a.fabmap_colour_config : a.fabmap_config, map, a, queries.rows(),
-                        in.query_images, colour ? fab_colour : fab_plain);
-      fabmap::FabMapConfig c = f.config;
-      if (m == "fabmap-group" || m == "fabmap-colour-group") c.grouping = group;
-      runs.push_back(run_fabmap_words(map, f.map_words, f.query_words, f.model, c));
-      runs.back().name = m;
-    } else {
-      // graph, exact, fi, ablem, seqslam (eval/eval_methods.hpp, shared with Python).
-      MethodOptions o;
-      o.sweep = !a.no_sweep;
-      o.sweep_points = a.sweep_points;
-      o.ablem_length = a.ablem_length;
-      o.seqslam_ds = a.seqslam_ds;
-      o.seqslam_online = a.seqslam_online;
-      MethodResult r = run_descriptor_method(m, map, queries, cfg, gt, o);
-      runs.push_back(std::move(r.run));
-      reports.push_back(std::move(r.report));
-      print_report(reports.back(),
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      continue;
-    }
-    reports.push_back(make_report(gt, runs.back(), std::move(acc), 200, cfg.search.non_match_cost));
+    MethodResult r = run_eval_method(eval_method(m), inputs);
+    runs.push_back(std::move(r.run));
+    reports.push_back(std::move(r.report));
     print_report(reports.back(),
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
@@ -607,7 +575,7 @@ void run_eval(const EvalArgs& a) {
   ctx.robustness =
       robustness_rows(runs, gt, cfg, streams, [&](const std::string& m, const DerivedStream& s) {
         const DescriptorMatrix q = derive_queries(queries, detour.empty() ? nullptr : &detour, s);
-        return m == "graph" ? run_graph(map, q, cfg) : run_exact(map, q, cfg);
+        return run_search_once(eval_method(m), map, q, cfg);
       });
   DescriptorCosts costs({&map.sequence(0).descriptors()}, cfg.float_metric);
   const auto n0 = static_cast<std::uint32_t>(map.sequence(0).size());
@@ -640,9 +608,15 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   cmd->add_option("--gt-radius", a->truth.radius, "Metres for a pose CSV or names")->capture_default_str();
   cmd->add_option("--gt-sequence", a->truth.sequence, "Map sequence of align / CSV indices (default: the first)");
   cmd->add_flag("--gt-places", a->truth.places, "Widen the truth to every frame of the same map place");
+  std::string defaults;
+  for (const std::string& m : default_eval_methods()) defaults += (defaults.empty() ? "" : ",") + m;
   cmd->add_option("--methods", a->methods,
-                  std::string("Comma-separated methods (default ") + kMapMethods +
-                      "; with --matrix graph,exact)");
+                  "Comma-separated methods of " + eval_method_names() + " (default " + defaults +
+                      "; with --matrix " +
+                      eval_method_names([](const EvalMethod& m) { return static_cast<bool>(m.run_matrix); }) +
+                      "); --list-methods describes them");
+  cmd->add_flag("--list-methods", a->list_methods,
+                "Print the registered methods (name, description, what each needs) and exit");
   cmd->add_option("--speeds", a->speeds,
                   "Robustness: also run graph / exact on the drive played at these speeds "
                   "(query k = frame floor(k * s), e.g. 0.5,1.5,2,3)");
@@ -652,7 +626,7 @@ const RegisterCommand eval_command("eval", 60, [](CLI::App& app) {
   cmd->add_option("--detour-images", a->detour_images,
                   "Frames the map does not hold, for --detour: images (folder or list) or .npy "
                   "(descriptors, or matrix rows with --matrix), used from the first");
-  cmd->add_option("--out", a->out, "Output folder")->required();
+  cmd->add_option("--out", a->out, "Output folder (required unless --list-methods)");
   cmd->add_option("--config", a->config, "Localizer YAML config (default: built-in defaults)");
   cmd->add_option("--ablem-length", a->ablem_length, "ABLE-M sequence length L")->capture_default_str();
   cmd->add_option("--seqslam-ds", a->seqslam_ds, "SeqSLAM trajectory length d_s")->capture_default_str();

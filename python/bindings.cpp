@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 
 #include <chrono>
+#include <tuple>
 #include <cstring>
 
 #include "api/convert.hpp"
@@ -372,12 +373,17 @@ PYBIND11_MODULE(_seqloc, m) {
         spec.radius = gt_radius;
         spec.places = gt_places;
         const seqloc::GroundTruth truth = seqloc::load_ground_truth(spec, em, q.rows(), images);
-        seqloc::MethodOptions o;
-        o.sweep = sweep;
-        o.sweep_points = sweep_points;
+        seqloc::MethodInputs in;  // no FAB-MAP model: its methods refuse, naming it
+        in.map = &em;
+        in.queries = &q;
+        in.config = &cfg;
+        in.truth = &truth;
+        in.options.sweep = sweep;
+        in.options.sweep_points = sweep_points;
+        for (const std::string& method : methods) seqloc::eval_method(method);  // before the work
         std::vector<seqloc::MethodReport> reports;
         for (const std::string& method : methods)
-          reports.push_back(seqloc::run_descriptor_method(method, em, q, cfg, truth, o).report);
+          reports.push_back(seqloc::run_eval_method(method, in).report);
         seqloc::EvalContext ctx;
         ctx.query = query_name;
         ctx.truth_rule = truth.rule;
@@ -392,6 +398,20 @@ PYBIND11_MODULE(_seqloc, m) {
       py::arg("map"), py::arg("queries"), py::arg("config"), py::arg("gt"), py::arg("gt_sequence"),
       py::arg("gt_radius"), py::arg("gt_places"), py::arg("methods"), py::arg("sweep"),
       py::arg("sweep_points"));
+
+  // The registry of the harness's methods: (name, description, needs) in report order.
+  m.def("_methods", [] {
+    std::vector<std::tuple<std::string, std::string, std::vector<std::string>>> out;
+    for (const seqloc::EvalMethod& e : seqloc::eval_methods()) {
+      std::vector<std::string> needs;
+      if (e.has_need(seqloc::kNeedsDescriptors)) needs.push_back("descriptors");
+      if (e.has_need(seqloc::kNeedsImages)) needs.push_back("images");
+      if (e.has_need(seqloc::kNeedsFabMapModel)) needs.push_back("fabmap_model");
+      if (e.has_need(seqloc::kNeedsColourFabMapModel)) needs.push_back("fabmap_colour_model");
+      out.emplace_back(e.name, e.description, needs);
+    }
+    return out;
+  });
 
   m.def(
       "_read_results",

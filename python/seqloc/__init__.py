@@ -35,7 +35,8 @@ from ._seqloc import (  # noqa: F401
 from . import _seqloc
 
 __all__ = ["Answer", "Config", "DescriptorSettings", "Drive", "Error", "Localizer", "Map",
-           "SearchSettings", "evaluate", "load_config", "read_results", "__version__"]
+           "SearchSettings", "evaluate", "evaluation_methods", "load_config", "read_results",
+           "__version__"]
 
 
 _engine_build = Map.build  # the module's own Map.build (replaced below by _build)
@@ -105,7 +106,9 @@ def evaluate(map, queries, config=None, gt="align:1", methods=("graph",), gt_seq
     gt: the ground truth as `seqloc eval --gt` takes it: "align:T", a matching-set CSV, a pose
         CSV (with gt_radius), or "names" (@utm image names); gt_sequence names the map
         sequence of alignments / CSV indices (default the first); gt_places widens to places.
-    methods: any of "graph", "exact", "fi", "ablem", "seqslam".
+    methods: names of the harness's registry (evaluation_methods()) that need descriptors
+        alone: "graph", "exact", "fi", "ablem", "seqslam"; an unknown name is a seqloc.Error
+        listing the registered ones.
     sweep: graph / exact accuracy over m (one run per m, as `seqloc eval`; False = --no-sweep).
     Returns report.json's content as a dict: {"methods": {name: metrics}, ...}.
     """
@@ -116,6 +119,16 @@ def evaluate(map, queries, config=None, gt="align:1", methods=("graph",), gt_seq
     text = _seqloc._evaluate(map, queries, config, gt, gt_sequence, float(gt_radius),
                              bool(gt_places), list(methods), bool(sweep), int(sweep_points))
     return _json.loads(text)
+
+
+def evaluation_methods():
+    """The registry of the harness's methods (`seqloc eval --list-methods`), in report order.
+
+    Returns {name: {"description": str, "needs": [str, ...]}}; needs lists "descriptors",
+    "images", "fabmap_model", "fabmap_colour_model" (evaluate runs the methods needing
+    descriptors alone).
+    """
+    return {name: {"description": d, "needs": list(needs)} for name, d, needs in _seqloc._methods()}
 
 
 def read_results(path):

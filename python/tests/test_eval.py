@@ -61,3 +61,18 @@ def test_read_results_reads_the_cli_csv(tmp_path, cli):
     (tmp_path / "bad.csv").write_text("query,sequence\n")
     with pytest.raises(seqloc.Error, match=r"bad.csv: line 1: expected the header"):
         seqloc.read_results(tmp_path / "bad.csv")
+
+
+def test_evaluation_methods_is_the_registry_and_fabmap_needs_a_model(cli):
+    methods = seqloc.evaluation_methods()
+    # The CLI's --list-methods prints the same registry, one line per method, in order.
+    listed = [line.split()[0] for line in cli("eval", "--list-methods").splitlines() if line.strip()]
+    assert list(methods) == listed
+    assert {"graph", "exact", "fi", "ablem", "seqslam", "fabmap", "graph-fabmap"} <= set(methods)
+    assert methods["fi"]["needs"] == ["descriptors"]
+    assert "fabmap_model" in methods["fabmap"]["needs"]
+    m = seqloc.Map.from_arrays({"day": route(30, 1)})
+    with pytest.raises(seqloc.Error, match="registered: graph, exact"):
+        seqloc.evaluate(m, route(30, 1), methods=["netvlad"])
+    with pytest.raises(seqloc.Error, match="fabmap: needs a FAB-MAP model"):
+        seqloc.evaluate(m, route(30, 1), methods=["fabmap"])
