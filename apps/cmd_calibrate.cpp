@@ -14,6 +14,7 @@
 #include "apps/drive_inputs.hpp"
 #include "apps/progress.hpp"
 #include "eval/calibrate.hpp"
+#include "eval/eval_methods.hpp"
 #include "eval/eval_metrics.hpp"
 #include "eval/eval_truth.hpp"
 #include "engine/localizer_config.hpp"
@@ -63,8 +64,14 @@ void write_config_with_m(const std::string& from, const std::string& to, double 
 void run_calibrate(CalibrateArgs& a) {
   if (!a.write_config.empty() && a.config.empty())
     throw make_error("--write-config", "needs --config (the file whose copy gets the new m)");
-  if (a.search != "graph" && a.search != "exact")
-    throw make_error("--search", "must be graph or exact, not '" + a.search + "'");
+  // The searches of the harness's registry (graph, exact) can be swept.
+  const EvalMethod* swept = nullptr;
+  for (const EvalMethod& m : eval_methods())
+    if (m.name == a.search && m.search) swept = &m;
+  if (!swept)
+    throw make_error("--search", "must be one of " +
+                                     eval_method_names([](const EvalMethod& m) { return m.search.has_value(); }) +
+                                     ", not '" + a.search + "'");
   const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify, a.recorded);
   const LocalizerConfig& cfg = in.config;
   const Map& map = in.map;
@@ -116,7 +123,7 @@ void run_calibrate(CalibrateArgs& a) {
     o.points = a.points;
     o.refine_points = a.refine;
     o.tolerance = a.tolerance;
-    o.search = a.search == "graph" ? SweptSearch::Graph : SweptSearch::Exact;
+    o.search = *swept->search;
     TruthCalibration t;
     {
       Progress progress("  runs");
