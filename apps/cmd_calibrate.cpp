@@ -4,6 +4,7 @@
 // The choice is printed, optionally written as JSON and as a copy of the config with the
 // new m. The computations are eval/calibrate.hpp's.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <sstream>
@@ -20,7 +21,6 @@
 #include "engine/localizer_config.hpp"
 #include "engine/query_stream.hpp"
 #include "features/error.hpp"
-#include "features/json_text.hpp"
 
 #include <nlohmann/json.hpp>
 #include "features/npy.hpp"
@@ -38,7 +38,13 @@ struct CalibrateArgs {
   std::size_t points = 15, refine = 8;
 };
 
-std::string num(double v) { return json::number(v, 6); }
+// A number for the report lines: 6 significant digits, "null" when not finite.
+std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
 
 struct Spread {
   double p5, median, p95;

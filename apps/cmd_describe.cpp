@@ -14,6 +14,8 @@
 #include "features/image_list.hpp"
 #include "features/npy.hpp"
 
+#include <nlohmann/json.hpp>
+
 namespace seqloc::app {
 namespace {
 
@@ -78,20 +80,20 @@ void run_describe(const DescribeArgs& args) {
                 out.is_binary() ? "uint8 (packed bits, LSB first)" : "float32");
   }
   if (!args.json.empty()) {
-    std::string j = "{\n  \"images\": " + std::to_string(paths.size()) +
-                    ",\n  \"described\": " + std::to_string(got.descriptors.rows()) +
-                    ",\n  \"descriptors\": " + std::to_string(out.rows()) +
-                    ",\n  \"seconds\": " + std::to_string(secs) + ",\n  \"spec\": {";
-    const auto fields = spec.fields();
-    for (std::size_t k = 0; k < fields.size(); ++k)
-      j += (k ? ", " : "") + std::string("\"") + fields[k].first + "\": \"" + fields[k].second +
-           "\"";
-    j += "},\n  \"skipped\": [";
-    for (std::size_t k = 0; k < got.skipped.size(); ++k)
-      j += (k ? ", " : "") + std::string("\"") + got.skipped[k].path + "\"";
-    j += "],\n  \"mean_distance_consecutive\": " + std::to_string(nc ? consecutive / nc : 0.0) +
-         ",\n  \"mean_distance_random\": " + std::to_string(nr ? random_pairs / nr : 0.0) + "\n}\n";
-    write_file_atomically(args.json, j);
+    nlohmann::ordered_json j;
+    j["images"] = paths.size();
+    j["described"] = got.descriptors.rows();
+    j["descriptors"] = out.rows();
+    j["seconds"] = secs;
+    nlohmann::ordered_json fields = nlohmann::ordered_json::object();
+    for (const auto& [key, value] : spec.fields()) fields[key] = value;  // strings, as before
+    j["spec"] = std::move(fields);
+    nlohmann::ordered_json skipped = nlohmann::ordered_json::array();
+    for (const auto& s : got.skipped) skipped.push_back(s.path);
+    j["skipped"] = std::move(skipped);
+    j["mean_distance_consecutive"] = nc ? consecutive / nc : 0.0;
+    j["mean_distance_random"] = nr ? random_pairs / nr : 0.0;
+    write_file_atomically(args.json, j.dump(2) + "\n");
   }
 }
 

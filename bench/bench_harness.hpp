@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 namespace CLI {
 class App;
 }
@@ -82,9 +84,9 @@ struct BenchSuite {
   // Adds the suite's own options to its subcommand (may be empty); they are parsed before
   // register_benchmarks runs.
   std::function<void(CLI::App&)> add_options;
-  // Writes the suite's own members of the JSON object, each `"key": value` followed by a
-  // comma and a newline (may be empty).
-  std::function<void(const Results&, std::ostream&)> json;
+  // Adds the suite's own members to the JSON report (after "suite" and "machine"; may be
+  // empty).
+  std::function<void(const Results&, nlohmann::ordered_json&)> json;
 };
 
 // The machine a run measured, as every suite states it (bench/cmd_bench.cpp).
@@ -106,8 +108,14 @@ struct MachineInfo {
 MachineInfo describe_machine();
 // One line for the top of a suite's output.
 std::string machine_line(const MachineInfo& m);
-// The JSON object (no trailing comma or newline), its members indented by `indent` spaces.
-std::string machine_json(const MachineInfo& m, int indent);
+// The machine as a JSON object (the "machine" member of every suite's report).
+nlohmann::ordered_json machine_json(const MachineInfo& m);
+// A JSON number, or null when not finite (JSON has no NaN or infinity; nlohmann would
+// write null for them too, this says so where the value is made).
+nlohmann::ordered_json json_number(double v);
+// Writes a report as indented JSON text (temp file, then rename); a seqloc::Error naming
+// the file when it cannot.
+void write_json_file(const std::string& path, const nlohmann::ordered_json& report);
 
 // Seconds on the steady clock since t0.
 double seconds_since(std::chrono::steady_clock::time_point t0);

@@ -34,8 +34,8 @@
 #include "apps/command_registry.hpp"
 #include "features/distance.hpp"
 #include "features/error.hpp"
-#include "features/json_text.hpp"
 #include "features/ldb.hpp"
+#include "features/npy.hpp"
 #include "features/sequence_distance.hpp"
 
 namespace seqloc::app {
@@ -125,44 +125,42 @@ TargetOutcome evaluate(const Target& t, const Results& results) {
 
 void write_json(const std::string& path, const BenchSuite& suite, const MachineInfo& machine,
                 const Results& results, const std::vector<TargetOutcome>& outcomes) {
-  std::ofstream out(path);
-  if (!out) throw make_error(path, "cannot open the JSON file for writing");
-  out << "{\n  \"suite\": " << json::string(suite.name) << ",\n";
-  out << "  \"machine\": " << machine_json(machine, 2) << ",\n";
-  if (suite.json) suite.json(results, out);
-  out << "  \"hamming_kernels\": [";
-  const auto kernels = available_hamming_kernels();
-  for (std::size_t i = 0; i < kernels.size(); ++i)
-    out << (i ? ", " : "") << '"' << to_string(kernels[i]) << '"';
-  out << "],\n  \"hamming_auto\": \"" << to_string(resolve_hamming_kernel(HammingKernel::Auto))
-      << "\",\n  \"benchmarks\": [\n";
-  for (std::size_t i = 0; i < results.all().size(); ++i) {
-    const Measurement& m = results.all()[i];
-    out << "    {\"name\": " << json::string(m.name)
-        << ", \"aggregate\": " << json::string(m.aggregate)
-        << ", \"label\": " << json::string(m.label) << ", \"iterations\": " << m.iterations
-        << ", \"real_time_ns\": " << json::number(m.real_ns)
-        << ", \"cpu_time_ns\": " << json::number(m.cpu_ns)
-        << ", \"items_per_second\": " << json::number(m.items_per_second) << ", \"counters\": {";
-    bool first = true;
-    for (const auto& [key, value] : m.counters) {
-      out << (first ? "" : ", ") << json::string(key) << ": " << json::number(value);
-      first = false;
-    }
-    out << "}}" << (i + 1 < results.all().size() ? "," : "") << "\n";
+  nlohmann::ordered_json j;
+  j["suite"] = suite.name;
+  j["machine"] = machine_json(machine);
+  if (suite.json) suite.json(results, j);
+  nlohmann::ordered_json kernels = nlohmann::ordered_json::array();
+  for (const HammingKernel k : available_hamming_kernels()) kernels.push_back(to_string(k));
+  j["hamming_kernels"] = std::move(kernels);
+  j["hamming_auto"] = to_string(resolve_hamming_kernel(HammingKernel::Auto));
+  nlohmann::ordered_json benchmarks = nlohmann::ordered_json::array();
+  for (const Measurement& m : results.all()) {
+    nlohmann::ordered_json b;
+    b["name"] = m.name;
+    b["aggregate"] = m.aggregate;
+    b["label"] = m.label;
+    b["iterations"] = m.iterations;
+    b["real_time_ns"] = json_number(m.real_ns);
+    b["cpu_time_ns"] = json_number(m.cpu_ns);
+    b["items_per_second"] = json_number(m.items_per_second);
+    nlohmann::ordered_json counters = nlohmann::ordered_json::object();
+    for (const auto& [key, value] : m.counters) counters[key] = json_number(value);
+    b["counters"] = std::move(counters);
+    benchmarks.push_back(std::move(b));
   }
-  out << "  ],\n  \"targets\": [\n";
-  for (std::size_t i = 0; i < outcomes.size(); ++i) {
-    const TargetOutcome& o = outcomes[i];
-    out << "    {\"target\": " << json::string(o.target->what)
-        << ", \"unit\": " << json::string(o.target->unit)
-        << ", \"wanted\": " << json::number(o.target->wanted)
-        << ", \"measured\": " << (o.measured ? json::number(o.value) : "null") << ", \"result\": \""
-        << (o.measured ? (o.pass ? "PASS" : "MISS") : "NOT RUN") << "\"}"
-        << (i + 1 < outcomes.size() ? "," : "") << "\n";
+  j["benchmarks"] = std::move(benchmarks);
+  nlohmann::ordered_json targets = nlohmann::ordered_json::array();
+  for (const TargetOutcome& o : outcomes) {
+    nlohmann::ordered_json t;
+    t["target"] = o.target->what;
+    t["unit"] = o.target->unit;
+    t["wanted"] = json_number(o.target->wanted);
+    t["measured"] = o.measured ? json_number(o.value) : nlohmann::ordered_json(nullptr);
+    t["result"] = o.measured ? (o.pass ? "PASS" : "MISS") : "NOT RUN";
+    targets.push_back(std::move(t));
   }
-  out << "  ]\n}\n";
-  if (!out) throw make_error(path, "writing the JSON file failed");
+  j["targets"] = std::move(targets);
+  write_json_file(path, j);
 }
 
 void print_targets(const std::vector<TargetOutcome>& outcomes, std::ostream& os) {
@@ -659,30 +657,33 @@ std::string machine_line(const MachineInfo& m) {
   return buf;
 }
 
-std::string machine_json(const MachineInfo& m, int indent) {
-  const std::string pad(static_cast<std::size_t>(indent) + 2, ' ');
-  std::ostringstream j;
-  auto str = [&](const char* key, const std::string& v, bool last = false) {
-    j << pad << '"' << key << "\": " << json::string(v) << (last ? "\n" : ",\n");
-  };
-  j << "{\n";
-  str("cpu_model", m.cpu_model);
-  j << pad << "\"hardware_threads\": " << m.hardware_threads << ",\n";
-  j << pad << "\"memory_total_mb\": " << json::number(m.memory_total_mb) << ",\n";
-  str("os", m.os);
-  str("compiler", m.compiler);
-  str("build_type", m.build_type);
-  str("hamming_kernel", m.hamming_kernel);
-  j << pad << "\"google_benchmark\": {\"num_cpus\": " << m.benchmark_cpus
-    << ", \"mhz_per_cpu\": " << json::number(m.benchmark_mhz) << ", \"cpu_scaling\": \""
-    << m.cpu_scaling << "\", \"caches\": [";
-  for (std::size_t i = 0; i < m.caches.size(); ++i)
-    j << (i ? ", " : "") << json::string(m.caches[i]);
-  j << "], \"load_average\": [";
-  for (std::size_t i = 0; i < m.load_average.size(); ++i)
-    j << (i ? ", " : "") << json::number(m.load_average[i]);
-  j << "]}\n" << std::string(static_cast<std::size_t>(indent), ' ') << "}";
-  return j.str();
+nlohmann::ordered_json json_number(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+}
+
+nlohmann::ordered_json machine_json(const MachineInfo& m) {
+  nlohmann::ordered_json j;
+  j["cpu_model"] = m.cpu_model;
+  j["hardware_threads"] = m.hardware_threads;
+  j["memory_total_mb"] = json_number(m.memory_total_mb);
+  j["os"] = m.os;
+  j["compiler"] = m.compiler;
+  j["build_type"] = m.build_type;
+  j["hamming_kernel"] = m.hamming_kernel;
+  nlohmann::ordered_json gb;
+  gb["num_cpus"] = m.benchmark_cpus;
+  gb["mhz_per_cpu"] = json_number(m.benchmark_mhz);
+  gb["cpu_scaling"] = m.cpu_scaling;
+  gb["caches"] = m.caches;
+  nlohmann::ordered_json load = nlohmann::ordered_json::array();
+  for (double l : m.load_average) load.push_back(json_number(l));
+  gb["load_average"] = std::move(load);
+  j["google_benchmark"] = std::move(gb);
+  return j;
+}
+
+void write_json_file(const std::string& path, const nlohmann::ordered_json& report) {
+  write_file_atomically(path, report.dump(2) + "\n");
 }
 
 std::vector<std::function<BenchSuite()>>& extra_bench_suites() {

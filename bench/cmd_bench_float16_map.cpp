@@ -210,15 +210,18 @@ void run_float16_map(const Float16MapArgs& a) {
   target("load, checksums verified", verified.seconds, 5, "s");
   target("resident memory after the load", verified.rss_bytes / 1e9, 10, "GB");
   if (!a.json.empty()) {
-    std::ofstream out(a.json);
-    out << "{\n  \"machine\": \"" << machine_line(machine) << "\",\n  \"frames\": " << frames
-        << ", \"dims\": " << a.dims << ", \"descriptor_gb\": " << gb
-        << ",\n  \"write_s\": " << write_s << ", \"save_s\": " << save_s
-        << ",\n  \"load_verified_s\": " << verified.seconds
-        << ", \"load_verified_rss_bytes\": " << verified.rss_bytes
-        << ",\n  \"load_sizes_only_s\": " << sizes_only.seconds
-        << ", \"load_sizes_only_rss_bytes\": " << sizes_only.rss_bytes << "\n}\n";
-    if (!out) throw make_error(a.json, "cannot write the JSON file");
+    nlohmann::ordered_json j;
+    j["machine"] = machine_line(machine);
+    j["frames"] = frames;
+    j["dims"] = a.dims;
+    j["descriptor_gb"] = json_number(gb);
+    j["write_s"] = json_number(write_s);
+    j["save_s"] = json_number(save_s);
+    j["load_verified_s"] = json_number(verified.seconds);
+    j["load_verified_rss_bytes"] = json_number(verified.rss_bytes);
+    j["load_sizes_only_s"] = json_number(sizes_only.seconds);
+    j["load_sizes_only_rss_bytes"] = json_number(sizes_only.rss_bytes);
+    write_json_file(a.json, j);
     std::printf("\nResults written to %s\n", a.json.c_str());
   }
 }

@@ -336,30 +336,36 @@ void run_bench_map(const BenchMapArgs& a) {
           big->fresh_rss_bytes_per_frame, "B", 64.0);
   }
   if (!a.json.empty()) {
-    std::ostringstream j;
-    j << "{\n  \"suite\": \"map\",\n  \"machine\": " << machine_json(machine, 2)
-      << ",\n  \"sequences\": " << a.sequences << ",\n  \"sizes\": [\n";
-    for (std::size_t i = 0; i < results.size(); ++i) {
-      const auto& r = results[i];
-      j << "    {\"frames\": " << r.frames << ", \"build_s\": " << r.build_s
-        << ", \"correspondences_grid_s\": " << r.corr_grid_s
-        << ", \"correspondences_kdtree_s\": " << r.corr_kdtree_s
-        << ", \"indexes_agree\": " << (r.indexes_agree ? "true" : "false")
-        << ", \"pairs\": " << r.pairs << ", \"save_s\": " << r.save_s
-        << ", \"disk_bytes\": " << r.disk_bytes << ", \"load_s\": " << r.load_s
-        << ", \"load_noverify_s\": " << r.load_noverify_s << ", \"load_copy_s\": " << r.load_copy_s
-        << ", \"fresh_load_s\": " << r.fresh_load_s
-        << ", \"fresh_rss_bytes_per_frame\": " << r.fresh_rss_bytes_per_frame
-        << ", \"map_bytes_per_frame\": " << r.map_bytes_per_frame
-        << ", \"rss_bytes_per_frame\": " << r.rss_bytes_per_frame
-        << ", \"topology_s\": " << r.topology_s
-        << ", \"topology_bytes_per_frame\": " << r.topology_bytes_per_frame
-        << ", \"places\": " << r.places << ", \"lookup_ns\": " << r.lookup_ns << "}"
-        << (i + 1 < results.size() ? "," : "") << "\n";
+    nlohmann::ordered_json j;
+    j["suite"] = "map";
+    j["machine"] = machine_json(machine);
+    j["sequences"] = a.sequences;
+    nlohmann::ordered_json sizes = nlohmann::ordered_json::array();
+    for (const auto& r : results) {
+      nlohmann::ordered_json s;
+      s["frames"] = r.frames;
+      s["build_s"] = json_number(r.build_s);
+      s["correspondences_grid_s"] = json_number(r.corr_grid_s);
+      s["correspondences_kdtree_s"] = json_number(r.corr_kdtree_s);
+      s["indexes_agree"] = r.indexes_agree;
+      s["pairs"] = r.pairs;
+      s["save_s"] = json_number(r.save_s);
+      s["disk_bytes"] = r.disk_bytes;
+      s["load_s"] = json_number(r.load_s);
+      s["load_noverify_s"] = json_number(r.load_noverify_s);
+      s["load_copy_s"] = json_number(r.load_copy_s);
+      s["fresh_load_s"] = json_number(r.fresh_load_s);
+      s["fresh_rss_bytes_per_frame"] = json_number(r.fresh_rss_bytes_per_frame);
+      s["map_bytes_per_frame"] = json_number(r.map_bytes_per_frame);
+      s["rss_bytes_per_frame"] = json_number(r.rss_bytes_per_frame);
+      s["topology_s"] = json_number(r.topology_s);
+      s["topology_bytes_per_frame"] = json_number(r.topology_bytes_per_frame);
+      s["places"] = r.places;
+      s["lookup_ns"] = json_number(r.lookup_ns);
+      sizes.push_back(std::move(s));
     }
-    j << "  ]\n}\n";
-    std::ofstream out(a.json);
-    if (!(out << j.str())) throw make_error(a.json, "cannot write the JSON file");
+    j["sizes"] = std::move(sizes);
+    write_json_file(a.json, j);
     std::printf("\nResults written to %s\n", a.json.c_str());
   }
 }

@@ -42,7 +42,6 @@
 #include "engine/localizer.hpp"
 #include "features/distance.hpp"
 #include "features/error.hpp"
-#include "features/json_text.hpp"
 #include "hashing/auto_index.hpp"
 #include "hashing/candidate_index.hpp"
 
@@ -536,29 +535,33 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
 }
 
 void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Results& r,
-                  std::ostream& out) {
-  out << "  \"scaling\": {\n    \"dims\": " << kDims << ", \"stream_queries\": " << queries
-      << ", \"candidates\": " << kCandidates << ", \"accurate_within_frames\": " << kAccurate
-      << ",\n    \"binary_queries\": \"map code with each bit flipped with p = 1/8\", "
-      << "\"float_queries\": \"unit map vector + normal noise of norm 0.3, renormalised\",\n"
-      << "    \"graph_config\": \"shipped defaults, relocalization_interval 0, non_match_cost "
-         "-1, candidate_index exact\", \"shipped_config\": \"shipped defaults, candidate_index "
-         "auto (shipped_index)\",\n    \"rows\": [\n";
-  bool first = true;
+                  nlohmann::ordered_json& out) {
+  nlohmann::ordered_json s;
+  s["dims"] = kDims;
+  s["stream_queries"] = queries;
+  s["candidates"] = kCandidates;
+  s["accurate_within_frames"] = kAccurate;
+  s["binary_queries"] = "map code with each bit flipped with p = 1/8";
+  s["float_queries"] = "unit map vector + normal noise of norm 0.3, renormalised";
+  s["graph_config"] =
+      "shipped defaults, relocalization_interval 0, non_match_cost -1, candidate_index exact";
+  s["shipped_config"] = "shipped defaults, candidate_index auto (shipped_index)";
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   for (const Case& cs : cases) {
     const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims, cs.float16));
     if (m == nullptr) continue;
-    out << (first ? "" : ",\n") << "      {\"frames\": " << cs.frames << ", \"kind\": \""
-        << (cs.kind == DescriptorKind::Binary ? "binary" : cs.float16 ? "float16" : "float")
-        << "\", \"approx_index\": " << json::string(m->label)
-        << ", \"shipped_index\": " << json::string(*cs.shipped_index);
+    nlohmann::ordered_json row;
+    row["frames"] = cs.frames;
+    row["kind"] = cs.kind == DescriptorKind::Binary ? "binary" : cs.float16 ? "float16" : "float";
+    row["approx_index"] = m->label;
+    row["shipped_index"] = *cs.shipped_index;
     for (const auto& [key, value] : m->counters)
       if (key != "frames" && key != "binary")  // written above
-        out << ", " << json::string(key) << ": " << json::number(value);
-    out << "}";
-    first = false;
+        row[key] = json_number(value);
+    rows.push_back(std::move(row));
   }
-  out << "\n    ]\n  },\n";
+  s["rows"] = std::move(rows);
+  out["scaling"] = std::move(s);
 }
 
 BenchSuite make_scaling_suite() {
@@ -612,7 +615,7 @@ BenchSuite make_scaling_suite() {
   s.summary = [opts, cases](const Results& r, std::ostream& os) {
     scaling_summary(*cases, opts->queries, r, os);
   };
-  s.json = [opts, cases](const Results& r, std::ostream& out) {
+  s.json = [opts, cases](const Results& r, nlohmann::ordered_json& out) {
     scaling_json(*cases, opts->queries, r, out);
   };
   using K = Target::Kind;

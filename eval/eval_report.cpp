@@ -6,7 +6,6 @@
 #include <sstream>
 
 #include "features/error.hpp"
-#include "features/json_text.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -70,7 +69,13 @@ LazyVsExact compare_lazy_exact(const MethodRun& lazy, const MethodRun& exact,
 }
 
 namespace {
-std::string num(double v) { return json::number(v); }
+// A CSV cell: 10 significant digits, "null" when not finite (as report.json writes it).
+std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
 // NaN and infinities are null (nlohmann::json writes null for them too).
 nlohmann::ordered_json counts_json(const AccuracyCounts& c) {
   return {{"accuracy", c.accuracy()}, {"tp", c.tp}, {"tn", c.tn}, {"fp", c.fp}, {"fn", c.fn}};

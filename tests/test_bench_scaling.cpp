@@ -211,3 +211,59 @@ TEST(BenchScaling, LocalizerSaysWhenItAskedTheCandidateIndex) {
 
 }  // namespace
 }  // namespace seqloc
+
+namespace seqloc {
+namespace {
+
+// The bench reports are written by nlohmann::json: Python's json module reads them (strict
+// JSON: no NaN, no trailing commas), with the members in the order the readers know.
+TEST(BenchJson, PythonsJsonReadsTheReportsWithTheirFieldsInOrder) {
+  test::TempDir dir;
+  const test::CommandRun k = test::run_seqloc(
+      "bench kernels --benchmark_filter=^ldb --benchmark_min_time=0.01 --json k.json", dir);
+  ASSERT_EQ(k.code, 0) << k.out;
+  const test::CommandRun m =
+      test::run_seqloc("bench map --sizes 1000 --sequences 2 --skip-kdtree --json m.json", dir);
+  ASSERT_EQ(m.code, 0) << m.out;
+  std::ofstream(dir.file("check.py")) << R"(import json, sys
+
+def strict(path):
+    def no_constant(c):
+        raise ValueError(path + ": " + c + " is not JSON")
+    with open(path) as f:
+        return json.load(f, parse_constant=no_constant)
+
+machine = ["cpu_model", "hardware_threads", "memory_total_mb", "os", "compiler", "build_type",
+           "hamming_kernel", "google_benchmark"]
+k = strict("k.json")
+assert list(k) == ["suite", "machine", "hamming_kernels", "hamming_auto", "benchmarks", "targets"], list(k)
+assert k["suite"] == "kernels"
+assert list(k["machine"]) == machine, list(k["machine"])
+assert list(k["machine"]["google_benchmark"]) == ["num_cpus", "mhz_per_cpu", "cpu_scaling", "caches", "load_average"]
+assert k["machine"]["hardware_threads"] >= 1 and isinstance(k["machine"]["hardware_threads"], int)
+assert k["hamming_auto"] in k["hamming_kernels"]
+assert len(k["benchmarks"]) >= 1
+for b in k["benchmarks"]:
+    assert list(b) == ["name", "aggregate", "label", "iterations", "real_time_ns", "cpu_time_ns",
+                       "items_per_second", "counters"], list(b)
+    assert b["name"].startswith("ldb") and isinstance(b["iterations"], int) and b["cpu_time_ns"] > 0
+for t in k["targets"]:
+    assert list(t) == ["target", "unit", "wanted", "measured", "result"], list(t)
+    assert t["result"] in ("PASS", "MISS", "NOT RUN")
+    assert (t["measured"] is None) == (t["result"] == "NOT RUN")
+m = strict("m.json")
+assert list(m) == ["suite", "machine", "sequences", "sizes"], list(m)
+assert m["suite"] == "map" and m["sequences"] == 2 and list(m["machine"]) == machine
+row = m["sizes"][0]
+assert list(row)[:5] == ["frames", "build_s", "correspondences_grid_s", "correspondences_kdtree_s", "indexes_agree"]
+assert row["frames"] == 1000 and isinstance(row["indexes_agree"], bool) and row["fresh_load_s"] > 0
+print("ok")
+)";
+  const std::string cmd = "cd '" + dir.path().string() + "' && /usr/bin/python3 check.py > py.txt 2>&1";
+  const int status = std::system(cmd.c_str());
+  EXPECT_EQ(status, 0) << test::slurp(dir.file("py.txt"));
+  EXPECT_EQ(test::slurp(dir.file("py.txt")), "ok\n");
+}
+
+}  // namespace
+}  // namespace seqloc

@@ -209,3 +209,36 @@ TEST_F(Cli, BadInputGivesAClearMessageAndExitCode) {
 
 }  // namespace
 }  // namespace seqloc
+
+namespace seqloc {
+namespace {
+
+// `seqloc describe --json`: written by nlohmann::json, so Python's json reads it, a skipped
+// image's path with a quote in it included.
+TEST(DescribeCli, JsonSummaryIsReadByPythonsJson) {
+  test::TempDir dir;
+  ASSERT_EQ(test::run_seqloc("synth --out d --seed 3 --traversals day --frames 6", dir).code, 0);
+  std::ofstream(dir.file("d/day/bad\"name.png")) << "not an image";
+  const test::CommandRun r =
+      test::run_seqloc("describe --config '" + std::string(SEQLOC_SOURCE_DIR) +
+                           "/configs/default.yaml' --images d/day --skip-unreadable --json s.json",
+                       dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ofstream(dir.file("check.py")) << R"(import json
+with open("s.json") as f:
+    j = json.load(f)
+assert list(j) == ["images", "described", "descriptors", "seconds", "spec", "skipped",
+                   "mean_distance_consecutive", "mean_distance_random"], list(j)
+assert j["images"] == 7 and j["described"] == 6 and j["descriptors"] == 6, j
+assert len(j["skipped"]) == 1 and j["skipped"][0].endswith('bad"name.png'), j["skipped"]
+assert all(isinstance(v, str) for v in j["spec"].values()) and j["spec"]
+assert j["mean_distance_random"] > 0
+print("ok")
+)";
+  const std::string cmd = "cd '" + dir.path().string() + "' && /usr/bin/python3 check.py > py.txt 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << test::slurp(dir.file("py.txt"));
+  EXPECT_EQ(test::slurp(dir.file("py.txt")), "ok\n");
+}
+
+}  // namespace
+}  // namespace seqloc

@@ -15,7 +15,6 @@
 #include "features/descriptor_config.hpp"
 #include "features/error.hpp"
 #include "features/image_list.hpp"
-#include "features/json_text.hpp"
 #include "maps/build.hpp"
 #include "maps/map_config.hpp"
 #include "maps/map_io.hpp"
@@ -87,7 +86,7 @@ void run_bench_ros(const BenchRosArgs& a) {
   std::fflush(stdout);
   const ros1::NodeBenchResult r = ros1::run_node_bench(o);
 
-  const double added_med = quantile(r.added_ms, 0.5), added_p95 = quantile(r.added_ms, 0.95);
+  const double added_med = quantile(r.added_ms, 0.5);
   std::printf(
       "images %s, sent %zu (%.1f Hz achieved), answered %zu, dropped %zu (%zu before the "
       "node's queue), failed %zu\n",
@@ -117,24 +116,30 @@ void run_bench_ros(const BenchRosArgs& a) {
     std::printf("wrote %s\n", a.csv.c_str());
   }
   if (!a.json.empty()) {
-    std::ofstream js(a.json);
-    js << "{\n  \"suite\": \"ros\",\n  \"machine\": " << machine_json(machine, 4) << ",\n"
-       << "  \"node\": " << json::string(o.node_binary) << ",\n"
-       << "  \"images\": " << json::string(r.image_size) << ",\n  \"rate_hz\": " << o.rate_hz
-       << ",\n  \"achieved_rate_hz\": " << r.achieved_rate_hz
-       << ",\n  \"queue_size\": " << o.queue_size << ",\n  \"sent\": " << r.sent
-       << ",\n  \"answered\": " << r.answered << ",\n  \"dropped\": " << r.dropped
-       << ",\n  \"dropped_before_queue\": " << r.dropped_before_queue
-       << ",\n  \"latency_ms\": {\"median\": " << quantile(r.latency_ms, 0.5)
-       << ", \"p95\": " << quantile(r.latency_ms, 0.95)
-       << ", \"p99\": " << quantile(r.latency_ms, 0.99)
-       << "},\n  \"localize_ms\": {\"median\": " << quantile(r.localize_ms, 0.5)
-       << ", \"p95\": " << quantile(r.localize_ms, 0.95)
-       << ", \"p99\": " << quantile(r.localize_ms, 0.99)
-       << "},\n  \"added_ms\": {\"median\": " << added_med << ", \"p95\": " << added_p95
-       << ", \"p99\": " << quantile(r.added_ms, 0.99)
-       << "},\n  \"targets\": {\"added_median_ms_at_most_1\": " << (latency_ok ? "true" : "false")
-       << ", \"no_drops\": " << (drops_ok ? "true" : "false") << "}\n}\n";
+    auto quantiles = [](const std::vector<double>& v) {
+      nlohmann::ordered_json q;
+      q["median"] = json_number(quantile(v, 0.5));
+      q["p95"] = json_number(quantile(v, 0.95));
+      q["p99"] = json_number(quantile(v, 0.99));
+      return q;
+    };
+    nlohmann::ordered_json j;
+    j["suite"] = "ros";
+    j["machine"] = machine_json(machine);
+    j["node"] = o.node_binary;
+    j["images"] = r.image_size;
+    j["rate_hz"] = json_number(o.rate_hz);
+    j["achieved_rate_hz"] = json_number(r.achieved_rate_hz);
+    j["queue_size"] = o.queue_size;
+    j["sent"] = r.sent;
+    j["answered"] = r.answered;
+    j["dropped"] = r.dropped;
+    j["dropped_before_queue"] = r.dropped_before_queue;
+    j["latency_ms"] = quantiles(r.latency_ms);
+    j["localize_ms"] = quantiles(r.localize_ms);
+    j["added_ms"] = quantiles(r.added_ms);
+    j["targets"] = {{"added_median_ms_at_most_1", latency_ok}, {"no_drops", drops_ok}};
+    write_json_file(a.json, j);
     std::printf("wrote %s\n", a.json.c_str());
   }
 }

@@ -495,3 +495,43 @@ TEST_F(BagDrive, BadBagsGiveClearErrors) {
 
 }  // namespace
 }  // namespace seqloc::test
+
+namespace seqloc::test {
+namespace {
+
+// `seqloc bench ros` (the node on a master of its own, a short synthetic stream): its JSON,
+// written by nlohmann::json, is read by Python's json with the members in their order.
+TEST(BenchRos, ItsJsonIsReadByPythonsJson) {
+  TempDir dir;
+  ASSERT_EQ(run_seqloc("synth --out d --seed 5 --traversals day,rain --frames 40", dir).code, 0);
+  ASSERT_EQ(run_seqloc("build-map --config " + kConfig + " --drive day=d/day --out map", dir).code, 0);
+  const CommandRun b = run_seqloc(
+      "bench ros --map map --query d/rain --config " + kConfig + " --frames 20 --json r.json", dir);
+  ASSERT_EQ(b.code, 0) << b.out;
+  std::ofstream(dir.file("check.py")) << R"(import json
+
+def no_constant(c):
+    raise ValueError(c + " is not JSON")
+
+with open("r.json") as f:
+    j = json.load(f, parse_constant=no_constant)
+assert list(j) == ["suite", "machine", "node", "images", "rate_hz", "achieved_rate_hz", "queue_size",
+                   "sent", "answered", "dropped", "dropped_before_queue", "latency_ms", "localize_ms",
+                   "added_ms", "targets"], list(j)
+assert j["suite"] == "ros" and j["sent"] == 20 and isinstance(j["sent"], int)
+assert j["answered"] + j["dropped"] <= j["sent"]
+for k in ("latency_ms", "localize_ms", "added_ms"):
+    assert list(j[k]) == ["median", "p95", "p99"], (k, list(j[k]))
+    assert j[k]["median"] <= j[k]["p95"] <= j[k]["p99"], k
+assert list(j["targets"]) == ["added_median_ms_at_most_1", "no_drops"]
+assert all(isinstance(v, bool) for v in j["targets"].values())
+assert j["machine"]["hardware_threads"] >= 1
+print("ok")
+)";
+  const std::string cmd = "cd '" + dir.path().string() + "' && /usr/bin/python3 check.py > py.txt 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << slurp(dir.file("py.txt"));
+  EXPECT_EQ(slurp(dir.file("py.txt")), "ok\n");
+}
+
+}  // namespace
+}  // namespace seqloc::test
