@@ -48,6 +48,8 @@ configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/seqloc/version
 
 # One library per module; dependencies point one way:
 # apps -> eval -> engine -> graph / hashing / maps -> features; eval -> fabmap -> features;
+# apps, ros, python -> runs (one run's results files, picture, bookkeeping) -> engine;
+# apps -> mapping (maps by appearance) -> engine;
 # api (the public C++ API) -> engine; python -> api, eval; synth (the synthetic world) -> features.
 add_subdirectory(features)
 add_subdirectory(synth)
@@ -56,6 +58,8 @@ add_subdirectory(fabmap)
 add_subdirectory(hashing)
 add_subdirectory(graph)
 add_subdirectory(engine)
+add_subdirectory(runs)
+add_subdirectory(mapping)
 add_subdirectory(eval)
 add_subdirectory(api)
 add_subdirectory(python)

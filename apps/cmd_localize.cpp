@@ -11,14 +11,14 @@
 
 #include "apps/command_registry.hpp"
 #include "engine/localizer.hpp"
-#include "engine/online_run.hpp"
-#include "engine/run_picture.hpp"
 #include "engine/query_stream.hpp"
-#include "engine/results.hpp"
 #include "eval/eval_truth.hpp"
 #include "features/error.hpp"
 #include "maps/map_io.hpp"
 #include "maps/positions.hpp"
+#include "runs/online_run.hpp"
+#include "runs/results.hpp"
+#include "runs/run_picture.hpp"
 
 namespace seqloc::app {
 namespace {

@@ -5,8 +5,8 @@
 #include "apps/command_registry.hpp"
 #include "apps/map_lock_cli.hpp"
 #include "apps/progress.hpp"
-#include "engine/link.hpp"
 #include "features/error.hpp"
+#include "mapping/link.hpp"
 #include "maps/map_io.hpp"
 
 namespace seqloc::app {

@@ -1,6 +1,6 @@
 // `seqloc bench stream`: memory of an endless query stream. The online run of `seqloc
-// localize` (engine/online_run.hpp: results and final path written as they come, streaming
-// time quantiles; engine/run_picture.hpp: the bounded picture) over a 10^6-query stream
+// localize` (runs/online_run.hpp: results and final path written as they come, streaming
+// time quantiles; runs/run_picture.hpp: the bounded picture) over a 10^6-query stream
 // against a 10k-frame synthetic map; resident memory after 10^4 and after 10^6 queries, with
 // and without the picture. Target: growth <= 5% (the ratio measured in the same run).
 #include <benchmark/benchmark.h>
@@ -13,8 +13,8 @@
 #include "bench/bench_harness.hpp"
 #include "bench/bench_worlds.hpp"
 #include "engine/localizer.hpp"
-#include "engine/online_run.hpp"
-#include "engine/run_picture.hpp"
+#include "runs/online_run.hpp"
+#include "runs/run_picture.hpp"
 
 namespace seqloc::app {
 namespace {

@@ -18,7 +18,7 @@ set(pkg ${CMAKE_BINARY_DIR}/python/seqloc)
 # of every build (CI builds from scratch); the bindings are glue around libseqloc's calls.
 pybind11_add_module(seqloc_python MODULE NO_EXTRAS bindings.cpp)
 set_target_properties(seqloc_python PROPERTIES OUTPUT_NAME _seqloc LIBRARY_OUTPUT_DIRECTORY ${pkg})
-target_link_libraries(seqloc_python PRIVATE seqloc_api seqloc_eval seqloc_warnings)
+target_link_libraries(seqloc_python PRIVATE seqloc_api seqloc_eval seqloc_runs seqloc_warnings)
 foreach(f __init__.py __init__.pyi py.typed)
   configure_file(seqloc/${f} ${pkg}/${f} COPYONLY)
 endforeach()

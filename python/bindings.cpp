@@ -13,7 +13,7 @@
 #include "api/convert.hpp"
 #include "eval/eval_methods.hpp"
 #include "engine/query_stream.hpp"
-#include "engine/results.hpp"
+#include "runs/results.hpp"
 #include "seqloc/seqloc.hpp"
 
 namespace py = pybind11;

@@ -129,7 +129,7 @@ target_include_directories(seqloc_ros PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seqloc_ros PUBLIC seqloc_engine PRIVATE seqloc_ros_deps seqloc_warnings)
 
 add_executable(seqloc_node node/seqloc_node.cpp)
-target_link_libraries(seqloc_node PRIVATE seqloc_ros seqloc_ros_deps seqloc_warnings)
+target_link_libraries(seqloc_node PRIVATE seqloc_ros seqloc_runs seqloc_ros_deps seqloc_warnings)
 # build/ros as a ROS package named seqloc holding seqloc_node, so that roslaunch finds the
 # node of ros/launch/seqloc_node.launch (ROS_PACKAGE_PATH=build/ros), without catkin.
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/launch/package.xml.in

@@ -29,7 +29,7 @@ foreach(src ${SEQLOC_TEST_SOURCES})
   elseif(name STREQUAL "test_api")
     set(modules seqloc_api seqloc_engine)
   else()
-    set(modules seqloc_eval seqloc_synth)
+    set(modules seqloc_eval seqloc_runs seqloc_synth)
   endif()
   target_link_libraries(${name} PRIVATE ${modules} seqloc_features GTest::gtest_main
                                         GTest::gmock seqloc_warnings)

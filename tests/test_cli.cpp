@@ -11,9 +11,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "engine/results.hpp"
 #include "features/npy.hpp"
 #include "maps/map_io.hpp"
+#include "runs/results.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -9,8 +9,8 @@
 #include <fstream>
 #include <random>
 
-#include "engine/online_run.hpp"
-#include "engine/results.hpp"
+#include "runs/online_run.hpp"
+#include "runs/results.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {

@@ -31,11 +31,11 @@
 
 #include "engine/localizer.hpp"
 #include "engine/localizer_config.hpp"
-#include "engine/online_run.hpp"
 #include "features/error.hpp"
 #include "maps/map_io.hpp"
 #include "ros/image_messages.hpp"
 #include "ros/node_core.hpp"
+#include "runs/online_run.hpp"
 
 namespace {
 

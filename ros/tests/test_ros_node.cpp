@@ -26,9 +26,9 @@
 #include <seqloc_msgs/Match.h>
 #include <std_srvs/Empty.h>
 
-#include "engine/results.hpp"
 #include "ros/ros_process.hpp"
 #include "ros/tests/bag_fixtures.hpp"
+#include "runs/results.hpp"
 
 namespace seqloc::test {
 namespace {

@@ -1,4 +1,4 @@
-#include "engine/link.hpp"
+#include "mapping/link.hpp"
 
 #include "features/error.hpp"
 #include "graph/cost_sources.hpp"

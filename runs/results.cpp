@@ -1,4 +1,4 @@
-#include "engine/results.hpp"
+#include "runs/results.hpp"
 
 #include <cerrno>
 #include <cstring>

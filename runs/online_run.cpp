@@ -1,4 +1,4 @@
-#include "engine/online_run.hpp"
+#include "runs/online_run.hpp"
 
 #include <algorithm>
 #include <array>

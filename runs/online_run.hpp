@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "engine/localizer.hpp"
-#include "engine/results.hpp"
+#include "runs/results.hpp"
 
 namespace seqloc {
 

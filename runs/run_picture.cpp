@@ -1,4 +1,4 @@
-#include "engine/run_picture.hpp"
+#include "runs/run_picture.hpp"
 
 #include <sys/stat.h>
 
