@@ -390,7 +390,8 @@ TEST(RedisIndex, LocalizerGoesOnWithoutCandidatesWhileTheClusterIsDown) {
   publish_index({&drive}, po);
   LocalizerConfig config;
   config.candidate_index = "redis:nodes=" + cluster.plus_nodes() + ",tables=6,key=12,retry=100,timeout=200";
-  config.search.relocalization_interval = 1;  // candidates asked at every query
+  config.search.relocalization_interval = 1;  // candidates asked at every query:
+  config.search.relocalization_confidence = 0;  // the fixed schedule, not the default gate
   config.search.non_match_cost = -1.0f;
   DescriptorMatrix q = DescriptorMatrix::binary(80, 256);
   std::mt19937_64 rng(42);
