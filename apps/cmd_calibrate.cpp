@@ -4,6 +4,7 @@
 // The choice is printed, optionally written as JSON and as a copy of the config with the
 // new m. The computations are eval/calibrate.hpp's.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <sstream>
@@ -16,9 +17,9 @@
 #include "engine/localizer_config.hpp"
 #include "engine/query_stream.hpp"
 #include "eval/calibrate.hpp"
+#include "eval/eval_methods.hpp"
 #include "eval/eval_metrics.hpp"
 #include "eval/eval_truth.hpp"
-#include "features/json_text.hpp"
 #include "io/atomic_file.hpp"
 #include "io/error.hpp"
 
@@ -38,7 +39,13 @@ struct CalibrateArgs {
   std::size_t points = 15, refine = 8;
 };
 
-std::string num(double v) { return json::number(v, 6); }
+// A number for the report lines: 6 significant digits, "null" when not finite.
+std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
 
 struct Spread {
   double p5, median, p95;
@@ -64,8 +71,14 @@ void write_config_with_m(const std::string& from, const std::string& to, double 
 void run_calibrate(CalibrateArgs& a) {
   if (!a.write_config.empty() && a.config.empty())
     throw make_error("--write-config", "needs --config (the file whose copy gets the new m)");
-  if (a.search != "graph" && a.search != "exact")
-    throw make_error("--search", "must be graph or exact, not '" + a.search + "'");
+  // The searches of the harness's registry (graph, exact) can be swept.
+  const EvalMethod* swept = nullptr;
+  for (const EvalMethod& m : eval_methods())
+    if (m.name == a.search && m.search) swept = &m;
+  if (!swept)
+    throw make_error("--search", "must be one of " +
+                                     eval_method_names([](const EvalMethod& m) { return m.search.has_value(); }) +
+                                     ", not '" + a.search + "'");
   const DriveInputs in = load_drive_inputs(a.config, a.map, a.query, !a.no_verify, a.recorded);
   const LocalizerConfig& cfg = in.config;
   const Map& map = in.map;
@@ -117,7 +130,7 @@ void run_calibrate(CalibrateArgs& a) {
     o.points = a.points;
     o.refine_points = a.refine;
     o.tolerance = a.tolerance;
-    o.search = a.search == "graph" ? SweptSearch::Graph : SweptSearch::Exact;
+    o.search = *swept->search;
     TruthCalibration t;
     {
       Progress progress("  runs");
