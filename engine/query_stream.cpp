@@ -106,13 +106,6 @@ class SequenceImagesStream : public FrameSource {
   std::size_t row_ = 0;
 };
 
-std::string lower_extension(const std::string& path) {
-  std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return ext;
-}
-
 }  // namespace
 
 std::unique_ptr<FrameSource> open_query_stream(const std::string& spec, std::istream& in,

@@ -211,13 +211,6 @@ class RecordedSource : public FrameSource {
   std::size_t pos_ = 0;
 };
 
-std::string lower_extension(const std::string& path) {
-  std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return ext;
-}
-
 }  // namespace
 
 std::unique_ptr<FrameSource> open_image_files(std::vector<std::string> paths) {

@@ -95,10 +95,15 @@ std::vector<std::string> resolve_images(const std::string& folder_or_list) {
   throw make_error(folder_or_list, "no such folder or image list");
 }
 
-bool is_video_file(const std::string& path) {
+std::string lower_extension(const std::string& path) {
   std::string e = fs::path(path).extension().string();
   std::transform(e.begin(), e.end(), e.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return e;
+}
+
+bool is_video_file(const std::string& path) {
+  const std::string e = lower_extension(path);
   static const char* const kVideo[] = {".mp4",  ".avi",  ".mkv",   ".mov",  ".webm", ".mpg",
                                        ".mpeg", ".m4v",  ".wmv",   ".mjpeg", ".mjpg", ".ogv"};
   return std::any_of(std::begin(kVideo), std::end(kVideo), [&](const char* x) { return e == x; });

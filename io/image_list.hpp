@@ -17,6 +17,9 @@ std::vector<std::string> list_images(const std::string& folder);
 // One path per line; blank lines and lines starting with '#' skipped.
 std::vector<std::string> read_image_list(const std::string& list_file);
 
+// The extension of `path` in lower case, with its dot (".png"; "" when there is none).
+std::string lower_extension(const std::string& path);
+
 // A video file by its extension (.mp4 .avi .mkv .mov .webm .mpg .mpeg .m4v .wmv .mjpeg .mjpg
 // .ogv, any case): the one list `build-map` drives and `localize` query streams both use.
 bool is_video_file(const std::string& path);

@@ -48,25 +48,9 @@ Map binary_map(const DescriptorMatrix& codes) {
   return map;
 }
 
-// A route of coloured blobs: frame i is the 128 x 96 window at x = 24 i, `shift` pixels
-// further, with seeded noise.
+// A route of coloured blobs (test_util.hpp), the same strip for every frame.
 cv::Mat route_frame(int i, int shift, std::uint64_t noise_seed) {
-  const int width = 24 * static_cast<int>(kFrames) + 256;
-  cv::Mat strip(96, width, CV_8UC3, cv::Scalar(40, 40, 40));
-  std::mt19937_64 rng(11);
-  for (int k = 0; k < width / 3; ++k) {
-    const int x = static_cast<int>(rng() % static_cast<std::uint64_t>(width)),
-              y = static_cast<int>(rng() % 96);
-    const int r = 2 + static_cast<int>(rng() % 6);
-    cv::circle(strip, {x, y}, r,
-               cv::Scalar(static_cast<double>(rng() % 256), static_cast<double>(rng() % 256),
-                          static_cast<double>(rng() % 256)),
-               -1);
-  }
-  cv::Mat img = strip(cv::Rect(24 * i + shift + 64, 0, 128, 96)).clone();
-  cv::Mat n(img.size(), img.type());
-  cv::RNG(noise_seed).fill(n, cv::RNG::NORMAL, 0, 4);
-  return img + n;
+  return test::route_frame(11, static_cast<int>(kFrames), 3, i, shift, noise_seed);
 }
 
 const std::string kFabMapConfig =

@@ -408,22 +408,7 @@ TEST(FabMapConfig, StrictKeys) {
 // at x = 24 i (consecutive frames overlap, as along a drive), shifted by `shift` pixels and
 // with seeded noise.
 cv::Mat route_frame(std::uint64_t route, int i, int shift, std::uint64_t noise_seed) {
-  const int width = 24 * 60 + 256;
-  cv::Mat strip(96, width, CV_8UC3, cv::Scalar(40, 40, 40));
-  std::mt19937_64 rng(route);
-  for (int b = 0; b < width / 5; ++b) {
-    const int x = static_cast<int>(rng() % static_cast<std::uint64_t>(width)),
-              y = static_cast<int>(rng() % 96);
-    const int r = 2 + static_cast<int>(rng() % 6);
-    cv::circle(strip, {x, y}, r,
-               cv::Scalar(static_cast<double>(rng() % 256), static_cast<double>(rng() % 256),
-                          static_cast<double>(rng() % 256)),
-               -1);
-  }
-  cv::Mat img = strip(cv::Rect(24 * i + shift + 64, 0, 128, 96)).clone();
-  cv::Mat n(img.size(), img.type());
-  cv::RNG(noise_seed).fill(n, cv::RNG::NORMAL, 0, 4);
-  return img + n;
+  return test::route_frame(route, 60, 5, i, shift, noise_seed);
 }
 TEST(FabMapModel, TrainsSavesLoadsAndRefusesOtherFiles) {
   test::TempDir dir;

@@ -15,12 +15,37 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "io/descriptor_matrix.hpp"
 #include "io/error.hpp"
 #include "maps/map.hpp"
 
 namespace seqloc::test {
+
+// A route of coloured blobs (the FAB-MAP tests' drives): frame i is the 128 x 96 window at
+// x = 24 i of a strip `frames` windows long (consecutive frames overlap, as along a drive),
+// `shift` pixels further, with seeded noise; `route` seeds the blobs, width / `density`
+// of them.
+inline cv::Mat route_frame(std::uint64_t route, int frames, int density, int i, int shift,
+                           std::uint64_t noise_seed) {
+  const int width = 24 * frames + 256;
+  cv::Mat strip(96, width, CV_8UC3, cv::Scalar(40, 40, 40));
+  std::mt19937_64 rng(route);
+  for (int k = 0; k < width / density; ++k) {
+    const int x = static_cast<int>(rng() % static_cast<std::uint64_t>(width)),
+              y = static_cast<int>(rng() % 96);
+    const int r = 2 + static_cast<int>(rng() % 6);
+    cv::circle(strip, {x, y}, r,
+               cv::Scalar(static_cast<double>(rng() % 256), static_cast<double>(rng() % 256),
+                          static_cast<double>(rng() % 256)),
+               -1);
+  }
+  cv::Mat img = strip(cv::Rect(24 * i + shift + 64, 0, 128, 96)).clone();
+  cv::Mat n(img.size(), img.type());
+  cv::RNG(noise_seed).fill(n, cv::RNG::NORMAL, 0, 4);
+  return img + n;
+}
 
 class TempDir {
  public:
