@@ -206,10 +206,10 @@ std::optional<Position> Map::position(std::size_t t, std::size_t j) const {
 DescriptorArray Map::descriptors(std::size_t t) const {
   check_sequence_index(checked(map_), t);
   const DescriptorMatrix& d = map_->sequence(t).descriptors();
-  if (d.is_float16())
-    throw Error("map: sequence '" + map_->sequence(t).name() +
-                "' stores float16 descriptors (a float16 map); the API's arrays are float32 or "
-                "packed codes");
+  if (!d.is_binary() && !d.is_float32())
+    throw Error("map: sequence '" + map_->sequence(t).name() + "' stores " + d.storage_name() +
+                " descriptors (a " + d.storage_name() +
+                " map); the API's arrays are float32 or packed codes");
   DescriptorArray a;
   a.kind = d.is_binary() ? DescriptorKind::Binary : DescriptorKind::Float;
   a.data = d.data();

@@ -4,6 +4,7 @@
 //
 // Other command files hang further `map` subcommands (e.g. `map link`) under this one by
 // registering with an order above 21 and calling app.get_subcommand("map")->add_subcommand().
+#include <chrono>
 #include <cinttypes>
 #include <cstdio>
 #include <filesystem>
@@ -17,6 +18,7 @@
 #include "apps/map_publish.hpp"
 #include "apps/progress.hpp"
 #include "features/descriptor_config.hpp"
+#include "features/pq.hpp"
 #include "io/error.hpp"
 #include "io/npy.hpp"
 #include "maps/build.hpp"
@@ -202,6 +204,8 @@ struct BuildArgs {
   std::string name;
   bool force = false;
   bool float16 = false;
+  std::size_t pq = 0;
+  std::size_t pq_sample = PqTrainOptions{}.sample;
 };
 
 void run_build(const CLI::App* cmd, BuildArgs& a) {
@@ -223,6 +227,25 @@ void run_build(const CLI::App* cmd, BuildArgs& a) {
   }();
   progress.finish();
   if (a.float16) map.set_float16(true);
+  if (a.pq > 0) {
+    std::vector<const DescriptorMatrix*> data;
+    for (const auto& s : map.sequences()) data.push_back(&s.descriptors());
+    PqTrainOptions po;
+    po.subquantizers = a.pq;
+    po.sample = a.pq_sample;
+    po.progress = [](std::size_t done, std::size_t n) {
+      std::fprintf(stderr, "\rPQ codebook: %zu of %zu blocks learnt", done, n);
+      if (done == n) std::fprintf(stderr, "\n");
+    };
+    if (map.descriptor_spec().kind != DescriptorKind::Float)
+      throw make_error(a.out, "--pq: PQ codes are for float descriptors; this map's are " +
+                                  map.descriptor_spec().summary());
+    const auto t0 = std::chrono::steady_clock::now();
+    map.set_pq(train_pq(data, po));
+    std::printf("PQ codes: %zu bytes a frame (float32: %zu), learnt and encoded in %.1f s\n",
+                a.pq, 4 * map.descriptor_spec().dims,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
   map.metadata()["name"] =
       a.name.empty() ? fs::path(a.out).lexically_normal().filename().string() : a.name;
   save_map(map, a.out, {a.force});
@@ -243,6 +266,16 @@ const RegisterCommand build_command("build-map", 20, [](CLI::App& app) {
   cmd->add_flag("--float16", args->float16,
                 "Store float descriptors as float16 (half the size and memory; map format "
                 "version 2, which seqloc before it refuses; drives added later are converted)");
+  cmd->add_option("--pq", args->pq,
+                  "Store float descriptors as product-quantizer codes of M bytes a frame "
+                  "(a codebook learnt from the map's drives; M must divide the dimension, e.g. "
+                  "64 for 2048-d: 128 times smaller than float32; map format version 3; drives "
+                  "added later are encoded with the same codebook)")
+      ->check(CLI::Range(1, 4096))
+      ->excludes("--float16");
+  cmd->add_option("--pq-sample", args->pq_sample,
+                  "Vectors the PQ codebook is learnt from (a seeded sample; all when fewer)")
+      ->check(CLI::Range(1, 10000000));
   cmd->add_flag("--external", args->common.external,
                 "Descriptors computed elsewhere: every drive gives a .npy (--descriptors, or "
                 "the drive itself); the map records their kind and size as method 'external'");
@@ -317,11 +350,14 @@ void run_info(const InfoArgs& a) {
   LoadMapOptions lo;
   lo.verify_checksums = !a.no_verify;
   const Map map = load_map(a.map, lo);
-  std::printf("map %s (format %d)\n", a.map.c_str(),
-              map.float16() ? kMapFormatVersionFloat16 : kMapFormatVersion);
+  std::printf("map %s (format %d)\n", a.map.c_str(), map_format_version(map));
   for (const auto& [k, v] : map.metadata()) std::printf("  %s: %s\n", k.c_str(), v.c_str());
-  std::printf("descriptor: %s%s\n", map.descriptor_spec().summary().c_str(),
-              map.float16() ? ", stored as float16" : "");
+  const std::string storage =
+      map.float16() ? ", stored as float16"
+      : map.pq()    ? ", stored as PQ codes of " + std::to_string(map.pq()->subquantizers()) +
+                       " bytes"
+                    : "";
+  std::printf("descriptor: %s%s\n", map.descriptor_spec().summary().c_str(), storage.c_str());
   const PositionFrame& pf = map.position_frame();
   if (pf.kind == PositionKind::LatLon)
     std::printf("positions: lat/lon, east/north metres about %.7f, %.7f\n", pf.origin_lat,

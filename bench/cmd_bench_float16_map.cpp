@@ -29,6 +29,7 @@
 #include "io/atomic_file.hpp"
 #include "io/error.hpp"
 #include "io/npy.hpp"
+#include "io/splitmix.hpp"
 #include "maps/map_io.hpp"
 
 namespace fs = std::filesystem;
@@ -37,12 +38,7 @@ namespace seqloc::app {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-std::uint64_t splitmix(std::uint64_t& s) {
-  std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+std::uint64_t splitmix(std::uint64_t& s) { return splitmix64(s); }
 
 struct Float16MapArgs {
   std::string frames = "1M";

@@ -41,6 +41,7 @@
 #include "bench/bench_worlds.hpp"
 #include "engine/localizer.hpp"
 #include "features/distance.hpp"
+#include "features/pq.hpp"
 #include "hashing/auto_index.hpp"
 #include "hashing/candidate_index.hpp"
 #include "io/error.hpp"
@@ -122,8 +123,9 @@ struct KindDims {
   DescriptorKind kind;
   std::size_t dims;
   bool float16 = false;  // float maps stored as float16 (build-map --float16)
+  std::size_t pq = 0;    // or as PQ codes of this many bytes (build-map --pq)
   bool operator==(const KindDims& o) const {
-    return kind == o.kind && dims == o.dims && float16 == o.float16;
+    return kind == o.kind && dims == o.dims && float16 == o.float16 && pq == o.pq;
   }
 };
 
@@ -133,6 +135,12 @@ std::vector<KindDims> parse_kinds(const std::string& text) {
     KindDims k{DescriptorKind::Float, kDims};
     std::string t = token;
     const std::string half = "-f16";
+    if (const auto at = t.find("-pq"); at != std::string::npos && t.rfind("float", 0) == 0 &&
+                                       at + 3 < t.size() &&
+                                       t.find_first_not_of("0123456789", at + 3) == std::string::npos) {
+      k.pq = std::stoul(t.substr(at + 3));
+      t.resize(at);
+    }
     if (t.size() > half.size() && t.compare(t.size() - half.size(), half.size(), half) == 0 &&
         t.rfind("float", 0) == 0) {
       k.float16 = true;
@@ -149,7 +157,11 @@ std::vector<KindDims> parse_kinds(const std::string& text) {
     else
       throw Error("'" + token +
                   "' is not a descriptor kind (binary, float = float256, float512, float4096; "
-                  "a float kind with -f16 stored as float16, e.g. float4096-f16)");
+                  "a float kind with -f16 stored as float16, e.g. float4096-f16, or with -pqM as "
+                  "PQ codes of M bytes, e.g. float4096-pq128)");
+    if (k.pq > 0 && (k.float16 || k.pq > k.dims || k.dims % k.pq != 0))
+      throw Error("'" + token + "': PQ codes need a byte count that divides the dimension " +
+                  std::to_string(k.dims) + " (and no -f16)");
     if (std::find(kinds.begin(), kinds.end(), k) == kinds.end()) kinds.push_back(k);
   }
   if (kinds.empty()) throw Error("no descriptor kinds given (binary, float)");
@@ -176,13 +188,16 @@ std::string size_label(std::size_t frames) {
   if (frames % 1'000 == 0) return std::to_string(frames / 1'000) + "k";
   return std::to_string(frames);
 }
-std::string kind_label(DescriptorKind kind, std::size_t dims = kDims, bool float16 = false) {
-  return kind == DescriptorKind::Binary ? "binary256"
-                                        : "float" + std::to_string(dims) + (float16 ? "-f16" : "");
+std::string kind_label(DescriptorKind kind, std::size_t dims = kDims, bool float16 = false,
+                       std::size_t pq = 0) {
+  return kind == DescriptorKind::Binary
+             ? "binary256"
+             : "float" + std::to_string(dims) + (float16 ? "-f16" : "") +
+                   (pq > 0 ? "-pq" + std::to_string(pq) : "");
 }
 std::string case_name(DescriptorKind kind, std::size_t frames, std::size_t dims = kDims,
-                      bool float16 = false) {
-  return "scaling/" + kind_label(kind, dims, float16) + "/" + size_label(frames);
+                      bool float16 = false, std::size_t pq = 0) {
+  return "scaling/" + kind_label(kind, dims, float16, pq) + "/" + size_label(frames);
 }
 
 // The approximate candidate index of a kind and size: LSH keys grow with the map (the
@@ -269,7 +284,7 @@ double mean(const std::vector<double>& v) {
 }
 
 void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t frames,
-                  std::size_t dims, bool float16, std::size_t queries,
+                  std::size_t dims, bool float16, std::size_t pq, std::size_t queries,
                   std::string* shipped_index) {
   for (auto _ : state) {
     release_free_memory();
@@ -287,8 +302,18 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     p.noise_norm = kFloatNoise;
     p.seed = 1000 + frames + (kind == DescriptorKind::Float ? 1 : 0) + (dims == kDims ? 0 : dims);
     p.float16 = float16;  // the same seed: the float32 case's world, rounded
+    // A PQ map's world is the float32 case's (float16 beyond 4 GB), then encoded.
+    if (pq > 0 && static_cast<double>(frames) * static_cast<double>(dims) * 4 > 4e9) p.float16 = true;
     DriveWorld w = make_drive_world(p);
-    const Map map = single_sequence_map(std::move(w.map));
+    Map map = single_sequence_map(std::move(w.map));
+    double pq_s = 0;
+    if (pq > 0) {
+      const auto tp = Clock::now();
+      PqTrainOptions po;
+      po.subquantizers = pq;
+      map.set_pq(train_pq({&map.sequence(0).descriptors()}, po));
+      pq_s = us_since(tp) / 1e6;
+    }
     const DescriptorMatrix& refs = map.sequence(0).descriptors();
     const double world_s = us_since(t0) / 1e6;
     auto near_truth = [&](std::size_t frame, std::size_t q) {
@@ -374,6 +399,8 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     c["frames"] = nf;
     c["dims"] = static_cast<double>(dims);
     c["float16"] = float16 ? 1 : 0;
+    c["pq_bytes"] = static_cast<double>(pq);
+    c["pq_train_encode_s"] = pq_s;
     c["binary"] = kind == DescriptorKind::Binary ? 1 : 0;
     c["stream_queries"] = nq;
     c["tracking_queries"] = static_cast<double>(tracking.tracking_us.size());
@@ -444,6 +471,7 @@ struct Case {
   std::size_t frames;
   std::size_t dims = kDims;
   bool float16 = false;
+  std::size_t pq = 0;
   std::shared_ptr<std::string> shipped_index = std::make_shared<std::string>();
 };
 
@@ -456,7 +484,7 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
                      std::ostream& os) {
   std::vector<std::pair<Case, const Measurement*>> rows;
   for (const Case& cs : cases)
-    if (const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims, cs.float16)))
+    if (const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims, cs.float16, cs.pq)))
       rows.push_back({cs, m});
   std::stable_sort(rows.begin(), rows.end(),
                    [](const auto& a, const auto& b) { return a.first.frames < b.first.frames; });
@@ -473,7 +501,7 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
   for (const auto& [cs, m] : rows) {
     auto v = [&](const char* k) { return counter(*m, k); };
     print("  %-6s %-13s | %8.2f %8.2f %8.2f | %9.1f %9.1f | %10.1f %10.1f | %10.1f %8.0fx\n",
-          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16).c_str(), v("graph_median_us"),
+          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16, cs.pq).c_str(), v("graph_median_us"),
           v("graph_p95_us"), v("graph_p99_us"), v("reloc_exact_median_us"),
           v("reloc_approx_median_us"), v("shipped_mean_us"), v("shipped_p99_us"),
           v("exhaustive_median_us"), v("speedup_vs_exhaustive"));
@@ -497,7 +525,7 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
         "  %-6s %-13s | %6.3f %6.3f %6.3f %7.3f %6.3f | %6.2f %6.2f | %7.0f %8.1f %8.2f %+7.1f "
         "%7.0f "
         "| %s\n",
-        size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16).c_str(), v("accuracy_online_2"),
+        size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16, cs.pq).c_str(), v("accuracy_online_2"),
         v("accuracy_1"), v("accuracy_2"), v("shipped_accuracy_2"), v("exhaustive_accuracy_2"),
         v("reloc_exact_found"), v("reloc_approx_found"), v("map_bytes_per_frame"),
         v("approx_index_mb"), v("approx_build_s"), v("rss_stream_growth_mb"),
@@ -521,7 +549,7 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
     auto v = [&](const char* k) { return counter(*m, k); };
     print("  %-6s %-13s | %8.1f %8.1f %6.3f %6.3f | %8.1f %8.1f %6.3f | %8.1f %8.1f %6.3f %6.3f "
           "%6.3f | %s\n",
-          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16).c_str(),
+          size_label(cs.frames).c_str(), kind_label(cs.kind, cs.dims, cs.float16, cs.pq).c_str(),
           v("shipped_median_us"), v("shipped_p99_us"), v("shipped_asked_share"),
           v("shipped_accuracy_2"), v("shipped_exact_median_us"), v("shipped_exact_p99_us"),
           v("shipped_exact_accuracy_2"), v("schedule_median_us"), v("schedule_p99_us"),
@@ -548,11 +576,14 @@ void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Res
   s["shipped_config"] = "shipped defaults, candidate_index auto (shipped_index)";
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   for (const Case& cs : cases) {
-    const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims, cs.float16));
+    const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims, cs.float16, cs.pq));
     if (m == nullptr) continue;
     nlohmann::ordered_json row;
     row["frames"] = cs.frames;
-    row["kind"] = cs.kind == DescriptorKind::Binary ? "binary" : cs.float16 ? "float16" : "float";
+    row["kind"] = cs.kind == DescriptorKind::Binary ? "binary"
+                  : cs.pq > 0                       ? "pq"
+                  : cs.float16                      ? "float16"
+                                                    : "float";
     row["approx_index"] = m->label;
     row["shipped_index"] = *cs.shipped_index;
     for (const auto& [key, value] : m->counters)
@@ -578,8 +609,8 @@ BenchSuite make_scaling_suite() {
         ->check(parses_with(parse_sizes, "SIZES"));
     sub.add_option("--kinds", opts->kinds,
                    "Descriptor kinds: binary, float (256-d), float512, float4096, and a float "
-                   "kind with -f16 for a float16 map (float512-f16, float4096-f16; default "
-                   "binary,float)")
+                   "kind with -f16 for a float16 map (float512-f16, float4096-f16) or -pqM for "
+                   "a map of M-byte PQ codes (float4096-pq128); default binary,float)")
         ->check(parses_with(parse_kinds, "KINDS"));
     sub.add_option("--queries", opts->queries, "Queries in each stream (default 20000)")
         ->check(CLI::Range(static_cast<std::size_t>(100), static_cast<std::size_t>(1'000'000)));
@@ -592,19 +623,23 @@ BenchSuite make_scaling_suite() {
         const DescriptorKind kind = kd.kind;
         const std::size_t dims = kd.dims;
         const bool half = kd.float16;
+        const std::size_t pq = kd.pq;
+        // What the world is drawn in (a PQ map: float32, float16 beyond 4 GB).
         const double bytes =
             static_cast<double>(frames) *
-            (kind == DescriptorKind::Binary ? dims / 8.0 : dims * (half ? 2.0 : 4.0));
+            (kind == DescriptorKind::Binary ? dims / 8.0
+             : pq > 0 ? (static_cast<double>(frames) * dims * 4 > 4e9 ? dims * 2.0 : dims * 4.0)
+                      : dims * (half ? 2.0 : 4.0));
         if (bytes > kMaxMapBytes)
-          throw Error(size_label(frames) + " frames of " + kind_label(kind, dims, half) +
+          throw Error(size_label(frames) + " frames of " + kind_label(kind, dims, half, pq) +
                       " is " + std::to_string(static_cast<long long>(bytes / 1e9)) +
                       " GB of descriptors, more than this suite holds (8.2 GB)");
-        Case cs{kind, frames, dims, half};
+        Case cs{kind, frames, dims, half, pq};
         cases->push_back(cs);
         const std::size_t queries = opts->queries;
-        benchmark::RegisterBenchmark(case_name(kind, frames, dims, half).c_str(),
-                                     [kind, frames, dims, half, queries, cs](benchmark::State& st) {
-                                       scaling_case(st, kind, frames, dims, half, queries,
+        benchmark::RegisterBenchmark(case_name(kind, frames, dims, half, pq).c_str(),
+                                     [kind, frames, dims, half, pq, queries, cs](benchmark::State& st) {
+                                       scaling_case(st, kind, frames, dims, half, pq, queries,
                                                     cs.shipped_index.get());
                                      })
             ->Iterations(1)
@@ -626,7 +661,9 @@ BenchSuite make_scaling_suite() {
                     f4k100k = case_name(DescriptorKind::Float, 100'000, 4096),
                     f512_1m = case_name(DescriptorKind::Float, 1'000'000, 512),
                     h4k1m = case_name(DescriptorKind::Float, 1'000'000, 4096, true),
-                    h512_1m = case_name(DescriptorKind::Float, 1'000'000, 512, true);
+                    h512_1m = case_name(DescriptorKind::Float, 1'000'000, 512, true),
+                    pq512_1m = case_name(DescriptorKind::Float, 1'000'000, 512, false, 64),
+                    pq4k100k = case_name(DescriptorKind::Float, 100'000, 4096, false, 128);
   s.targets = {
       {"graph tracking vs exhaustive, 1M binary (speed-up)", K::AtLeast, b1m,
        "speedup_vs_exhaustive", 100.0, "x"},
@@ -667,6 +704,16 @@ BenchSuite make_scaling_suite() {
       {"shipped median, 1M float512-f16", K::AtMost, h512_1m, "shipped_median_us", 100.0, "us"},
       {"shipped p99, 1M float512-f16", K::AtMost, h512_1m, "shipped_p99_us", 1000.0, "us"},
       {"shipped accuracy loss vs exact scan, 1M float512-f16", K::AtMost, h512_1m,
+       "shipped_accuracy_loss", 0.005, ""},
+      // PQ maps (build-map --pq): the same bar, and the map's size against float32's.
+      {"shipped median, 1M float512-pq64", K::AtMost, pq512_1m, "shipped_median_us", 100.0, "us"},
+      {"shipped p99, 1M float512-pq64", K::AtMost, pq512_1m, "shipped_p99_us", 1000.0, "us"},
+      {"shipped accuracy loss vs exact scan, 1M float512-pq64", K::AtMost, pq512_1m,
+       "shipped_accuracy_loss", 0.005, ""},
+      {"map bytes a frame, 1M float512-pq64 / float512", K::RatioAtMost, pq512_1m, f512_1m, 0.1,
+       "", "map_bytes_per_frame"},
+      {"shipped median, 100k float4096-pq128", K::AtMost, pq4k100k, "shipped_median_us", 100.0, "us"},
+      {"shipped accuracy loss vs exact scan, 100k float4096-pq128", K::AtMost, pq4k100k,
        "shipped_accuracy_loss", 0.005, ""},
   };
   return s;

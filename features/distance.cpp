@@ -9,6 +9,7 @@
 
 #include <Eigen/Dense>
 
+#include "features/pq.hpp"
 #include "io/error.hpp"
 
 namespace seqloc {
@@ -80,7 +81,7 @@ void float_rows_to_many(const float* query, const ConstRows& r, float* out, Floa
 float float_distance(const float* a, const DescriptorMatrix& m, std::size_t row,
                      FloatMetric metric) {
   check_float(m, "reference");
-  if (!m.is_float16()) return float_distance(a, m.vec(row), m.dims(), metric);
+  if (m.is_float32()) return float_distance(a, m.vec(row), m.dims(), metric);
   thread_local std::vector<float> decoded;
   decoded.resize(m.dims());
   m.row_floats(row, decoded.data());
@@ -90,8 +91,13 @@ float float_distance(const float* a, const DescriptorMatrix& m, std::size_t row,
 void float_one_to_many(const float* query, const DescriptorMatrix& refs, float* out,
                        FloatMetric metric) {
   check_float(refs, "reference");
-  if (!refs.is_float16()) {
+  if (refs.is_float32()) {
     float_rows_to_many(query, rows_of(refs), out, metric);
+    return;
+  }
+  if (refs.is_pq()) {
+    if (refs.rows() > 0)
+      PqDistanceTable(*refs.pq_codebook(), query, metric).distances(refs.pq_code(0), refs.rows(), out);
     return;
   }
   // Blocks of rows decoded into a buffer that stays in cache, then the float32 kernel.
@@ -141,11 +147,11 @@ FloatDistanceMatrix float_many_to_many(const DescriptorMatrix& queries,
                                        const DescriptorMatrix& refs, FloatMetric metric) {
   check_float(queries, "query");
   check_float(refs, "reference");
-  if (queries.is_float16() || refs.is_float16()) {
-    const DescriptorMatrix q32 = queries.is_float16() ? queries.to_float32() : DescriptorMatrix();
-    const DescriptorMatrix r32 = refs.is_float16() ? refs.to_float32() : DescriptorMatrix();
-    return float_many_to_many(queries.is_float16() ? q32 : queries,
-                              refs.is_float16() ? r32 : refs, metric);
+  if (!queries.is_float32() || !refs.is_float32()) {
+    const DescriptorMatrix q32 = !queries.is_float32() ? queries.to_float32() : DescriptorMatrix();
+    const DescriptorMatrix r32 = !refs.is_float32() ? refs.to_float32() : DescriptorMatrix();
+    return float_many_to_many(!queries.is_float32() ? q32 : queries,
+                              !refs.is_float32() ? r32 : refs, metric);
   }
   if (queries.dims() != refs.dims())
     throw Error("float distance: queries have " + std::to_string(queries.dims()) +

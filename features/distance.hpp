@@ -96,10 +96,10 @@ float float_distance(const float* a, const DescriptorMatrix& m, std::size_t row,
                      FloatMetric metric);
 
 // Row `row` of a float matrix as float32: the row itself (float32 storage) or its decoded
-// copy in `buffer` (float16), valid until `buffer` changes.
+// copy in `buffer` (float16, PQ), valid until `buffer` changes.
 inline const float* float_row(const DescriptorMatrix& m, std::size_t row,
                               std::vector<float>& buffer) {
-  if (!m.is_float16()) return m.vec(row);
+  if (m.is_float32()) return m.vec(row);
   buffer.resize(m.dims());
   m.row_floats(row, buffer.data());
   return buffer.data();
@@ -108,8 +108,9 @@ inline const float* float_row(const DescriptorMatrix& m, std::size_t row,
 // One query (refs.dims() floats) against every row: out[r], out holds refs.rows() values.
 // Computed row by row (no matrix-product shortcut), so L2 of identical vectors is exactly 0.
 // float16 rows are decoded in blocks (of about 256 KB) and costed as float32: the same
-// answers as the scan of refs.to_float32(). Throws seqloc::Error when refs is not a float
-// matrix.
+// answers as the scan of refs.to_float32(). PQ rows are costed through a PqDistanceTable
+// (features/pq.hpp): the decoded rows' distances within float rounding, without decoding.
+// Throws seqloc::Error when refs is not a float matrix.
 void float_one_to_many(const float* query, const DescriptorMatrix& refs, float* out,
                        FloatMetric metric);
 std::vector<float> float_one_to_many(const float* query, const DescriptorMatrix& refs,

@@ -30,7 +30,7 @@ void DescriptorCosts::set_query(const DescriptorMatrix& query, std::size_t row) 
   if (kind_ == DescriptorKind::Binary) {
     code_ = query.code(row);
   } else {
-    if (query.is_float16()) {  // decoded once, costed as float32
+    if (!query.is_float32()) {  // decoded once, costed as float32
       query_buf_.resize(dims_);
       query.row_floats(row, query_buf_.data());
       vec_ = query_buf_.data();
@@ -58,6 +58,18 @@ void DescriptorCosts::costs(std::uint32_t sequence, std::uint32_t first, std::ui
     scratch_.resize(count);
     hamming_one_to_many(code_, m.code(first), count, m.words_per_row(), scratch_.data());
     for (std::uint32_t k = 0; k < count; ++k) out[k] = static_cast<float>(scratch_[k]);
+    return;
+  }
+  if (m.is_pq()) {
+    // Each row decoded (M copies of D / M values), then costed as float32: the same numbers
+    // as cost(). Decoding beats a per-query table of asymmetric distances (256 x D
+    // operations) while the search costs fewer than ~256 frames a query, which tracking
+    // does; the exhaustive candidate scan uses the table (float_one_to_many).
+    decoded_.resize(dims_);
+    for (std::uint32_t k = 0; k < count; ++k) {
+      m.row_floats(first + k, decoded_.data());
+      out[k] = float_distance(vec_, decoded_.data(), dims_, metric_);
+    }
     return;
   }
   if (m.is_float16()) {

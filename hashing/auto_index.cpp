@@ -4,7 +4,8 @@
 
 namespace seqloc {
 
-std::string auto_index_spec(DescriptorKind kind, std::size_t dims, std::size_t frames) {
+std::string auto_index_spec(DescriptorKind kind, std::size_t dims, std::size_t frames,
+                            bool pq_codes) {
   if (kind == DescriptorKind::Binary) {
     if (frames <= 20'000) return "exact";
     if (frames <= 30'000) return "lsh:tables=6,key=9,probe=1";
@@ -12,6 +13,11 @@ std::string auto_index_spec(DescriptorKind kind, std::size_t dims, std::size_t f
     return "lsh:tables=8,key=20,probe=1";
   }
   if (frames <= 2'000 || frames * dims <= (std::size_t{1} << 24)) return "exact";
+  // PQ codes: the scan of the codes through one table a query (features/pq.hpp), as FAISS's
+  // IndexPQ does. Measured (bench scaling, 10^5 x 4096 as 128-byte codes): 6.5 ms a scan and
+  // the true place among the 10 in 1.00 of the queries; kd-trees over the decoded codes
+  // found it in 0.07.
+  if (pq_codes) return "exact";
   // Seeded kd-trees, not FAISS: measured on this machine at 10^5 x 512 (docs/scale.md) the
   // kd-trees built in 3-4 s, FAISS HNSW32 had not finished after 4.5 CPU minutes (Debian's
   // 1.7.3, one thread for reproducible graphs) and IVF / PQ training is slow on reference BLAS.
@@ -32,7 +38,8 @@ void AutoIndex::add_sequence(const DescriptorMatrix& d) {
 
 std::string AutoIndex::chosen() const {
   if (sequences_.empty()) return "";
-  return auto_index_spec(sequences_[0]->kind(), sequences_[0]->dims(), frames_);
+  return auto_index_spec(sequences_[0]->kind(), sequences_[0]->dims(), frames_,
+                         sequences_[0]->is_pq());
 }
 
 const CandidateIndex& AutoIndex::inner() const {

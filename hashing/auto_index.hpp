@@ -20,8 +20,10 @@
 
 namespace seqloc {
 
-// The factory string "auto" picks for a map of `frames` frames of `kind` and `dims`.
-std::string auto_index_spec(DescriptorKind kind, std::size_t dims, std::size_t frames);
+// The factory string "auto" picks for a map of `frames` frames of `kind` and `dims`
+// (`pq_codes`: float descriptors stored as PQ codes, scanned exactly at any size).
+std::string auto_index_spec(DescriptorKind kind, std::size_t dims, std::size_t frames,
+                            bool pq_codes = false);
 
 class AutoIndex : public CandidateIndex {
  public:

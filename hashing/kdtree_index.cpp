@@ -6,19 +6,13 @@
 
 #include "io/error.hpp"
 #include "io/npy.hpp"
+#include "io/splitmix.hpp"
 
 namespace seqloc {
 
 namespace {
 
-// splitmix64: a small PRNG whose sequence is the same with every standard library
-// (std::uniform_int_distribution is not specified bit for bit).
-std::uint64_t next(std::uint64_t& s) {
-  std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+std::uint64_t next(std::uint64_t& s) { return splitmix64(s); }
 
 struct Branch {
   float bound;  // squared distance lower bound (approximate, as in FLANN)
@@ -51,16 +45,20 @@ void KdTreeIndex::add_sequence(const DescriptorMatrix& d) {
   if (!sequences_.empty() && d.dims() != dims_)
     throw Error("kdtree index: sequence of float " + std::to_string(d.dims()) +
                 " does not match the index's float " + std::to_string(dims_));
-  if (!sequences_.empty() && d.is_float16() != half_)
+  if (!sequences_.empty() && d.storage_name() != sequences_[0]->storage_name())
     throw Error("kdtree index: a " + d.storage_name() + " sequence in a map of " +
                 sequences_[0]->storage_name() + " sequences");
+  if (!sequences_.empty() && d.is_pq() && *d.pq_codebook() != *pq_)
+    throw Error("kdtree index: a sequence of PQ codes of another codebook than the map's");
   half_ = d.is_float16();
+  pq_ = d.pq_codebook().get();
   if (frames_ + d.rows() > 0xFFFFFFFFu) throw Error("kdtree index: more than 2^32 frames");
   dims_ = d.dims();
   sequences_.push_back(&d);
   for (std::size_t j = 0; j < d.rows(); ++j)
-    rows_.push_back(half_ ? static_cast<const void*>(d.half_vec(j))
-                          : static_cast<const void*>(d.vec(j)));
+    rows_.push_back(pq_ ? static_cast<const void*>(d.pq_code(j))
+                    : half_ ? static_cast<const void*>(d.half_vec(j))
+                            : static_cast<const void*>(d.vec(j)));
   frames_ += d.rows();
   first_.push_back(static_cast<std::uint32_t>(frames_));
   scan_.add_sequence(d);
@@ -68,13 +66,18 @@ void KdTreeIndex::add_sequence(const DescriptorMatrix& d) {
 }
 
 float KdTreeIndex::component(std::uint32_t id, std::size_t d) const {
+  if (pq_) return pq_->component(static_cast<const std::uint8_t*>(rows_[id]), d);
   if (half_) return half_to_float(static_cast<const std::uint16_t*>(rows_[id])[d]);
   return static_cast<const float*>(rows_[id])[d];
 }
 
 const float* KdTreeIndex::vector_of(std::uint32_t id, std::vector<float>& buf) const {
-  if (!half_) return static_cast<const float*>(rows_[id]);
+  if (!half_ && !pq_) return static_cast<const float*>(rows_[id]);
   buf.resize(dims_);
+  if (pq_) {
+    pq_->decode(static_cast<const std::uint8_t*>(rows_[id]), buf.data());
+    return buf.data();
+  }
   float16_to_float32(static_cast<const std::uint16_t*>(rows_[id]), buf.data(), dims_);
   return buf.data();
 }

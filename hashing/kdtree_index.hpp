@@ -76,6 +76,7 @@ class KdTreeIndex : public CandidateIndex {
 
   std::vector<const void*> rows_;  // every map vector by global id (float or float16 rows)
   bool half_ = false;              // the map's rows are float16
+  const PqCodebook* pq_ = nullptr;  // or PQ codes of this codebook (shared by every sequence)
   std::size_t frames_ = 0, dims_ = 0;
   mutable bool built_ = false;
   mutable std::vector<Tree> trees_;

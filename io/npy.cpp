@@ -816,6 +816,13 @@ void write_npy(const std::string& path, const DescriptorMatrix& m) {
     write_matrix(path, m.half_vec(0), m.rows(), m.dims(), "<f2");
     return;
   }
+  if (m.is_pq()) {  // uint8 [N, M]: the codes; the codebook is the caller's to write
+    AtomicFileWriter w(path);
+    w.write(make_header("|u1", m.rows(), m.row_bytes()));
+    w.write(reinterpret_cast<const char*>(m.pq_code(0)), m.rows() * m.row_bytes());
+    w.commit();
+    return;
+  }
   if (!m.is_binary()) {
     write_matrix(path, m.vec(0), m.rows(), m.dims(), "<f4");
     return;

@@ -95,13 +95,29 @@ Manifest parse_manifest_fields(const std::string& text, const std::string& path)
     throw make_error(path,
                      "format '" + format + "' is not a seqloc map (expected " + kFormat + ")");
   const int version = get<int>(root, "format_version", path, "a whole number");
-  if (version != kMapFormatVersion && version != kMapFormatVersionFloat16)
+  if (version != kMapFormatVersion && version != kMapFormatVersionFloat16 &&
+      version != kMapFormatVersionPq)
     throw make_error(path, "format_version " + std::to_string(version) +
                                ", but this seqloc reads only versions " +
-                               std::to_string(kMapFormatVersion) + " and " +
-                               std::to_string(kMapFormatVersionFloat16));
+                               std::to_string(kMapFormatVersion) + ", " +
+                               std::to_string(kMapFormatVersionFloat16) + " and " +
+                               std::to_string(kMapFormatVersionPq));
   Manifest m;
-  if (version == kMapFormatVersionFloat16) {
+  if (version == kMapFormatVersionPq) {
+    check_keys(root, path,
+               {"format", "format_version", "metadata", "descriptor", "descriptor_storage",
+                "pq_codebook", "positions", "sequences", "correspondences"});
+    const std::string storage = get<std::string>(root, "descriptor_storage", path, "pq");
+    if (storage != "pq")
+      throw make_error(path + ": descriptor_storage",
+                       "'" + storage + "': format_version 3 stores PQ codes");
+    const std::string pw = path + ": pq_codebook";
+    const YAML::Node pq = require(root, "pq_codebook", path);
+    m.pq_codebook = read_file_entry(pq, pw, {"file", "bytes", "crc32", "subquantizers"});
+    m.pq_subquantizers = get<std::size_t>(pq, "subquantizers", pw, "a count of blocks");
+    if (m.pq_subquantizers == 0) throw make_error(pw + ".subquantizers", "must be at least 1");
+    m.pq = true;
+  } else if (version == kMapFormatVersionFloat16) {
     check_keys(root, path,
                {"format", "format_version", "metadata", "descriptor", "descriptor_storage",
                 "positions", "sequences", "correspondences"});
@@ -219,8 +235,17 @@ std::string manifest_text(const Manifest& m, const std::string& where) {
   out << YAML::BeginMap;
   out << YAML::Key << "format" << YAML::Value << kFormat;
   out << YAML::Key << "format_version" << YAML::Value
-      << (m.float16 ? kMapFormatVersionFloat16 : kMapFormatVersion);
+      << (m.pq ? kMapFormatVersionPq : m.float16 ? kMapFormatVersionFloat16 : kMapFormatVersion);
   if (m.float16) out << YAML::Key << "descriptor_storage" << YAML::Value << "float16";
+  if (m.pq) {
+    out << YAML::Key << "descriptor_storage" << YAML::Value << "pq";
+    out << YAML::Key << "pq_codebook" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "file" << YAML::Value << m.pq_codebook.name;
+    out << YAML::Key << "bytes" << YAML::Value << m.pq_codebook.bytes;
+    out << YAML::Key << "crc32" << YAML::Value << YAML::DoubleQuoted << hex32(m.pq_codebook.crc32);
+    out << YAML::Key << "subquantizers" << YAML::Value << m.pq_subquantizers;
+    out << YAML::EndMap;
+  }
   out << YAML::Key << "metadata" << YAML::Value << YAML::BeginMap;
   for (const auto& [k, v] : m.metadata) out << YAML::Key << k << YAML::Value << v;
   out << YAML::EndMap;

@@ -44,6 +44,10 @@ struct Manifest {
   ManifestFile correspondences;
   std::size_t pairs = 0;
   bool float16 = false;  // descriptor_storage: float16 (format_version 2)
+  // descriptor_storage: pq (format_version 3): the codebook file, [M * 256, D / M] float32.
+  bool pq = false;
+  std::size_t pq_subquantizers = 0;
+  ManifestFile pq_codebook;
 };
 
 // Reads MAP/manifest.yaml; throws seqloc::Error naming the file and key.

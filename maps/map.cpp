@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <limits>
 
+#include "features/pq.hpp"
 #include "io/error.hpp"
 
 namespace seqloc {
@@ -186,18 +187,47 @@ std::optional<std::size_t> Map::find_sequence(const std::string& name) const {
 
 void Sequence::convert_descriptors(bool float16) {
   if (descriptors_.is_binary()) throw Error("sequence '" + name_ + "': binary codes have no float16 form");
-  if (descriptors_.is_float16() == float16) return;
+  if (descriptors_.is_float16() == float16 && !descriptors_.is_pq()) return;
   descriptors_ = float16 ? descriptors_.to_float16() : descriptors_.to_float32();
+  storage_.reset();
+}
+
+void Sequence::encode_pq(const std::shared_ptr<const PqCodebook>& codebook) {
+  if (descriptors_.is_binary()) throw Error("sequence '" + name_ + "': binary codes have no PQ form");
+  if (descriptors_.is_pq() &&
+      (descriptors_.pq_codebook() == codebook || *descriptors_.pq_codebook() == *codebook))
+    return;
+  descriptors_ = pq_encode(descriptors_, codebook);
   storage_.reset();
 }
 
 void Map::set_float16(bool float16) {
   if (float16 == float16_) return;
+  if (pq_ && float16)
+    throw Error("float16 storage: this map stores PQ codes (set the PQ codebook to none first)");
   if (spec_.kind != DescriptorKind::Float)
     throw Error("float16 storage is for float descriptors; this map holds " +
                 to_string(spec_.kind) + " " + std::to_string(spec_.dims));
   for (auto& s : sequences_) s.convert_descriptors(float16);
   float16_ = float16;
+}
+
+void Map::set_pq(std::shared_ptr<const PqCodebook> codebook) {
+  if (codebook == pq_ || (codebook && pq_ && *codebook == *pq_)) return;
+  if (spec_.kind != DescriptorKind::Float)
+    throw Error("PQ storage is for float descriptors; this map holds " + to_string(spec_.kind) +
+                " " + std::to_string(spec_.dims));
+  if (codebook && codebook->dims() != spec_.dims)
+    throw Error("PQ storage: the codebook is for float " + std::to_string(codebook->dims()) +
+                " vectors, the map's are float " + std::to_string(spec_.dims));
+  for (auto& s : sequences_) {
+    if (codebook)
+      s.encode_pq(codebook);
+    else
+      s.convert_descriptors(false);
+  }
+  pq_ = std::move(codebook);
+  float16_ = false;
 }
 
 void Map::add_sequence(Sequence sequence) {
@@ -209,9 +239,15 @@ void Map::add_sequence(Sequence sequence) {
     throw make_error(where, "descriptors are " + to_string(d.kind()) + " " +
                                 std::to_string(d.dims()) + ", the map's are " +
                                 to_string(spec_.kind) + " " + std::to_string(spec_.dims));
-  if (!d.is_binary() && d.is_float16() != float16_) {
+  // A new sequence takes the map's storage (float32, float16 or the map's PQ codes).
+  const std::string storage = pq_ ? "pq" : float16_ ? "float16" : "float32";
+  if (!d.is_binary() && (d.storage_name() != storage ||
+                         (pq_ && d.pq_codebook() != pq_ && *d.pq_codebook() != *pq_))) {
     try {
-      sequence.convert_descriptors(float16_);
+      if (pq_)
+        sequence.encode_pq(pq_);
+      else
+        sequence.convert_descriptors(float16_);
     } catch (const Error& e) {
       throw make_error(where, e.what());
     }

@@ -22,6 +22,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -146,6 +147,9 @@ class Sequence {
   // Float descriptors to float16 (true) or float32 (false) storage; a no-op when already
   // so. The stored files no longer match, so storage() is dropped (the next save writes).
   void convert_descriptors(bool float16);
+  // Float descriptors as PQ codes of `codebook` (features/pq.hpp: pq_encode; PQ codes of
+  // another codebook are decoded first); a no-op when already so. Drops storage().
+  void encode_pq(const std::shared_ptr<const PqCodebook>& codebook);
 
   // Set by load_map only: the files this sequence was read from (never changed in place).
   const std::optional<SequenceStorage>& storage() const { return storage_; }
@@ -215,6 +219,13 @@ class Map {
   // throws); add_sequence converts a new sequence to the map's storage.
   bool float16() const { return float16_; }
   void set_float16(bool float16);
+  // Float descriptors stored as PQ codes of one codebook (features/pq.hpp: about D / M
+  // times smaller than float32; costs decode them, candidate scans cost the codes as they
+  // are). Setting a codebook encodes every sequence; null decodes them back to float32
+  // (the centroids: the quantization is not undone). add_sequence encodes a new sequence
+  // with the map's codebook. Not with float16 (throws).
+  const std::shared_ptr<const PqCodebook>& pq() const { return pq_; }
+  void set_pq(std::shared_ptr<const PqCodebook> codebook);
 
   // Appends a sequence (its frames have no correspondences yet). Throws when the name is
   // taken, the descriptors are not of this map's kind and size, or the map would exceed
@@ -232,6 +243,7 @@ class Map {
   DescriptorSpec spec_;
   PositionFrame positions_;
   bool float16_ = false;
+  std::shared_ptr<const PqCodebook> pq_;
   std::map<std::string, std::string> metadata_;
   std::vector<Sequence> sequences_;
   FrameLinks links_;  // ids of every sequence's frames and M

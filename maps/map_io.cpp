@@ -38,6 +38,7 @@ using namespace manifest;
 namespace {
 
 constexpr const char* kCorrespondences = "correspondences.csv";
+constexpr const char* kPqCodebookFile = "pq_codebook.npy";
 constexpr const char* kFramesHeader = "index,timestamp,source,x,y";
 constexpr const char* kCorrHeader = "sequence,frame,other_sequence,other_frame";
 
@@ -382,7 +383,12 @@ std::vector<MapFile> map_files(const std::string& dir) {
     out.push_back({s.frames_file.name, s.frames_file.bytes, s.frames_file.crc32});
   }
   out.push_back({m.correspondences.name, m.correspondences.bytes, m.correspondences.crc32});
+  if (m.pq) out.push_back({m.pq_codebook.name, m.pq_codebook.bytes, m.pq_codebook.crc32});
   return out;
+}
+
+int map_format_version(const Map& map) {
+  return map.pq() ? kMapFormatVersionPq : map.float16() ? kMapFormatVersionFloat16 : kMapFormatVersion;
 }
 
 namespace {
@@ -467,6 +473,14 @@ void save_map(const Map& map, const std::string& dir, const SaveMapOptions& opti
       frame_files.push_back(write_frames(s, tmp.path(), fname));
   }
   const ManifestFile corr = write_correspondences(map, tmp.path());
+  ManifestFile pq_file;
+  if (map.pq()) {
+    const PqCodebook& cb = *map.pq();
+    const std::string p = (tmp.path() / kPqCodebookFile).string();
+    write_npy_matrix(p, cb.centroids().data(), cb.subquantizers() * PqCodebook::kCentroids,
+                     cb.sub_dims());
+    pq_file = {kPqCodebookFile, static_cast<std::uint64_t>(fs::file_size(p)), file_crc32(p)};
+  }
   if (exists) carry_attachments(target, tmp.path());
 
   Manifest m;
@@ -481,6 +495,11 @@ void save_map(const Map& map, const std::string& dir, const SaveMapOptions& opti
   m.correspondences = corr;
   m.pairs = map.correspondence_count();
   m.float16 = map.float16();
+  if (map.pq()) {
+    m.pq = true;
+    m.pq_subquantizers = map.pq()->subquantizers();
+    m.pq_codebook = pq_file;
+  }
   const std::string text = manifest_text(m, dir);
   {
     AtomicFileWriter w((tmp.path() / kManifest).string());
@@ -500,7 +519,8 @@ void run_tasks(std::size_t n, const std::function<void(std::size_t)>& fn) {
 }
 
 Sequence load_sequence(const fs::path& root, const fs::path& shown, const ManifestSequence& ms,
-                       const DescriptorSpec& spec, bool float16, const LoadMapOptions& options) {
+                       const DescriptorSpec& spec, bool float16,
+                       const std::shared_ptr<const PqCodebook>& pq, const LoadMapOptions& options) {
   SequenceParts parts;
   parts.name = ms.name;
   parts.condition = ms.condition;
@@ -512,6 +532,7 @@ Sequence load_sequence(const fs::path& root, const fs::path& shown, const Manife
   ro.memory_map = options.memory_map;
   ro.keep_float16 = float16;
   if (spec.kind == DescriptorKind::Binary) ro.bits = spec.dims;
+  if (pq) ro.bits = 8 * pq->subquantizers();  // uint8 [N, M] codes, read as bytes
   if (options.verify_checksums) {
     // Checked by the reader, in the pass that checks the values (one read of the file).
     ro.crc32 = ms.descriptors.crc32;
@@ -530,6 +551,17 @@ Sequence load_sequence(const fs::path& root, const fs::path& shown, const Manife
                                     " (the file is corrupt or was changed)");
     }
     throw;
+  }
+  if (pq) {
+    if (!parts.descriptors.is_binary())
+      throw make_error(dpath, "holds " + parts.descriptors.storage_name() +
+                                  " values, the manifest says PQ codes (uint8, " +
+                                  std::to_string(pq->subquantizers()) + " bytes a frame)");
+    try {
+      parts.descriptors = DescriptorMatrix::pq_from_bytes(std::move(parts.descriptors), pq);
+    } catch (const Error& e) {
+      throw make_error(dpath, e.what());
+    }
   }
   if (parts.descriptors.is_float16() != float16)
     throw make_error(dpath, "holds " + parts.descriptors.storage_name() +
@@ -600,6 +632,10 @@ Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadM
   }
   files.push_back(&m.correspondences);
   checked_here.push_back(&m.correspondences);
+  if (m.pq) {
+    files.push_back(&m.pq_codebook);
+    checked_here.push_back(&m.pq_codebook);
+  }
   for (const ManifestFile* f : files) {
     const fs::path p = root / f->name;
     std::error_code ec;
@@ -619,6 +655,31 @@ Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadM
                                 hex32(checked_here[i]->crc32) + " (the file is corrupt or was changed)");
     });
 
+  // The PQ codebook before the sequences: their codes are read as its codes.
+  std::shared_ptr<const PqCodebook> pq;
+  if (m.pq) {
+    const std::string cpath = (root / m.pq_codebook.name).string();
+    if (spec.kind != DescriptorKind::Float)
+      throw make_error(mpath, "descriptor_storage pq, but the descriptors are " +
+                                  to_string(spec.kind));
+    const FloatMatrix c = read_npy_float_matrix(cpath);
+    const std::size_t msub = m.pq_subquantizers;
+    if (msub > spec.dims || spec.dims % msub != 0)
+      throw make_error(mpath + ": pq_codebook.subquantizers",
+                       std::to_string(msub) + " blocks do not divide the descriptor's float " +
+                           std::to_string(spec.dims));
+    if (c.rows != msub * PqCodebook::kCentroids || c.cols != spec.dims / msub)
+      throw make_error(cpath, "is " + std::to_string(c.rows) + " x " + std::to_string(c.cols) +
+                                  ", a codebook of " + std::to_string(msub) +
+                                  " blocks of float " + std::to_string(spec.dims) + " is " +
+                                  std::to_string(msub * PqCodebook::kCentroids) + " x " +
+                                  std::to_string(spec.dims / msub));
+    try {
+      pq = std::make_shared<const PqCodebook>(spec.dims, msub, c.values);
+    } catch (const Error& e) {
+      throw make_error(cpath, e.what());
+    }
+  }
   std::vector<std::optional<Sequence>> sequences(m.sequences.size());
   std::vector<Correspondence> pairs;
   // The correspondences file is the largest: it goes first.
@@ -627,7 +688,7 @@ Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadM
       pairs = load_correspondences(root, m);
     else
       sequences[i - 1] =
-          load_sequence(root, fs::path(dir), m.sequences[i - 1], spec, m.float16, options);
+          load_sequence(root, fs::path(dir), m.sequences[i - 1], spec, m.float16, pq, options);
   });
 
   if (m.float16 && spec.kind != DescriptorKind::Float)
@@ -635,6 +696,7 @@ Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadM
                                 to_string(spec.kind));
   Map map(spec, m.positions);
   if (m.float16) map.set_float16(true);
+  if (pq) map.set_pq(pq);
   map.metadata() = m.metadata;
   for (auto& s : sequences) map.add_sequence(std::move(*s));
   map.add_correspondences(pairs);

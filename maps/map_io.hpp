@@ -53,8 +53,16 @@ namespace seqloc {
 // Version 1: binary or float32 descriptors. Version 2 (written only for float16 maps, so that
 // every other map stays readable by older seqloc, which refuses version 2 by its number):
 // the same plus the top-level key `descriptor_storage: float16` and '<f2' descriptor files.
+// Version 3 (PQ maps only, `build-map --pq M`): `descriptor_storage: pq`, a top-level
+// `pq_codebook: {file, bytes, crc32, subquantizers}` naming pq_codebook.npy ('<f4',
+// [M * 256, D / M]: block-major centroids, io/pq_codebook.hpp) and uint8 [N, M] descriptor
+// files of codes.
 inline constexpr int kMapFormatVersion = 1;
 inline constexpr int kMapFormatVersionFloat16 = 2;
+inline constexpr int kMapFormatVersionPq = 3;
+// The version a map is written in.
+class Map;
+int map_format_version(const Map& map);
 
 struct LoadMapOptions {
   bool verify_checksums = true;  // false skips the CRC32 pass, never the size checks

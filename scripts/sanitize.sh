@@ -22,7 +22,7 @@ ASAN_TESTS=(test_api test_candidate_index test_describer test_descriptor_config 
   test_eval_baselines test_eval_metrics test_eval_robust test_fabmap test_graph_search
   test_graph_synthetic test_hostile_inputs
   test_hashing test_hashing_float test_hashing_localizer test_image_file test_image_list test_image_prep test_ldb
-  test_localizer test_map_build test_map_concurrency test_map_io test_map_model test_npy test_parallel
+  test_localizer test_map_build test_map_concurrency test_map_io test_map_model test_npy test_parallel test_pq
   test_recorded_drive test_sequence_distance test_synth_matrix test_text_descriptors)
 TSAN_TESTS=(test_map_concurrency test_map_io test_map_build test_describer test_fabmap test_parallel)
 

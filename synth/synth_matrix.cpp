@@ -11,6 +11,7 @@
 #include "io/atomic_file.hpp"
 #include "io/error.hpp"
 #include "io/npy.hpp"
+#include "io/splitmix.hpp"
 
 namespace seqloc {
 
@@ -20,12 +21,7 @@ namespace {
 class Rng {
  public:
   explicit Rng(std::uint64_t seed) : s_(seed) {}
-  std::uint64_t next() {
-    std::uint64_t z = (s_ += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31);
-  }
+  std::uint64_t next() { return splitmix64(s_); }
   // [0, 1) with 53 bits.
   double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
   // N(0, 1) by Box-Muller, both values of a pair used.

@@ -32,6 +32,9 @@ TEST(AutoIndex, ChoosesExactForSmallMapsAndASizedIndexForBigOnes) {
   EXPECT_EQ(auto_index_spec(K::Float, 512, 100'000), "kdtree:trees=4,checks=256");
   EXPECT_EQ(auto_index_spec(K::Float, 4096, 100'000), "kdtree:trees=4,checks=256");
   EXPECT_EQ(auto_index_spec(K::Float, 512, 1'000'000), "kdtree:trees=4,checks=1024");
+  // PQ codes: the scan of the codes (kd-trees over decoded codes measured far worse).
+  EXPECT_EQ(auto_index_spec(K::Float, 4096, 1'000'000, true), "exact");
+  EXPECT_EQ(auto_index_spec(K::Float, 4096, 100'000, false), "kdtree:trees=4,checks=256");
   // Every choice is a string the factory takes.
   for (std::size_t frames : {1'000u, 25'000u, 100'000u, 1'000'000u}) {
     EXPECT_NO_THROW(make_candidate_index(auto_index_spec(K::Binary, 256, frames), FloatMetric::L2));

@@ -195,10 +195,9 @@ TEST_F(MapCli, InfoVerifiesChecksumsUnlessTold) {
   EXPECT_NE(r.output.find("checksum"), std::string::npos) << "says the checksums were skipped";
 }
 
-// build-map --float16: a version 2 map of float16 descriptors (map info says so), a drive
-// added by `map add` converted, and localize answering on it as on the float32 map.
-TEST(MapCliFloat16, BuildInfoAddAndLocalize) {
-  TempDir dir;
+// Two drives of 64-d floats (a.npy: 3000 frames, b.npy: 500) and queries along a's frames
+// 1000-1199 (q.npy), for the compact-storage CLI tests.
+void write_float_drives(const TempDir& dir) {
   const DescriptorMatrix a = test::unit_vectors(3'000, 64, 41), b = test::unit_vectors(500, 64, 42);
   write_npy(dir.file("a.npy"), a);
   write_npy(dir.file("b.npy"), b);
@@ -206,6 +205,13 @@ TEST(MapCliFloat16, BuildInfoAddAndLocalize) {
   for (std::size_t i = 0; i < q.rows(); ++i)
     for (std::size_t d = 0; d < 64; ++d) q.mutable_vec(i)[d] = a.vec(1000 + i)[d] + 0.001f;
   write_npy(dir.file("q.npy"), q);
+}
+
+// build-map --float16: a version 2 map of float16 descriptors (map info says so), a drive
+// added by `map add` converted, and localize answering on it as on the float32 map.
+TEST(MapCliFloat16, BuildInfoAddAndLocalize) {
+  TempDir dir;
+  write_float_drives(dir);
   const std::string def = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
   auto run = [&](const std::string& args) { return test::run_seqloc(args, dir); };
   auto r = run("build-map --external --float16 --config '" + def +
@@ -238,6 +244,50 @@ TEST(MapCliFloat16, BuildInfoAddAndLocalize) {
           "' --drive c=codes.npy --correspondences none --out bad");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("float16 storage is for float descriptors"), std::string::npos) << r.out;
+}
+
+// build-map --pq M: a version 3 map of PQ codes (map info says so), a drive added by
+// `map add` encoded with the map's codebook, localize answering on it; bad uses refused.
+TEST(MapCliPq, BuildInfoAddAndLocalize) {
+  TempDir dir;
+  write_float_drives(dir);
+  const std::string def = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
+  auto run = [&](const std::string& args) { return test::run_seqloc(args, dir); };
+  auto r = run("build-map --external --pq 16 --config '" + def +
+               "' --drive a=a.npy --correspondences none --out mpq");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("PQ codes: 16 bytes a frame (float32: 256)"), std::string::npos) << r.out;
+  EXPECT_EQ(fs::file_size(dir.file("mpq/a.descriptors.npy")), 128u + 3'000 * 16);
+  r = run("map info mpq");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("(format 3)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("stored as PQ codes of 16 bytes"), std::string::npos) << r.out;
+  r = run("map add mpq --config '" + def + "' --drive b=b.npy --correspondences none");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Map back = load_map(dir.file("mpq"));
+  ASSERT_EQ(back.sequence_count(), 2u);
+  EXPECT_TRUE(back.sequence(1).descriptors().is_pq());
+  EXPECT_EQ(back.sequence(1).descriptors().pq_codebook(), back.pq());
+  r = run("localize --map mpq --query q.npy --config '" + def + "' --out rpq.csv");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string rpq = test::slurp(dir.file("rpq.csv"));
+  EXPECT_NE(rpq.find("\n0,a,1000,real"), std::string::npos) << rpq.substr(0, 300);
+  EXPECT_NE(rpq.find("\n199,a,1199,real"), std::string::npos);
+  // Block counts that do not divide the dimension, binary codes, and with --float16.
+  r = run("build-map --external --pq 5 --config '" + def +
+          "' --drive a=a.npy --correspondences none --out bad");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("5 blocks do not divide float 64"), std::string::npos) << r.out;
+  write_npy(dir.file("codes.npy"), test::random_codes(100, 256, 43));
+  r = run("build-map --external --pq 8 --config '" + def +
+          "' --drive c=codes.npy --correspondences none --out bad");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("PQ codes are for float descriptors"), std::string::npos) << r.out;
+  r = run("build-map --external --pq 8 --float16 --config '" + def +
+          "' --drive a=a.npy --correspondences none --out bad");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("excludes"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir.file("bad")));
 }
 
 }  // namespace

@@ -453,11 +453,11 @@ TEST_F(BrokenMap, ManifestUnknownKey) {
 
 TEST_F(BrokenMap, ManifestOfAnotherVersion) {
   edit_manifest(dir_, [](YAML::Node& r) {
-    r["format_version"] = 3;
+    r["format_version"] = 4;
     r["something_new"] = 1;  // a newer version's key must not hide the real reason
   });
   expect_message(load_error(),
-                 {"manifest.yaml", "format_version 3", "reads only versions 1 and 2"});
+                 {"manifest.yaml", "format_version 4", "reads only versions 1, 2 and 3"});
 }
 
 TEST_F(BrokenMap, ChecksumMismatch) {

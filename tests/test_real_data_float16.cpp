@@ -1,7 +1,9 @@
 // float16 storage on the real Nordland images (summer map, winter query) with the SeqSLAM
 // thumbnail floats (2048-d): the default search with exact candidates on the float32 map and
 // on its float16 copy (as `build-map --float16` stores it). Prints both online accuracies;
-// asserts they are within 0.005 (issue 15's bar). Skips when ../shared is absent.
+// asserts they are within 0.005 (issue 15's bar). The same for PQ codes of the summer map
+// (`build-map --pq M`, the codebook learnt from the summer frames) at 128 and 64 bytes a
+// frame (1/64 and 1/128 of float32). Skips when ../shared is absent.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +12,7 @@
 #include <filesystem>
 
 #include "features/describer.hpp"
+#include "features/pq.hpp"
 #include "graph/cost_sources.hpp"
 #include "graph/lazy_search.hpp"
 #include "io/image_list.hpp"
@@ -44,7 +47,9 @@ StorageRun run(const DescriptorMatrix& summer, const DescriptorMatrix& winter) {
   return r;
 }
 
-TEST(RealData, NordlandThumbnailFloat16MapKeepsTheAccuracy) {
+// float16 and PQ copies of the summer map against the float32 one: the thumbnails described
+// once, each storage searched with the same config.
+TEST(RealData, NordlandThumbnailFloat16AndPqMapsKeepTheAccuracy) {
   const std::string base = test::shared_dir() + "/data/nordland_summer_winter";
   if (!std::filesystem::exists(base + "/summer")) {
     GTEST_SKIP() << "no " << base << " (../shared absent): real-data test skipped";
@@ -64,6 +69,16 @@ TEST(RealData, NordlandThumbnailFloat16MapKeepsTheAccuracy) {
               summer.dims(), f32.accuracy, f16.accuracy, same, f32.answers.size());
   EXPECT_GE(f32.accuracy, 0.95);
   EXPECT_LE(std::fabs(f32.accuracy - f16.accuracy), 0.005);
+  // PQ codes learnt from the summer frames, as build-map --pq M stores them.
+  for (const std::size_t msub : {128u, 64u}) {
+    PqTrainOptions o;
+    o.subquantizers = msub;
+    const DescriptorMatrix codes = pq_encode(summer, train_pq({&summer}, o));
+    const StorageRun pq = run(codes, winter);
+    std::printf("Nordland thumbnail (%zu-d): float32 map %.4f, PQ %zu bytes a frame %.4f\n",
+                summer.dims(), f32.accuracy, msub, pq.accuracy);
+    EXPECT_GE(pq.accuracy, f32.accuracy - 0.01) << msub;  // measured: -0.005 (128), -0.003 (64)
+  }
 }
 
 }  // namespace
