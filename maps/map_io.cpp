@@ -553,9 +553,18 @@ Sequence load_sequence(const fs::path& root, const fs::path& shown, const Manife
     throw;
   }
   if (pq) {
-    if (!parts.descriptors.is_binary())
-      throw make_error(dpath, "holds " + parts.descriptors.storage_name() +
-                                  " values, the manifest says PQ codes (uint8, " +
+    // Codes are uint8 [N, M] exactly: a wider row of bytes would read as codes with zero
+    // padding, so the header is checked, not only the values.
+    const NpyHeader h = read_npy_header(dpath);
+    if (!parts.descriptors.is_binary() || h.descr != "|u1" || h.shape.size() != 2 ||
+        h.shape[1] != pq->subquantizers())
+      throw make_error(dpath, "holds " +
+                                  (parts.descriptors.is_binary()
+                                       ? h.descr + " rows of " +
+                                             (h.shape.size() == 2 ? std::to_string(h.shape[1]) : "?") +
+                                             " values"
+                                       : parts.descriptors.storage_name() + " values") +
+                                  ", the manifest says PQ codes (uint8, " +
                                   std::to_string(pq->subquantizers()) + " bytes a frame)");
     try {
       parts.descriptors = DescriptorMatrix::pq_from_bytes(std::move(parts.descriptors), pq);

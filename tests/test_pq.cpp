@@ -368,7 +368,7 @@ TEST(Pq, BadPqMapsAreRefusedNamingTheFile) {
   save_map(vector_map(f), tmp.file("f32"));
   std::ofstream(dir + "/manifest.yaml") << good;
   save_map(map, tmp.file("m2"));
-  const std::string dir2 = tmp.file("m2");
+  const std::string dir2 = tmp.file("m2"), good2 = manifest_of(dir2);
   fs::copy_file(tmp.file("f32") + "/drive.descriptors.npy", dir2 + "/drive.descriptors.npy",
                 fs::copy_options::overwrite_existing);
   std::string t5 = manifest_of(dir2), f32text = manifest_of(tmp.file("f32"));
@@ -381,6 +381,21 @@ TEST(Pq, BadPqMapsAreRefusedNamingTheFile) {
   msg = test::error_message([&] { (void)load_map(dir2); });
   EXPECT_NE(msg.find(dir2 + "/drive.descriptors.npy"), std::string::npos) << msg;
   EXPECT_NE(msg.find("the manifest says PQ codes"), std::string::npos) << msg;
+  // Rows of 16 bytes where the codes are 8 (the extra bytes zero: valid as padding bits).
+  DescriptorMatrix wide = DescriptorMatrix::binary(300, 128);
+  for (std::size_t r = 0; r < 300; ++r)
+    std::memcpy(wide.mutable_code(r), map.sequence(0).descriptors().pq_code(r), 8);
+  write_npy(dir2 + "/drive.descriptors.npy", wide);
+  const std::string npy = dir2 + "/drive.descriptors.npy";
+  std::string t6 = good2;
+  const std::string entry6 = desc(t6);
+  t6.replace(t6.find(entry6), entry6.size(),
+             "descriptors: {file: drive.descriptors.npy, bytes: " + std::to_string(fs::file_size(npy)) +
+                 ", crc32: \"" + hex32(file_crc32(npy)) + "\"}\n    ");
+  std::ofstream(dir2 + "/manifest.yaml") << t6;
+  msg = test::error_message([&] { (void)load_map(dir2); });
+  EXPECT_NE(msg.find("|u1 rows of 16 values, the manifest says PQ codes (uint8, 8 bytes a frame)"),
+            std::string::npos) << msg;
 }
 
 // The synthetic float world of the float16 test: a drive along 3000 random unit vectors,
