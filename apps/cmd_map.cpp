@@ -208,6 +208,17 @@ struct BuildArgs {
   std::size_t pq_sample = PqTrainOptions{}.sample;
 };
 
+// --pq M for descriptors of `spec`: float, and M dividing the dimension.
+void check_pq_storage(const DescriptorSpec& spec, std::size_t m, const std::string& out) {
+  if (spec.kind != DescriptorKind::Float)
+    throw make_error(out, "--pq: PQ codes are for float descriptors; this map's are " +
+                              spec.summary());
+  if (m > spec.dims || spec.dims % m != 0)
+    throw make_error(out, "--pq " + std::to_string(m) + ": " + std::to_string(m) +
+                              " blocks do not divide float " + std::to_string(spec.dims) +
+                              " (M must divide the dimension)");
+}
+
 void run_build(const CLI::App* cmd, BuildArgs& a) {
   const std::vector<DriveInput> drives = collect_drives(cmd, a.drives);
   const MapConfig mc = load_map_config(a.common.config);
@@ -223,6 +234,7 @@ void run_build(const CLI::App* cmd, BuildArgs& a) {
     const Describer describer(load_descriptor_config(a.common.config));
     std::printf("descriptor: %s\n", describer.spec().summary().c_str());
     std::fflush(stdout);
+    if (a.pq > 0) check_pq_storage(describer.spec(), a.pq, a.out);  // before hours of describing
     return build_map(describer, drives, opt);
   }();
   progress.finish();
@@ -237,9 +249,7 @@ void run_build(const CLI::App* cmd, BuildArgs& a) {
       std::fprintf(stderr, "\rPQ codebook: %zu of %zu blocks learnt", done, n);
       if (done == n) std::fprintf(stderr, "\n");
     };
-    if (map.descriptor_spec().kind != DescriptorKind::Float)
-      throw make_error(a.out, "--pq: PQ codes are for float descriptors; this map's are " +
-                                  map.descriptor_spec().summary());
+    check_pq_storage(map.descriptor_spec(), a.pq, a.out);
     const auto t0 = std::chrono::steady_clock::now();
     map.set_pq(train_pq(data, po));
     std::printf("PQ codes: %zu bytes a frame (float32: %zu), learnt and encoded in %.1f s\n",

@@ -121,10 +121,25 @@ LocalizerConfig speeds_localizer_config() {
   return c;
 }
 
+// The default's constant-speed model on the fixed schedule (candidates every 2 queries
+// however sure the search is): the default when issue 11 was filed (15 us a query), the
+// baseline of its time target; the speed model runs on the same schedule.
+LocalizerConfig schedule_localizer_config() {
+  LocalizerConfig c;
+  c.search.relocalization_confidence = 0.0f;
+  return c;
+}
+
 void register_graph_benchmarks() {
   benchmark::RegisterBenchmark(
       "graph_stream_10k_default",
       [](benchmark::State& s) { stream_benchmark(s, 10'000, LocalizerConfig{}); })
+      ->Iterations(1)
+      ->UseManualTime()
+      ->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark(
+      "graph_stream_10k_schedule",
+      [](benchmark::State& s) { stream_benchmark(s, 10'000, schedule_localizer_config()); })
       ->Iterations(1)
       ->UseManualTime()
       ->Unit(benchmark::kMicrosecond);
@@ -160,7 +175,8 @@ void graph_summary(const Results& r, std::ostream& os) {
                 "end/start");
   os << line;
   for (const char* name :
-       {"graph_stream_10k_default", "graph_stream_10k_speeds", "graph_stream_10k_tracking",
+       {"graph_stream_10k_default", "graph_stream_10k_schedule", "graph_stream_10k_speeds",
+        "graph_stream_10k_tracking",
         "graph_stream_1M_tracking"}) {
     const Measurement* m = r.find(name);
     if (!m) continue;
@@ -183,9 +199,10 @@ void graph_summary(const Results& r, std::ostream& os) {
         m->counters.at("speedup"));
     os << line;
   }
-  os << "  (default = the shipped config: candidates from the exact-scan index every 2 queries,"
-        " as Nordland needs; speeds = configs/speeds.yaml's speed model; tracking = candidates"
-        " only when lost, m = -1)\n";
+  os << "  (default = the shipped config: candidates when unsure (relocalization_confidence"
+        " 0.9); schedule = the same model with candidates every 2 queries, the default before"
+        " the gate; speeds = configs/speeds.yaml's speed model, on that schedule; tracking ="
+        " candidates only when lost, m = -1)\n";
 }
 
 BenchSuite make_graph_suite() {
@@ -207,8 +224,9 @@ BenchSuite make_graph_suite() {
        "rss_growth_mb", 16.0, "MB"},
       {"lazy search vs exact DP, 10k refs (speed-up)", K::AtLeast, "graph_exact_dp_10k", "speedup",
        10.0, "x"},
-      {"speed model / default, median at start, 10k refs", K::RatioAtMost,
-       "graph_stream_10k_speeds", "graph_stream_10k_default", 2.0, "", "start_median_us"},
+      {"speed model / constant-speed model (both on the fixed schedule), median at start, 10k refs",
+       K::RatioAtMost, "graph_stream_10k_speeds", "graph_stream_10k_schedule", 2.0, "",
+       "start_median_us"},
       {"end / start median, 10k refs, speed model", K::AtMost, "graph_stream_10k_speeds",
        "end_over_start", 1.2, ""},
   };

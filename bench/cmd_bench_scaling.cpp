@@ -235,15 +235,18 @@ std::size_t exhaustive_nearest(const DescriptorMatrix& refs, const DescriptorMat
 // the candidate index nothing), online and final-path accuracy, resident memory.
 struct StreamRun {
   std::vector<double> all_us, tracking_us;  // all_us: every query but the first
-  double first_us = 0;  // the first query: it asks the index, which may build on first use
+  double setup_us = 0;  // the Localizer's construction: the candidate index is built there
+  double first_us = 0;  // the first query (it asks the index)
   std::size_t online = 0, within1 = 0, within2 = 0, searched = 0, tracking_evaluations = 0;
   double rss_start = 0, rss_end = 0;  // MB after the warm-up and at the end
 };
 
 StreamRun run_stream(const Map& map, const LocalizerConfig& config, const DriveWorld& w) {
   const std::size_t frames = map.frame_count(), queries = w.queries.rows();
+  const auto t_setup = Clock::now();
   Localizer loc(map, config);
   StreamRun run;
+  run.setup_us = us_since(t_setup);
   run.all_us.reserve(queries);
   run.tracking_us.reserve(queries);
   auto score_final = [&](const std::vector<PathEntry>& entries) {
@@ -419,6 +422,7 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     c["shipped_median_us"] = shipped_times.median;
     c["shipped_p99_us"] = shipped_times.p99;
     c["shipped_first_query_ms"] = shipped_run.first_us / 1e3;
+    c["shipped_setup_s"] = shipped_run.setup_us / 1e6;
     c["shipped_accuracy_online_2"] = static_cast<double>(shipped_run.online) / nq;
     c["shipped_accuracy_2"] = static_cast<double>(shipped_run.within2) / nq;
     c["shipped_asked_share"] = static_cast<double>(shipped_run.searched) / nq;

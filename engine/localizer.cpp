@@ -61,6 +61,10 @@ Localizer::Localizer(const Map& map, LocalizerConfig config) : config_(std::move
   // An index kept outside the process (redis:) must hold this map: say so now, not at the
   // first relocalization.
   index_->check();
+  // Built now, with the map loaded, not by the first query that asks it (every stream's
+  // first query does): a start-up of seconds is expected, a first answer 8 s late (kd-trees
+  // of 10^6 x 512 floats) is not.
+  index_->build();
   search_ = std::make_unique<LazySearch>(*layout_, config_.search);
 }
 

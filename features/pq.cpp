@@ -66,16 +66,21 @@ RowMatrix kmeans(const RowMatrix& x, std::size_t iterations, std::uint64_t seed)
   std::vector<int> assign(n, -1);
   Eigen::VectorXf cn2(static_cast<Eigen::Index>(kK));
   RowMatrix g;
+  constexpr Eigen::Index kChunk = 8192;  // rows a product: 8 MB of distances, not n x 256
   Eigen::MatrixXd sums(static_cast<Eigen::Index>(kK), dsub);
   std::vector<std::size_t> counts(kK);
   for (std::size_t it = 0; it < iterations; ++it) {
     cn2 = c.rowwise().squaredNorm();
-    g.noalias() = x * c.transpose();
     bool moved = false;
-    for (std::size_t r = 0; r < n; ++r) {
-      const int a = nearest(g.row(static_cast<Eigen::Index>(r)).data(), cn2.data());
-      moved |= a != assign[r];
-      assign[r] = a;
+    for (Eigen::Index r0 = 0; r0 < x.rows(); r0 += kChunk) {
+      const Eigen::Index rows = std::min(kChunk, x.rows() - r0);
+      g.noalias() = x.middleRows(r0, rows) * c.transpose();
+      for (Eigen::Index i = 0; i < rows; ++i) {
+        const auto r = static_cast<std::size_t>(r0 + i);
+        const int a = nearest(g.row(i).data(), cn2.data());
+        moved |= a != assign[r];
+        assign[r] = a;
+      }
     }
     if (!moved) break;
     sums.setZero();
@@ -134,6 +139,15 @@ std::shared_ptr<const PqCodebook> train_pq(const std::vector<const DescriptorMat
     throw Error("PQ training: sample and iterations must be >= 1");
   const Rows rows(data);
   if (rows.size() == 0) throw Error("PQ training: no vectors to learn from");
+  // The sample is held as float32 (and each block once more while it is learnt).
+  const double sample_gb = static_cast<double>(std::min(rows.size(), options.sample)) *
+                           static_cast<double>(dims) * 4 / 1e9;
+  if (sample_gb > 4.0)
+    throw Error("PQ training: a sample of " + std::to_string(std::min(rows.size(), options.sample)) +
+                " float " + std::to_string(dims) + " vectors is " +
+                std::to_string(static_cast<int>(sample_gb)) +
+                " GB; at most 4 GB is learnt from (a smaller sample: at most " +
+                std::to_string(static_cast<std::size_t>(1e9 / static_cast<double>(dims))) + ")");
 
   // The sample: every row, or `sample` distinct rows drawn with the seed (in row order).
   std::vector<std::size_t> chosen(rows.size());

@@ -104,6 +104,10 @@ void LazySearch::cost_children(const QueryCosts& costs, double contrast_floor) {
       if (!std::isfinite(run[k]))
         throw Error("search: the cost source gave a non-finite cost for sequence " +
                     std::to_string(seq) + ", frame " + std::to_string(lo + k));
+    // Children of one frame in other speed states are adjacent (sorted by frame) and share
+    // the frame's cost: computed once (local contrast was a third of a speed-model query).
+    std::int64_t last_j = -1;
+    float last_cost = 0;
     for (std::size_t c = i; c < e; ++c) {
       Node& n = children_[order_[c]];
       const std::int64_t j = n.ref.frame;
@@ -112,10 +116,14 @@ void LazySearch::cost_children(const QueryCosts& costs, double contrast_floor) {
         n.cost = n.raw;
         continue;
       }
-      const std::int64_t wlo = std::max<std::int64_t>(0, j - half);
-      const std::int64_t whi = std::min<std::int64_t>(len - 1, j + half);
-      n.cost = local_contrast(run + (wlo - lo), static_cast<std::size_t>(whi - wlo + 1),
-                              static_cast<std::size_t>(j - wlo), contrast_floor);
+      if (j != last_j) {
+        const std::int64_t wlo = std::max<std::int64_t>(0, j - half);
+        const std::int64_t whi = std::min<std::int64_t>(len - 1, j + half);
+        last_cost = local_contrast(run + (wlo - lo), static_cast<std::size_t>(whi - wlo + 1),
+                                   static_cast<std::size_t>(j - wlo), contrast_floor);
+        last_j = j;
+      }
+      n.cost = last_cost;
     }
     i = e;
   }

@@ -1,6 +1,8 @@
 #include <algorithm>
 #include <limits>
+#include <optional>
 
+#include "features/pq.hpp"
 #include "features/target_clones.hpp"
 #include "hashing/candidate_index.hpp"
 #include "io/error.hpp"
@@ -101,11 +103,23 @@ std::vector<Candidate> ExactScanIndex::search(const DescriptorMatrix& query, std
   } else {
     std::vector<float> qbuf;
     const float* q = float_row(query, row, qbuf);
+    // PQ codes: one table of the query's distances for every sequence of the codebook
+    // (float_one_to_many would build it again for each sequence).
+    std::optional<PqDistanceTable> table;
+    const PqCodebook* table_of = nullptr;
     for (std::uint32_t t = 0; t < sequences_.size(); ++t) {
       const DescriptorMatrix& s = *sequences_[t];
       if (s.empty()) continue;
       floats_.resize(s.rows());
-      float_one_to_many(q, s, floats_.data(), metric_);
+      if (s.is_pq()) {
+        if (table_of != s.pq_codebook().get()) {
+          table.emplace(*s.pq_codebook(), q, metric_);
+          table_of = s.pq_codebook().get();
+        }
+        table->distances(s.pq_code(0), s.rows(), floats_.data());
+      } else {
+        float_one_to_many(q, s, floats_.data(), metric_);
+      }
       for (std::size_t j = 0; j < s.rows(); ++j) offer(t, j, floats_[j]);
     }
   }

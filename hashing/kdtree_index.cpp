@@ -125,7 +125,8 @@ std::uint32_t KdTreeIndex::divide(Tree& tree, std::uint32_t begin, std::uint32_t
 }
 
 void KdTreeIndex::build() const {
-  if (built_) return;
+  // Up to `scan` frames the search scans them and never reads the trees: none are built.
+  if (built_ || frames_ <= params_.scan) return;
   trees_.assign(params_.trees, {});
   for (std::uint32_t t = 0; t < params_.trees; ++t) {
     std::uint64_t rng = params_.seed * 0x100000001B3ull + t;

@@ -60,7 +60,8 @@ void LshIndex::add_sequence(const DescriptorMatrix& d) {
 }
 
 void LshIndex::build() const {
-  if (built_) return;
+  // Up to `scan` frames the search scans them and never reads the tables: none are built.
+  if (built_ || frames_ <= params_.scan) return;
   const std::size_t buckets = std::size_t{1} << params_.key;
   offsets_.assign(params_.tables, {});
   ids_.assign(params_.tables, {});

@@ -671,6 +671,9 @@ Map load_map_from(const std::string& io_dir, const std::string& dir, const LoadM
     if (spec.kind != DescriptorKind::Float)
       throw make_error(mpath, "descriptor_storage pq, but the descriptors are " +
                                   to_string(spec.kind));
+    const NpyHeader ch = read_npy_header(cpath);
+    if (ch.descr != "<f4")
+      throw make_error(cpath, "holds '" + ch.descr + "' values; a PQ codebook is float32 ('<f4')");
     const FloatMatrix c = read_npy_float_matrix(cpath);
     const std::size_t msub = m.pq_subquantizers;
     if (msub > spec.dims || spec.dims % msub != 0)

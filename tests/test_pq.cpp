@@ -12,6 +12,8 @@
 #include <fstream>
 #include <random>
 
+#include <opencv2/core/utility.hpp>
+
 #include "engine/localizer.hpp"
 #include "features/pq.hpp"
 #include "graph/cost_sources.hpp"
@@ -92,6 +94,22 @@ TEST(Pq, TrainingIsReproducibleAndExactOnDataItCanHold) {
   }
 }
 
+TEST(Pq, TrainingAndEncodingDoNotDependOnTheThreadCount) {
+  const DescriptorMatrix m = unit_vectors(3000, 64, 13);
+  const int threads = cv::getNumThreads();
+  const auto many = train(m, 16);
+  const DescriptorMatrix codes_many = pq_encode(m, many);
+  cv::setNumThreads(1);
+  const auto one = train(m, 16);
+  const DescriptorMatrix codes_one = pq_encode(m, one);
+  cv::setNumThreads(threads);
+  EXPECT_TRUE(*many == *one);
+  EXPECT_TRUE(same_contents(codes_many, codes_one));
+  // A row's code does not depend on where it sits in a batch.
+  const DescriptorMatrix part = pq_encode(m.copy_rows(777, 300), many);
+  EXPECT_EQ(std::memcmp(part.pq_code(0), codes_many.pq_code(777), 300 * 16), 0);
+}
+
 TEST(Pq, EncodingPicksTheNearestCentroidAndTrainingLowersTheError) {
   const DescriptorMatrix m = unit_vectors(2000, 64, 3);
   const auto cb = train(m, 16);
@@ -128,6 +146,14 @@ TEST(Pq, EncodingPicksTheNearestCentroidAndTrainingLowersTheError) {
   EXPECT_NE(msg.find("vector 123"), std::string::npos) << msg;
   msg = test::error_message([&] { (void)pq_encode(nan, cb); });
   EXPECT_NE(msg.find("vector 123"), std::string::npos) << msg;
+  // A sample too big to hold is refused before anything is read (the rows are not there).
+  std::vector<float> one(1024);
+  const DescriptorMatrix huge = DescriptorMatrix::wrap_floats(one.data(), 2'000'000, 1024, nullptr);
+  PqTrainOptions big;
+  big.subquantizers = 8;
+  big.sample = 2'000'000;
+  msg = test::error_message([&] { (void)train_pq({&huge}, big); });
+  EXPECT_NE(msg.find("GB; at most 4 GB is learnt from"), std::string::npos) << msg;
   // Fewer rows than centroids: every row is a centroid.
   const DescriptorMatrix few = unit_vectors(40, 64, 6);
   const DescriptorMatrix fc = pq_encode(few, train(few, 8));
@@ -303,6 +329,39 @@ TEST(Pq, MapsSaveAsVersion3LoadMappedAndEncodeAddedDrives) {
   EXPECT_EQ(decoded(plain.sequence(0).descriptors(), 3), decoded(map.sequence(0).descriptors(), 3));
   save_map(plain, tmp.file("f32"));
   EXPECT_NE(manifest_of(tmp.file("f32")).find("format_version: 1"), std::string::npos);
+  // Codes of another codebook are decoded and encoded again; of an equal one, kept.
+  SequenceParts other;
+  other.name = "other";
+  const auto cb2 = train(f, 8, 5);
+  other.descriptors = pq_encode(unit_vectors(6, 32, 10), cb2);
+  const DescriptorMatrix other_float = other.descriptors.to_float32();
+  Map again = load_map(tmp.file("pq"));
+  again.add_sequence(Sequence(std::move(other)));
+  EXPECT_TRUE(same_contents(again.sequence(2).descriptors(), pq_encode(other_float, cb)));
+  SequenceParts same;
+  same.name = "same";
+  same.descriptors = pq_encode(unit_vectors(6, 32, 11), std::make_shared<const PqCodebook>(*cb));
+  const DescriptorMatrix same_codes = same.descriptors.clone();
+  again.add_sequence(Sequence(std::move(same)));
+  EXPECT_TRUE(same_contents(again.sequence(3).descriptors(), same_codes));
+  // A map moved to another codebook: every sequence encoded again from its decoded rows.
+  const DescriptorMatrix before = again.sequence(0).descriptors().to_float32();
+  again.set_pq(cb2);
+  EXPECT_TRUE(same_contents(again.sequence(0).descriptors(), pq_encode(before, cb2)));
+  // M = 4 (rows not whole 64-bit words): the codes are copied on load, mapped or not.
+  Map m4 = vector_map(f);
+  m4.set_pq(train(f, 4));
+  save_map(m4, tmp.file("m4"));
+  for (const bool mapped : {true, false}) {
+    LoadMapOptions lo;
+    lo.memory_map = mapped;
+    const Map b4 = load_map(tmp.file("m4"), lo);
+    EXPECT_FALSE(is_memory_mapped(b4.sequence(0).descriptors()));
+    EXPECT_TRUE(same_contents(b4.sequence(0).descriptors(), m4.sequence(0).descriptors()));
+  }
+  LoadMapOptions copied;
+  copied.memory_map = false;
+  EXPECT_FALSE(is_memory_mapped(load_map(tmp.file("pq"), copied).sequence(0).descriptors()));
   // Binary maps have no PQ form.
   DescriptorSpec bs;
   bs.method = "external";
@@ -346,6 +405,20 @@ TEST(Pq, BadPqMapsAreRefusedNamingTheFile) {
   EXPECT_NE(msg.find(cpath), std::string::npos) << msg;
   EXPECT_NE(msg.find("is 2048 x 2, a codebook of 8 blocks of float 32 is 2048 x 4"),
             std::string::npos) << msg;
+  // A codebook of float64 values (the format says float32), resealed.
+  {
+    const std::vector<double> c64(256 * 8 * 4, 0.5);
+    write_npy_matrix(cpath, c64.data(), 256 * 8, 4);
+    std::string t = good;
+    t.replace(t.find(entry(t)), entry(t).size(),
+              "pq_codebook: {file: pq_codebook.npy, bytes: " + std::to_string(fs::file_size(cpath)) +
+                  ", crc32: \"" + hex32(file_crc32(cpath)) + "\", subquantizers: 8}");
+    std::ofstream(dir + "/manifest.yaml") << t;
+    msg = test::error_message([&] { (void)load_map(dir); });
+    EXPECT_NE(msg.find("holds '<f8' values; a PQ codebook is float32"), std::string::npos) << msg;
+    std::ofstream(dir + "/manifest.yaml") << text;
+    write_npy_matrix(cpath, std::vector<float>(256 * 8 * 2, 0.f).data(), 256 * 8, 2);
+  }
   // Blocks that do not divide the dimension.
   std::string t2 = text;
   t2.replace(t2.find("subquantizers: 8"), 16, "subquantizers: 5");

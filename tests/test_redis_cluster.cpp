@@ -62,6 +62,17 @@ TEST(RedisIndex, WithoutACluster) {
   } catch (const IndexUnavailable& e) {
     EXPECT_NE(std::string(e.what()).find("127.0.0.1:1"), std::string::npos) << e.what();
   }
+  // Records are packed codes or float32 rows: a float16 map is refused by the index and by
+  // publishing, before anything reaches a cluster (--replace would have emptied it).
+  const DescriptorMatrix h = test::unit_vectors(10, 8, 1).to_float16();
+  auto fi = make_candidate_index("redis:nodes=127.0.0.1:1,timeout=200,retry=0", FloatMetric::L2);
+  EXPECT_NE(test::error_message([&] { fi->add_sequence(h); }).find("stores its floats as float16"),
+            std::string::npos);
+  PublishOptions po;
+  po.nodes = {"127.0.0.1:1"};
+  po.replace = true;
+  const std::string msg = test::error_message([&] { (void)publish_index({&h}, po); });
+  EXPECT_NE(msg.find("stores its floats as float16"), std::string::npos) << msg;
 #endif
 }
 

@@ -153,6 +153,9 @@ std::string RedisIndex::name() const {
 }
 
 void RedisIndex::add_sequence(const DescriptorMatrix& d) {
+  if (!d.is_binary() && !d.is_float32())
+    throw Error("redis index: the map stores its floats as " + d.storage_name() +
+                "; the Redis index holds binary codes or float32 rows");
   if (sequences_.empty()) {
     keys_ = LshKeys(params_.lsh, d.kind(), d.dims(), "redis index");
     dims_ = d.dims();

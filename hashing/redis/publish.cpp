@@ -41,6 +41,13 @@ PublishReport publish_index(const std::vector<const DescriptorMatrix*>& seqs,
                             const PublishOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   if (seqs.empty()) throw Error("map publish: the map has no sequences");
+  // Records hold the rows as stored: packed codes or float32 (before anything is sent, so
+  // that --replace does not empty the cluster for a map that cannot be published).
+  for (const DescriptorMatrix* d : seqs)
+    if (!d->is_binary() && !d->is_float32())
+      throw Error("map publish: the map stores its floats as " + d->storage_name() +
+                  "; the Redis index holds binary codes or float32 rows (build the map without "
+                  "--float16 / --pq to publish it)");
   redis::ClusterOptions co;
   co.seeds = o.nodes;
   co.timeout_ms = o.timeout_ms;
