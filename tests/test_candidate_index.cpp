@@ -81,4 +81,25 @@ TEST(CandidateIndex, FloatVectorsUseTheConfiguredMetric) {
 }
 
 }  // namespace
+// Up to `scan` frames the kd-trees and LSH tables are never read (the search scans): build()
+// makes none of them, and the candidates are the exact scan's.
+TEST(CandidateIndex, IndexesOfMapsTheySearchByScanningBuildNothing) {
+  const DescriptorMatrix v = test::unit_vectors(500, 32, 3);
+  for (const char* spec : {"kdtree:trees=4,scan=2000", "lsh:tables=6,key=12,scan=2000"}) {
+    auto small = make_candidate_index(spec, FloatMetric::L2);
+    small->add_sequence(v);
+    small->build();
+    auto forced = make_candidate_index(std::string(spec).replace(std::string(spec).find("2000"), 4, "0"),
+                                       FloatMetric::L2);
+    forced->add_sequence(v);
+    forced->build();
+    EXPECT_LT(small->memory_bytes() * 4, forced->memory_bytes()) << spec;
+    auto exact = make_candidate_index("exact", FloatMetric::L2);
+    exact->add_sequence(v);
+    const auto a = small->search(v, 7, 5), b = exact->search(v, 7, 5);
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k].frame, b[k].frame) << spec;
+  }
+}
+
 }  // namespace seqloc
