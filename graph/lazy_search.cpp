@@ -9,14 +9,26 @@ namespace seqloc {
 
 float local_contrast(const float* window, std::size_t n, std::size_t center, double floor) {
   if (n < 2) return 0.0f;
-  double sum = 0;
-  for (std::size_t k = 0; k < n; ++k) sum += window[k];
-  const double mean = sum / static_cast<double>(n);
-  double ss = 0;
-  for (std::size_t k = 0; k < n; ++k) {
+  // Four partial sums a pass: four independent chains of additions instead of one (the
+  // speed model calls this about a thousand times a query, on windows of 11 values). The
+  // exact search calls this function too, so both searches see the same numbers.
+  double s[4] = {0, 0, 0, 0};
+  std::size_t k = 0;
+  for (; k + 4 <= n; k += 4)
+    for (std::size_t i = 0; i < 4; ++i) s[i] += window[k + i];
+  for (; k < n; ++k) s[0] += window[k];
+  const double mean = ((s[0] + s[1]) + (s[2] + s[3])) / static_cast<double>(n);
+  double q[4] = {0, 0, 0, 0};
+  for (k = 0; k + 4 <= n; k += 4)
+    for (std::size_t i = 0; i < 4; ++i) {
+      const double d = window[k + i] - mean;
+      q[i] += d * d;
+    }
+  for (; k < n; ++k) {
     const double d = window[k] - mean;
-    ss += d * d;
+    q[0] += d * d;
   }
+  const double ss = (q[0] + q[1]) + (q[2] + q[3]);
   const double sd = std::sqrt(ss / static_cast<double>(n));
   // A flat window (identical frames, a tunnel) carries no contrast: neither a match nor
   // a mismatch, the cost is the window's mean level 0.
