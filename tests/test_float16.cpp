@@ -239,11 +239,7 @@ TEST(Float16, MapsSaveAsVersion2LoadMappedAndConvertAddedDrives) {
   EXPECT_TRUE(same_contents(back.sequence(1).descriptors(), map.sequence(1).descriptors()));
   EXPECT_EQ(back.descriptor_bytes() * 2, load_map(tmp.file("f32")).descriptor_bytes() + 5 * 16 * 4);
   // Binary maps have no float16 form.
-  DescriptorSpec bs;
-  bs.method = "external";
-  bs.kind = DescriptorKind::Binary;
-  bs.dims = 64;
-  Map bin(bs);
+  Map bin = test::binary_map(64);
   EXPECT_THROW(bin.set_float16(true), Error);
 }
 
@@ -264,10 +260,7 @@ TEST(Float16, BadFloat16MapsAreRefusedNamingTheFile) {
   fs::copy_file(tmp.file("f32") + "/drive.descriptors.npy", npy,
                 fs::copy_options::overwrite_existing);
   std::string text = manifest_of(dir), f32text = manifest_of(tmp.file("f32"));
-  const auto desc = [](const std::string& t) {
-    const auto a = t.find("descriptors:");
-    return t.substr(a, t.find("frames_file:", a) - a);
-  };
+  const auto desc = test::descriptors_entry;
   text.replace(text.find(desc(text)), desc(text).size(), desc(f32text));
   std::ofstream(dir + "/manifest.yaml") << text;
   msg = test::error_message([&] { (void)load_map(dir); });

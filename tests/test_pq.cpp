@@ -363,11 +363,7 @@ TEST(Pq, MapsSaveAsVersion3LoadMappedAndEncodeAddedDrives) {
   copied.memory_map = false;
   EXPECT_FALSE(is_memory_mapped(load_map(tmp.file("pq"), copied).sequence(0).descriptors()));
   // Binary maps have no PQ form.
-  DescriptorSpec bs;
-  bs.method = "external";
-  bs.kind = DescriptorKind::Binary;
-  bs.dims = 64;
-  Map bin(bs);
+  Map bin = test::binary_map(64);
   EXPECT_THROW(bin.set_pq(cb), Error);
 }
 
@@ -445,10 +441,7 @@ TEST(Pq, BadPqMapsAreRefusedNamingTheFile) {
   fs::copy_file(tmp.file("f32") + "/drive.descriptors.npy", dir2 + "/drive.descriptors.npy",
                 fs::copy_options::overwrite_existing);
   std::string t5 = manifest_of(dir2), f32text = manifest_of(tmp.file("f32"));
-  const auto desc = [](const std::string& t) {
-    const auto a = t.find("descriptors:");
-    return t.substr(a, t.find("frames_file:", a) - a);
-  };
+  const auto desc = test::descriptors_entry;
   t5.replace(t5.find(desc(t5)), desc(t5).size(), desc(f32text));
   std::ofstream(dir2 + "/manifest.yaml") << t5;
   msg = test::error_message([&] { (void)load_map(dir2); });

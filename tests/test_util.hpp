@@ -150,6 +150,22 @@ inline Map vector_map(const DescriptorMatrix& m) {
   return map;
 }
 
+// An empty map of binary codes computed elsewhere (spec "external").
+inline Map binary_map(std::size_t bits) {
+  DescriptorSpec spec;
+  spec.method = "external";
+  spec.kind = DescriptorKind::Binary;
+  spec.dims = bits;
+  return Map(spec);
+}
+
+// The first sequence's `descriptors:` entry in a manifest's text (up to `frames_file:`), to
+// move a descriptor file's entry from one manifest to another.
+inline std::string descriptors_entry(const std::string& manifest) {
+  const auto a = manifest.find("descriptors:");
+  return manifest.substr(a, manifest.find("frames_file:", a) - a);
+}
+
 // Names of the temporary (.tmp-*) and replaced (.old-*) save folders left in `parent`.
 inline std::vector<std::string> save_leftovers(const std::filesystem::path& parent) {
   std::vector<std::string> out;
