@@ -18,6 +18,7 @@
 #include "hashing/candidate_index.hpp"
 #include "io/npy.hpp"
 #include "maps/map_io.hpp"
+#include "hashing_test_util.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {
@@ -127,20 +128,8 @@ TEST(Float16, CandidateIndexesGiveTheDecodedMapsCandidates) {
   const DescriptorMatrix h = unit_vectors(3000, 64, 11).to_float16();
   const DescriptorMatrix ref = h.to_float32();
   const DescriptorMatrix q = unit_vectors(15, 64, 12);
-  for (const char* spec : {"exact", "kdtree:trees=4,checks=128", "lsh:tables=6,key=8,probe=1"}) {
-    auto a = make_candidate_index(spec, FloatMetric::L2);
-    auto b = make_candidate_index(spec, FloatMetric::L2);
-    a->add_sequence(h);
-    b->add_sequence(ref);
-    for (std::size_t i = 0; i < q.rows(); ++i) {
-      const auto got = a->search(q, i, 10), want = b->search(q, i, 10);
-      ASSERT_EQ(got.size(), want.size()) << spec;
-      for (std::size_t k = 0; k < got.size(); ++k) {
-        EXPECT_EQ(got[k].frame, want[k].frame) << spec << " query " << i;
-        EXPECT_EQ(got[k].distance, want[k].distance) << spec << " query " << i;
-      }
-    }
-  }
+  for (const char* spec : {"exact", "kdtree:trees=4,checks=128", "lsh:tables=6,key=8,probe=1"})
+    test::expect_same_index_answers(spec, h, ref, q);
   // A float16 query against a float32 map reads as its decoded rows too.
   auto e = make_candidate_index("exact", FloatMetric::Cosine);
   e->add_sequence(ref);

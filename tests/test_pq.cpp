@@ -22,6 +22,7 @@
 #include "io/checksum.hpp"
 #include "io/npy.hpp"
 #include "maps/map_io.hpp"
+#include "hashing_test_util.hpp"
 #include "test_util.hpp"
 
 namespace seqloc {
@@ -253,20 +254,8 @@ TEST(Pq, CostsAndCandidateIndexesOnCodesAreThoseOfTheDecodedMap) {
     ASSERT_EQ(ca, cb) << "the search's costs decode: the float32 numbers exactly";
     EXPECT_EQ(a.cost(0, 1234), cb[1234]);
   }
-  for (const char* spec : {"exact", "kdtree:trees=4,checks=128"}) {
-    auto x = make_candidate_index(spec, FloatMetric::L2);
-    auto y = make_candidate_index(spec, FloatMetric::L2);
-    x->add_sequence(codes);
-    y->add_sequence(plain);
-    for (std::size_t i = 0; i < q.rows(); ++i) {
-      const auto got = x->search(q, i, 10), want = y->search(q, i, 10);
-      ASSERT_EQ(got.size(), want.size()) << spec;
-      for (std::size_t k = 0; k < got.size(); ++k) {
-        EXPECT_EQ(got[k].frame, want[k].frame) << spec << " query " << i;
-        EXPECT_NEAR(got[k].distance, want[k].distance, 1e-5f) << spec << " query " << i;
-      }
-    }
-  }
+  for (const char* spec : {"exact", "kdtree:trees=4,checks=128"})
+    test::expect_same_index_answers(spec, codes, plain, q, 1e-5f);
   // `auto` scans PQ codes at any size (kd-trees for float32 of the same shape).
   const auto cb4k = std::make_shared<const PqCodebook>(4096, 8, std::vector<float>(8 * 256 * 512, 0.f));
   const DescriptorMatrix big = DescriptorMatrix::pq_codes(5000, cb4k);
