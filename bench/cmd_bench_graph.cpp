@@ -1,8 +1,8 @@
 // `seqloc bench graph`: the online localizer on synthetic 256-bit maps of 10k and 1M
 // frames. Per-query time (median, p95, p99) over the first and the last 2000 queries of a
-// 100k-query stream, their ratio (flat in the stream length), cost evaluations per query,
-// resident memory at the start and the end, and the exact DP search over every frame as
-// the baseline measured in the same run.
+// 100k-query stream whose last 2000 replay its first, their ratio (flat in the stream
+// length), cost evaluations per query, resident memory at the start and the end, and the
+// exact DP search over every frame as the baseline measured in the same run.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -33,8 +33,24 @@ DriveWorld make_world(std::size_t refs, std::size_t queries, std::uint64_t seed)
   return make_drive_world(p);
 }
 
+// The stream's last kWindow queries replay its first (the same frames and noise, after one
+// jump back to the start): end / start compares the same work at the stream's two ends, so
+// it measures growth with the stream's length alone. Without the replay a search that asks
+// the index when unsure (the speed model, whose work follows the drive's speed) read 1.44
+// where 5000-query blocks along the stream all lay within 4.9 - 6.1 us.
+DriveWorld make_stream_world(std::size_t refs) {
+  DriveWorld w = make_world(refs, kStream, 42);
+  const std::size_t words = w.queries.words_per_row();
+  for (std::size_t q = 0; q < kWindow; ++q) {
+    std::copy(w.queries.code(q), w.queries.code(q) + words,
+              w.queries.mutable_code(kStream - kWindow + q));
+    w.truth[kStream - kWindow + q] = w.truth[q];
+  }
+  return w;
+}
+
 void stream_benchmark(benchmark::State& state, std::size_t refs, LocalizerConfig config) {
-  const DriveWorld w = make_world(refs, kStream, 42);
+  const DriveWorld w = make_stream_world(refs);
   const Map map = single_sequence_map(w.map.clone());
   for (auto _ : state) {
     Localizer loc(map, config);
@@ -115,7 +131,7 @@ LocalizerConfig speeds_localizer_config() {
   s.background_frames = 64;
   s.margin_window = 100;
   s.off_map_margin = 5.0f;
-  s.relocalization_confidence = 0.0f;  // as configs/speeds.yaml: "no match" needs the schedule
+  s.relocalization_confidence = 0.9f;  // the gate, with the off-map decision's triggers
   s.max_nodes = 256;
   s.relocalization_trace = 32;
   return c;
@@ -123,7 +139,7 @@ LocalizerConfig speeds_localizer_config() {
 
 // The default's constant-speed model on the fixed schedule (candidates every 2 queries
 // however sure the search is): the default when issue 11 was filed (15 us a query), the
-// baseline of its time target; the speed model runs on the same schedule.
+// baseline of its time target (the speed model asks the index when unsure, as its config).
 LocalizerConfig schedule_localizer_config() {
   LocalizerConfig c;
   c.search.relocalization_confidence = 0.0f;
@@ -201,7 +217,7 @@ void graph_summary(const Results& r, std::ostream& os) {
   }
   os << "  (default = the shipped config: candidates when unsure (relocalization_confidence"
         " 0.9); schedule = the same model with candidates every 2 queries, the default before"
-        " the gate; speeds = configs/speeds.yaml's speed model, on that schedule; tracking ="
+        " the gate (issue 11's baseline); speeds = configs/speeds.yaml's speed model; tracking ="
         " candidates only when lost, m = -1)\n";
 }
 
@@ -224,7 +240,7 @@ BenchSuite make_graph_suite() {
        "rss_growth_mb", 16.0, "MB"},
       {"lazy search vs exact DP, 10k refs (speed-up)", K::AtLeast, "graph_exact_dp_10k", "speedup",
        10.0, "x"},
-      {"speed model / constant-speed model (both on the fixed schedule), median at start, 10k refs",
+      {"speed model / constant-speed model on the fixed schedule, median at start, 10k refs",
        K::RatioAtMost, "graph_stream_10k_speeds", "graph_stream_10k_schedule", 2.0, "",
        "start_median_us"},
       {"end / start median, 10k refs, speed model", K::AtMost, "graph_stream_10k_speeds",

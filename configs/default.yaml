@@ -50,7 +50,7 @@ localizer:
   # search goes on as before). 0 = never. Measured on Nordland (map of summer 1-1200, whole
   # winter drive): 4 answers 94% of the off-map queries "no match" and keeps 93% of the
   # on-map ones right (0: 1.5% and 96%); at speed 1 on the whole map 0.953 instead of 0.974.
-  # (With off_map_margin > 0, relocalization_confidence below must be 0.)
+  # (With off_map_margin > 0 and relocalization_confidence > 0, background_frames must be > 0.)
   distinct_radius: 20
   margin_window: 64
   off_map_margin: 0.0
@@ -105,9 +105,11 @@ localizer:
   # (0 = the fixed schedule above; being lost or starting asks the index whatever it says).
   # 0.9 keeps the accuracy of the fixed schedule on Nordland, Corridor and the synthetic
   # worlds while asking the index for 1-2% of the queries instead of half of them (the time
-  # targets of big float maps, `seqloc bench scaling`, docs/scale.md). It must be 0 with
-  # off_map_margin > 0 (refused otherwise): "no match" needs the paths elsewhere that the
-  # periodic candidates seed (0.971 -> 0.000 of off-map queries with the gate).
+  # targets of big float maps, `seqloc bench scaling`, docs/scale.md). With off_map_margin
+  # > 0 it also asks after every "no match" and while the best path's raw costs stand out
+  # from the background sample by less than 1.5 spreads, so it needs background_frames > 0
+  # (refused otherwise): "no match" needs the paths elsewhere that the candidates seed
+  # (without that trigger 0.971 -> 0.000 of off-map queries hidden; configs/speeds.yaml).
   relocalization_confidence: 0.9
   # Queries back a candidate's path is traced (along its speed, each past node costed as the
   # search costed it then) and joined to the best node of the query where that is cheapest:

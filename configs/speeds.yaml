@@ -2,8 +2,8 @@
 # traced back 32 queries, the off-map decision. Measured on Nordland (winter vs summer, LDB
 # 256; docs/graph-search.md): 0.984 at speed 1, 0.956 - 0.981 at speeds 0.5 - 3, 97.6% of
 # the queries right on a map of summer 1-1200 and 97.1% of those beyond it "no match".
-# Not yet the default: Corridor 0.80 (default 0.88), the synthetic matrix 1938 of 2000
-# (default 1797 with 5 of 200 off-map hidden), and 4.1x the default's time. Keys as in
+# Not yet the default: Corridor 0.80 (default 0.88) and the synthetic matrix 1938 of 2000
+# (default 1797 with 5 of 200 off-map hidden). Keys as in
 # configs/default.yaml; every key is required, unknown keys are errors.
 
 descriptor:
@@ -106,7 +106,12 @@ localizer:
   relocalization_candidates: 10
   relocalization_cost: 12.0
   relocalization_interval: 2
-  relocalization_confidence: 0.0
+  # The gate (configs/default.yaml): the periodic candidates only while the last answer's
+  # confidence is under 0.9, after a "no match", or when the best path's evidence broke off
+  # (its node costs rise a sigma, or its raw costs no longer stand out from the background
+  # sample by 1.5 spreads). The same accuracy and "no match" as the fixed schedule (0), at
+  # 0.35x the constant-speed model's time on that schedule (`seqloc bench graph`).
+  relocalization_confidence: 0.9
   # Queries back a candidate's path is traced (configs/default.yaml explains it).
   relocalization_trace: 32
   # Candidate index (hashing/factory.cpp), a FAISS-style string: exact (every frame);

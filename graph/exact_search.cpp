@@ -189,7 +189,7 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
     margin = !std::isinf(far_best) ? (far_best - next_recent_[best]) / sigma
              : next_age_[best] >= kEstablishedAge ? INFINITY
              : first ? 0.0f
-                     : last_margin_;
+                     : young_head_margin(last_margin_, config_);
     last_margin_ = margin;
     // Off the map only after a first clear fix (the lazy search's rule).
     if (config_.off_map_margin > 0 && margin >= 2 * config_.off_map_margin) fixed_ = true;

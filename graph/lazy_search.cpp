@@ -62,14 +62,22 @@ bool LazySearch::is_lost(const Node& n) const {
 
 bool LazySearch::evidence_broke() const {
   constexpr std::size_t kWarmUp = 8;  // queries before the averages mean anything
-  return head_samples_ >= kWarmUp && head_short_ - head_long_ > sigma_;
+  if (head_samples_ < kWarmUp) return false;
+  if (head_short_ - head_long_ > sigma_) return true;
+  // With the off-map decision: the best path's raw costs no longer stand out from the
+  // background by kBackgroundZ spreads. A path run on off the map through background has z
+  // about -0.5, on the map about -1.6 (Nordland, docs/graph-search.md); without this the
+  // gate kept the paths elsewhere away and the margin could not fall.
+  constexpr float kBackgroundZ = 1.5f;
+  return config_.off_map_margin > 0 && head_z_valid_ && head_z_ > -kBackgroundZ;
 }
 
 bool LazySearch::needs_candidates() const {
   if (rows_.empty()) return true;
   if (config_.relocalization_interval > 0 && next_query_ % config_.relocalization_interval == 0 &&
       (config_.relocalization_confidence <= 0 ||
-       last_confidence_ < config_.relocalization_confidence || evidence_broke()))
+       last_confidence_ < config_.relocalization_confidence ||
+       (config_.off_map_margin > 0 && !last_real_) || evidence_broke()))
     return true;
   // Recently lost: one real node by chance (a random frame off the map that happens to look
   // alike) ends "lost", so candidates keep coming until lost_window queries in a row were
@@ -510,8 +518,11 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     if (std::isinf(far_best)) {
       // No established path elsewhere. When the head's own path is established, every path
       // elsewhere fell behind by more than the search keeps: an infinite margin. Otherwise
-      // (the start, or candidates have replaced every path) the previous query's margin.
-      row.margin = head.age >= kEstablishedAge ? INFINITY : (prev != nullptr ? prev->margin : 0.0f);
+      // (the start, or candidates have replaced every path) the previous query's margin
+      // (young_head_margin: an infinite one counts as 0 with the off-map decision).
+      row.margin = head.age >= kEstablishedAge ? INFINITY
+                   : prev != nullptr ? young_head_margin(prev->margin, config_)
+                                     : 0.0f;
     } else {
       row.margin = (far_best - head.recent) / sigma;
     }
@@ -547,14 +558,20 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     answer.confidence = answer.real ? on : 1.0f - on;
   }
   last_confidence_ = answer.confidence;
+  last_real_ = answer.real;
   {
     const float c = std::min(head.cost, config_.non_match_cost);
+    const bool z_ok = bg.valid();
+    const float z = z_ok ? static_cast<float>((head.raw - bg.mean) / bg.spread) : 0.0f;
     if (head_samples_ == 0) {
       head_short_ = head_long_ = c;
+      head_z_ = z;
     } else {
       head_short_ += 0.25f * (c - head_short_);
       head_long_ += (c - head_long_) / 64.0f;
+      head_z_ += 0.25f * (z - head_z_);
     }
+    head_z_valid_ = z_ok;
     ++head_samples_;
   }
   answer.lost = is_lost(head);

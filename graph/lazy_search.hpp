@@ -152,6 +152,11 @@ class LazySearch {
   // without this a confident path ran on through an off-map stretch and never found the
   // place where the drive came back (tests/test_calibrate.cpp).
   float head_short_ = 0, head_long_ = 0;
+  // With off_map_margin: the best path's raw cost against the background (z, an average
+  // over about 4 queries); evidence_broke() when it no longer stands out.
+  float head_z_ = 0;
+  bool head_z_valid_ = false;
+  bool last_real_ = true;  // the last answer was real (hidden ones always ask the gate)
   std::size_t head_samples_ = 0;
   bool evidence_broke() const;
   float junction_ = 0;

@@ -141,13 +141,14 @@ void SearchConfig::validate() const {
   if (!(relocalization_confidence >= 0 && relocalization_confidence <= 1))
     bad("relocalization_confidence", "must be in [0, 1]");
   // The off-map decision compares the best path with established paths elsewhere, which
-  // the periodic candidates seed; the gate withholds them while the search is sure, and then
-  // nothing contradicts the best path off the map (docs/graph-search.md: "no match" 0.971
-  // -> 0.000). Refused rather than silently never saying "no match".
-  if (relocalization_confidence > 0 && off_map_margin > 0)
+  // the periodic candidates seed; the gate withholds them while the search is sure, and
+  // asks again when the best path's raw costs sink into the background, which needs a
+  // background sample (docs/graph-search.md). Refused rather than silently never saying
+  // "no match".
+  if (relocalization_confidence > 0 && off_map_margin > 0 && background_frames == 0)
     bad("relocalization_confidence",
-        "must be 0 when off_map_margin is above 0: the off-map decision needs the candidates "
-        "of every relocalization_interval queries, which the gate withholds");
+        "must be 0 when off_map_margin is above 0 and background_frames is 0: the off-map "
+        "decision with the gate needs the background sample to know when to ask");
   if (max_lag < 2) bad("max_lag", "must be at least 2");
   if (relocalization_trace > kMaxRelocalizationTrace)
     bad("relocalization_trace", "must be at most " + std::to_string(kMaxRelocalizationTrace));

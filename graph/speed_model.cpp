@@ -106,6 +106,10 @@ float on_map_confidence(float margin, const SearchConfig& config) {
   return static_cast<float>(1.0 / (1.0 + std::exp(x)));
 }
 
+float young_head_margin(float previous, const SearchConfig& config) {
+  return std::isinf(previous) && config.off_map_margin > 0 ? 0.0f : previous;
+}
+
 bool distinct_place(const ReferenceLayout& layout, FrameRef head, FrameRef ref, int radius) {
   auto near = [&](FrameRef a) {
     return a.sequence == ref.sequence &&

@@ -123,6 +123,15 @@ constexpr std::uint8_t kEstablishedAge = 8;
 // Confidence that the query is on the map, from the margin (sigma units, may be inf).
 float on_map_confidence(float margin, const SearchConfig& config);
 
+// The margin of a young best path (one a relocalization candidate started in the last
+// kEstablishedAge queries) when no established path elsewhere gives one: the previous
+// query's margin. An infinite one (the old best path was the only established one) belongs
+// to the path the young one replaced; with the off-map decision on it counts as none (0):
+// otherwise, after a stretch in which the gate asked for no candidates, a candidate's path
+// off the map inherited an infinite margin and was never hidden (tests/test_graph_search
+// .cpp, OffMapMargin...). Without the decision it stays the confidence of the stream so far.
+float young_head_margin(float previous, const SearchConfig& config);
+
 // Whether `ref` shows another place than `head`: farther than `radius` frames from it in
 // its sequence, and from each of its correspondences in theirs.
 bool distinct_place(const ReferenceLayout& layout, FrameRef head, FrameRef ref, int radius);

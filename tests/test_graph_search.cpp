@@ -423,7 +423,13 @@ TEST(GraphSearch, SpeedModelMarginIsHighOnTheMapLowOffItAndThePathComesBack) {
   }
 }
 
-TEST(GraphSearch, OffMapMarginAnswersNoMatchOffTheMapAndRealBackOnIt) {
+// On the fixed schedule and with the gate (candidates only when unsure, when the last answer
+// was "no match" or when the best path's evidence broke off). With the gate the young path
+// of a candidate off the map used to inherit the infinite margin of the sure path it
+// replaced and was never hidden (0 of 50): young_head_margin.
+class OffMapMargin : public ::testing::TestWithParam<float> {};
+
+TEST_P(OffMapMargin, AnswersNoMatchOffTheMapAndRealBackOnIt) {
   const std::size_t n = 160;
   TableCosts costs = off_map_world();  // with the margin as a decision
   PlainLayout layout({400});
@@ -431,7 +437,7 @@ TEST(GraphSearch, OffMapMarginAnswersNoMatchOffTheMapAndRealBackOnIt) {
   cfg.non_match_cost = 10.0f;
   cfg.relocalization_interval = 2;
   cfg.off_map_margin = 8.0f;
-  cfg.relocalization_confidence = 0.0f;  // the off-map decision needs the periodic candidates
+  cfg.relocalization_confidence = GetParam();
   LazySearch search(layout, cfg);
   const auto answers = test::run_lazy(costs, search, layout);
   std::size_t hidden_off = 0, right_on = 0, right_back = 0;
@@ -448,6 +454,11 @@ TEST(GraphSearch, OffMapMarginAnswersNoMatchOffTheMapAndRealBackOnIt) {
   for (std::size_t q = 60; q < 110; ++q) sure += !answers[q].real && answers[q].confidence > 0.5f;
   EXPECT_GE(sure, 40u);
 }
+
+INSTANTIATE_TEST_SUITE_P(GraphSearch, OffMapMargin, ::testing::Values(0.0f, 0.9f),
+                         [](const auto& info) {
+                           return info.param > 0 ? std::string("Gate") : std::string("Schedule");
+                         });
 
 // A path at speed 1 for 60 queries, then (a jump) at speed 3/2 from frame 250; every query
 // has strong single-frame decoys that the candidate scan ranks first. A candidate traced
@@ -492,7 +503,7 @@ TEST(GraphSearch, TracedCandidatesFollowAJumpAtAnotherSpeedSooner) {
     right_before += with[q].real && std::abs(static_cast<long>(with[q].match.frame) -
                                              static_cast<long>(10 + q)) <= 1;
   EXPECT_EQ(right_before, 30u);
-  EXPECT_LE(t_with, 6u);  // measured 3 (untraced 33)
+  EXPECT_LE(t_with, 6u);  // measured 3 (untraced 8)
   EXPECT_LT(t_with, t_without);
 }
 
@@ -640,3 +651,4 @@ TEST(GraphSearch, BadInputIsAnError) {
 
 }  // namespace
 }  // namespace seqloc
+

@@ -89,10 +89,22 @@ TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
   expect(replace("  candidate_index: auto\n", "  candidate_index: magic\n"), "magic");
   expect(replace("  relocalization_confidence: 0.9\n", "  relocalization_confidence: 2\n"),
          "relocalization_confidence must be in [0, 1]");
-  // The gate and the off-map decision exclude each other (the gate withholds the candidates
-  // the decision compares with).
+  // The gate with the off-map decision needs the background sample (its trigger), and with
+  // one it loads.
   expect(replace("  off_map_margin: 0.0\n", "  off_map_margin: 4\n"),
-         "relocalization_confidence must be 0 when off_map_margin is above 0");
+         "relocalization_confidence must be 0 when off_map_margin is above 0 and "
+         "background_frames is 0");
+  {
+    std::string t = replace("  off_map_margin: 0.0\n", "  off_map_margin: 4\n");
+    const std::string from = "  background_frames: 0\n";
+    ASSERT_NE(t.find(from), std::string::npos);
+    t.replace(t.find(from), from.size(), "  background_frames: 16\n");
+    const std::string p = dir.file("gate.yaml");
+    std::ofstream(p) << t;
+    const LocalizerConfig c = load_localizer_config(p);
+    EXPECT_EQ(c.search.off_map_margin, 4.0f);
+    EXPECT_EQ(c.search.relocalization_confidence, 0.9f);
+  }
   expect(replace("  max_nodes: 32\n", "  max_nodes: lots\n"), "max_nodes");
   expect(replace("  relocalization_trace: 0\n", "  relocalization_trace: 1000\n"),
          "relocalization_trace must be at most 256");
