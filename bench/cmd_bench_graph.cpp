@@ -12,6 +12,7 @@
 #include "bench/bench_harness.hpp"
 #include "bench/bench_worlds.hpp"
 #include "engine/localizer.hpp"
+#include "engine/localizer_config.hpp"
 #include "graph/exact_search.hpp"
 
 namespace seqloc::app {
@@ -117,24 +118,10 @@ void exact_benchmark(benchmark::State& state) {
   }
 }
 
-// The speed model of configs/speeds.yaml (issue 11, opt-in), beside the default it is
-// measured against in the same run.
+// The speed model: configs/speeds.yaml itself (issue 11, opt-in), read from the source tree
+// this program was built from, so that the bench measures the file users run, not a copy.
 LocalizerConfig speeds_localizer_config() {
-  LocalizerConfig c;
-  SearchConfig& s = c.search;
-  s.speeds = {Speed{1, 4}, Speed{1, 3}, Speed{1, 2}, Speed{2, 3}, Speed{4, 5}, Speed{1, 1},
-              Speed{5, 4}, Speed{3, 2}, Speed{2, 1}, Speed{3, 1}, Speed{4, 1}};
-  s.speed_change_cost = 10.0f;
-  s.speed_entry_cost = 3.0f;
-  s.transition_penalty = 12.0f;
-  s.contrast_floor = 1.0f;
-  s.background_frames = 64;
-  s.margin_window = 100;
-  s.off_map_margin = 5.0f;
-  s.relocalization_confidence = 0.9f;  // the gate, with the off-map decision's triggers
-  s.max_nodes = 256;
-  s.relocalization_trace = 32;
-  return c;
+  return load_localizer_config(std::string(SEQLOC_SOURCE_DIR) + "/configs/speeds.yaml");
 }
 
 // The default's constant-speed model on the fixed schedule (candidates every 2 queries
@@ -161,7 +148,16 @@ void register_graph_benchmarks() {
       ->Unit(benchmark::kMicrosecond);
   benchmark::RegisterBenchmark(
       "graph_stream_10k_speeds",
-      [](benchmark::State& s) { stream_benchmark(s, 10'000, speeds_localizer_config()); })
+      [](benchmark::State& s) {
+        LocalizerConfig c;
+        try {
+          c = speeds_localizer_config();
+        } catch (const std::exception& e) {
+          s.SkipWithError(e.what());
+          return;
+        }
+        stream_benchmark(s, 10'000, c);
+      })
       ->Iterations(1)
       ->UseManualTime()
       ->Unit(benchmark::kMicrosecond);

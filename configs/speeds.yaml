@@ -1,10 +1,10 @@
 # seqloc's speed model (issue 11, opt-in): speeds 1/4 .. 4 in the path's state, candidates
-# traced back 32 queries, the off-map decision. Measured on Nordland (winter vs summer, LDB
-# 256; docs/graph-search.md): 0.984 at speed 1, 0.956 - 0.981 at speeds 0.5 - 3, 97.6% of
-# the queries right on a map of summer 1-1200 and 97.1% of those beyond it "no match".
-# Not yet the default: Corridor 0.80 (default 0.88) and the synthetic matrix 1938 of 2000
-# (default 1797 with 5 of 200 off-map hidden). Keys as in
-# configs/default.yaml; every key is required, unknown keys are errors.
+# traced back 32 queries, the off-map decision. Measured (docs/graph-search.md): Nordland
+# winter vs summer, LDB 256: 0.982 at speed 1, 0.958 - 0.979 at speeds 0.5 - 3, 97.3% of
+# the queries right on a map of summer 1-1200 and 97.3% of those beyond it "no match";
+# Corridor 0.883 (the default's 0.883); the synthetic matrix of `seqloc synth matrix` 1943
+# of 2000 (default 1797), the issue's 1990 not reached. Keys as in configs/default.yaml;
+# every key is required, unknown keys are errors.
 
 descriptor:
   # ldb: binary LDB codes (paper 000, ../shared/docs/descriptors.md), compared by Hamming.
@@ -36,9 +36,11 @@ localizer:
   #
   # Node costs: `none` uses the raw cost (Hamming bits, L2...), `local_contrast` the
   # SeqSLAM local contrast of the cost along the reference axis, (c - mean) / std over
-  # `normalisation_window` frames (helps on Nordland, hurts on the Corridor: measure).
+  # `normalisation_window` frames. 16 (the default's 10 otherwise): with the speed model a
+  # window of 10 let look-alike stretches of the Corridor win (0.80); 16 - 30 give 0.87 -
+  # 0.88 there (exact search 0.88 - 0.89) and cost Nordland 0.2 - 0.5 points a speed.
   normalisation: local_contrast
-  normalisation_window: 10
+  normalisation_window: 16
   # Local contrast divides by max(window spread, contrast_floor * background spread), so a
   # frame among far worse neighbours (a tunnel's edge) does not look like a strong match.
   contrast_floor: 1.0
