@@ -1,7 +1,8 @@
 // The speed model (configs/speeds.yaml) end to end through the command line on the real
 // Nordland images in ../shared/data: the winter drive played at speeds 0.5 - 3 against the
 // summer map, and the whole winter drive against a map of summer frames 1-1200 (the rest is
-// off the map). Thresholds a little under the measured numbers (docs/graph-search.md).
+// off the map), each with its confidence calibrated. Thresholds a little under the measured
+// numbers (docs/graph-search.md).
 // Skips when ../shared is absent.
 #include <gtest/gtest.h>
 
@@ -22,6 +23,7 @@ const std::string kConfig = std::string(SEQLOC_SOURCE_DIR) + "/configs/speeds.ya
 struct Row {
   bool real = false;
   long frame = -1;
+  double confidence = 0;
 };
 
 // The online answers of a results CSV (query,sequence,frame,state,...).
@@ -32,17 +34,39 @@ std::vector<Row> read_answers(const std::string& path) {
   std::vector<Row> rows;
   while (std::getline(in, line)) {
     std::stringstream ss(line);
-    std::string query, sequence, frame, state;
-    std::getline(ss, query, ',');
-    std::getline(ss, sequence, ',');
-    std::getline(ss, frame, ',');
-    std::getline(ss, state, ',');
+    std::vector<std::string> cells;
+    for (std::string cell; std::getline(ss, cell, ',');) cells.push_back(cell);
     Row r;
-    r.real = state == "real";
-    if (!frame.empty()) r.frame = std::stol(frame);
+    r.real = cells.size() > 3 && cells[3] == "real";
+    if (cells.size() > 2 && !cells[2].empty()) r.frame = std::stol(cells[2]);
+    if (!cells.empty()) r.confidence = std::stod(cells.back());  // the last column
     rows.push_back(r);
   }
   return rows;
+}
+
+// The confidence is calibrated: expected calibration error over 10 bins at most 0.05, and
+// every bin of at least 100 answers within 0.1 of its share right.
+void expect_calibrated(const std::vector<Row>& rows, const std::vector<bool>& right,
+                       const std::string& what) {
+  double ece = 0;
+  for (int b = 0; b < 10; ++b) {
+    double n = 0, conf = 0, ok = 0;
+    for (std::size_t q = 0; q < rows.size(); ++q) {
+      if (std::min(9, static_cast<int>(rows[q].confidence * 10)) != b) continue;
+      n += 1;
+      conf += rows[q].confidence;
+      ok += right[q];
+    }
+    if (n == 0) continue;
+    const double gap = std::abs(conf - ok) / n;
+    ece += gap * n / static_cast<double>(rows.size());
+    if (n >= 100) {
+      EXPECT_LE(gap, 0.1) << what << ", confidence bin " << b;
+    }
+  }
+  std::printf("%s: expected calibration error %.3f\n", what.c_str(), ece);
+  EXPECT_LE(ece, 0.05) << what;
 }
 
 void write_list(const std::string& path, const std::vector<std::string>& images) {
@@ -91,12 +115,27 @@ TEST(RealData, SpeedModelHoldsEverySpeedAndAnswersNoMatchOffTheMap) {
     ASSERT_EQ(r.code, 0) << r.out;
     const auto rows = read_answers(dir.file("r.csv"));
     ASSERT_EQ(rows.size(), truth.size());
-    std::size_t right = 0;
-    for (std::size_t q = 0; q < rows.size(); ++q)
-      right += rows[q].real && std::labs(rows[q].frame - truth[q]) <= 1;
+    std::size_t right = 0, sure = 0, sure_right = 0;
+    std::vector<bool> ok(rows.size());
+    for (std::size_t q = 0; q < rows.size(); ++q) {
+      ok[q] = rows[q].real && std::labs(rows[q].frame - truth[q]) <= 1;
+      right += ok[q];
+      sure += rows[q].confidence >= 0.99;
+      sure_right += rows[q].confidence >= 0.99 && ok[q];
+    }
     const double acc = static_cast<double>(right) / static_cast<double>(rows.size());
-    std::printf("speed %.1f: online accuracy %.3f\n", s, acc);
+    std::printf("speed %.1f: online accuracy %.3f; %zu answers of confidence >= 0.99, %zu right\n",
+                s, acc, sure, sure_right);
     EXPECT_GE(acc, bar) << "speed " << s;
+    char name[32];
+    std::snprintf(name, sizeof name, "speed %.1f", s);
+    expect_calibrated(rows, ok, name);
+    if (s == 1.0) {
+      // Ranking at speed 1: the answers of confidence >= 0.99 are all right and most answers
+      // (measured 1742 of 1788).
+      EXPECT_EQ(sure_right, sure);
+      EXPECT_GE(static_cast<double>(sure), 0.9 * static_cast<double>(rows.size()));
+    }
   }
 
   // Off the map: measured on-map right 0.973, off-map answered "no match" 0.973.
@@ -107,12 +146,13 @@ TEST(RealData, SpeedModelHoldsEverySpeedAndAnswersNoMatchOffTheMap) {
   const auto rows = read_answers(dir.file("off.csv"));
   ASSERT_EQ(rows.size(), winter.size());
   std::size_t on_right = 0, off_hidden = 0;
+  std::vector<bool> ok(rows.size());
   for (std::size_t q = 0; q < rows.size(); ++q) {
-    if (q < 1200)
-      on_right += rows[q].real && std::labs(rows[q].frame - static_cast<long>(q)) <= 1;
-    else
-      off_hidden += !rows[q].real;
+    ok[q] = q < 1200 ? rows[q].real && std::labs(rows[q].frame - static_cast<long>(q)) <= 1
+                     : !rows[q].real;
+    (q < 1200 ? on_right : off_hidden) += ok[q];
   }
+  expect_calibrated(rows, ok, "map of summer 1-1200");
   const double on = on_right / 1200.0;
   const double off = static_cast<double>(off_hidden) / static_cast<double>(rows.size() - 1200);
   std::printf("map of summer 1-1200: on-map right %.3f, off-map \"no match\" %.3f\n", on, off);
