@@ -40,6 +40,7 @@
 #include "bench/bench_harness.hpp"
 #include "bench/bench_worlds.hpp"
 #include "engine/localizer.hpp"
+#include "engine/localizer_config.hpp"
 #include "features/distance.hpp"
 #include "features/pq.hpp"
 #include "hashing/auto_index.hpp"
@@ -72,6 +73,7 @@ struct ScalingOptions {
   std::string sizes = "1k,10k,100k,1M";
   std::string kinds = "binary,float";
   std::size_t queries = 20'000;
+  std::string config;  // the "shipped" localizer's config file; empty = the built-in defaults
 };
 
 // "1000", "10k", "1M" -> frames; throws naming the token.
@@ -288,7 +290,7 @@ double mean(const std::vector<double>& v) {
 
 void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t frames,
                   std::size_t dims, bool float16, std::size_t pq, std::size_t queries,
-                  std::string* shipped_index) {
+                  const LocalizerConfig& shipped_config, std::string* shipped_index) {
   for (auto _ : state) {
     release_free_memory();
     const bool peak_known = reset_peak_rss();
@@ -373,7 +375,7 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     // The shipped config (configs/default.yaml: candidates when unsure, m = 1.5) with the
     // approximate index instead of the exact scan, which at 1M frames would take minutes.
     // The shipped config as shipped (candidate_index auto): what it chose for this map.
-    LocalizerConfig shipped;
+    LocalizerConfig shipped = shipped_config;
     *shipped_index = Localizer(map, shipped).candidate_index_name();
     const StreamRun shipped_run = run_stream(map, shipped, w);
     const Percentiles shipped_times = percentiles(shipped_run.all_us);
@@ -566,8 +568,8 @@ void scaling_summary(const std::vector<Case>& cases, std::size_t queries, const 
         "(candidates every 2 queries), with the chosen index (ex acc: with the exact scan).\n";
 }
 
-void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Results& r,
-                  nlohmann::ordered_json& out) {
+void scaling_json(const std::vector<Case>& cases, std::size_t queries, const std::string& config,
+                  const Results& r, nlohmann::ordered_json& out) {
   nlohmann::ordered_json s;
   s["dims"] = kDims;
   s["stream_queries"] = queries;
@@ -577,7 +579,9 @@ void scaling_json(const std::vector<Case>& cases, std::size_t queries, const Res
   s["float_queries"] = "unit map vector + normal noise of norm 0.3, renormalised";
   s["graph_config"] =
       "shipped defaults, relocalization_interval 0, non_match_cost -1, candidate_index exact";
-  s["shipped_config"] = "shipped defaults, candidate_index auto (shipped_index)";
+  s["shipped_config"] = config.empty()
+                            ? std::string("shipped defaults, candidate_index auto (shipped_index)")
+                            : config + " (shipped_index: the index it chose)";
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   for (const Case& cs : cases) {
     const Measurement* m = r.find(case_name(cs.kind, cs.frames, cs.dims, cs.float16, cs.pq));
@@ -618,10 +622,16 @@ BenchSuite make_scaling_suite() {
         ->check(parses_with(parse_kinds, "KINDS"));
     sub.add_option("--queries", opts->queries, "Queries in each stream (default 20000)")
         ->check(CLI::Range(static_cast<std::size_t>(100), static_cast<std::size_t>(1'000'000)));
+    sub.add_option("--config", opts->config,
+                   "The shipped localizer's config (default: configs/default.yaml's values, "
+                   "built in), e.g. configs/speeds.yaml; its targets are the default's")
+        ->check(CLI::ExistingFile);
   };
   s.register_benchmarks = [opts, cases] {
     cases->clear();
     const std::vector<std::size_t> sizes = parse_sizes(opts->sizes);
+    const auto shipped = std::make_shared<const LocalizerConfig>(
+        opts->config.empty() ? LocalizerConfig{} : load_localizer_config(opts->config));
     for (const KindDims kd : parse_kinds(opts->kinds))
       for (std::size_t frames : sizes) {
         const DescriptorKind kind = kd.kind;
@@ -642,9 +652,9 @@ BenchSuite make_scaling_suite() {
         cases->push_back(cs);
         const std::size_t queries = opts->queries;
         benchmark::RegisterBenchmark(case_name(kind, frames, dims, half, pq).c_str(),
-                                     [kind, frames, dims, half, pq, queries, cs](benchmark::State& st) {
+                                     [kind, frames, dims, half, pq, queries, cs, shipped](benchmark::State& st) {
                                        scaling_case(st, kind, frames, dims, half, pq, queries,
-                                                    cs.shipped_index.get());
+                                                    *shipped, cs.shipped_index.get());
                                      })
             ->Iterations(1)
             ->UseManualTime()
@@ -652,10 +662,11 @@ BenchSuite make_scaling_suite() {
       }
   };
   s.summary = [opts, cases](const Results& r, std::ostream& os) {
+    if (!opts->config.empty()) os << "Shipped localizer: " << opts->config << "\n";
     scaling_summary(*cases, opts->queries, r, os);
   };
   s.json = [opts, cases](const Results& r, nlohmann::ordered_json& out) {
-    scaling_json(*cases, opts->queries, r, out);
+    scaling_json(*cases, opts->queries, opts->config, r, out);
   };
   using K = Target::Kind;
   const std::string b1k = case_name(DescriptorKind::Binary, 1'000),

@@ -7,6 +7,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <fstream>
 #include <random>
 #include <string>
 
@@ -142,6 +143,34 @@ TEST(BenchScaling, OnlyTheAskedKindRuns) {
   ASSERT_EQ(rows.size(), 1u);
   EXPECT_EQ(rows[0]["kind"].as<std::string>(), "float");
   EXPECT_EQ(rows[0]["frames"].as<int>(), 500);
+}
+
+// --config: the "shipped" localizer of the suite is the file's (here a candidate index that
+// the built-in defaults would not choose for 500 frames); a bad file is refused before any
+// case runs, naming the file and the key.
+TEST(BenchScaling, TheShippedLocalizerCanBeAConfigFile) {
+  TempDir dir;
+  std::string text = test::slurp(std::string(SEQLOC_SOURCE_DIR) + "/configs/speeds.yaml");
+  const std::string from = "  candidate_index: exact\n";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(), "  candidate_index: lsh:tables=2,key=6,probe=1\n");
+  std::ofstream(dir.file("lsh.yaml")) << text;
+  const CommandRun r = test::run_seqloc(
+      "bench scaling --sizes 500 --kinds binary --queries 500 --config lsh.yaml --json c.json", dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("Shipped localizer: lsh.yaml"), std::string::npos) << r.out;
+  const YAML::Node s = load_json(dir.file("c.json"))["scaling"];
+  EXPECT_NE(s["shipped_config"].as<std::string>().find("lsh.yaml"), std::string::npos);
+  ASSERT_EQ(s["rows"].size(), 1u);
+  EXPECT_EQ(s["rows"][0]["shipped_index"].as<std::string>().substr(0, 4), "lsh:");
+
+  std::ofstream(dir.file("bad.yaml")) << text << "  speed: 3\n";
+  const CommandRun bad = test::run_seqloc(
+      "bench scaling --sizes 500 --kinds binary --queries 500 --config bad.yaml", dir);
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.out.find("bad.yaml"), std::string::npos) << bad.out;
+  EXPECT_NE(bad.out.find("unknown key 'speed'"), std::string::npos) << bad.out;
+  EXPECT_EQ(bad.out.find("Scaling:"), std::string::npos) << bad.out;
 }
 
 TEST(BenchScaling, EverySuiteStatesTheMachine) {
