@@ -157,10 +157,45 @@ std::vector<FrameRef> exhaustive_candidates(const QueryCosts& costs, const Refer
   return out;
 }
 
+void RememberedCosts::reset(const QueryCosts* inner) {
+  inner_ = inner;
+  memo_.clear();
+  computed_ = 0;
+}
+
+float RememberedCosts::cost(std::uint32_t sequence, std::uint32_t frame) const {
+  const auto [it, inserted] = memo_.try_emplace(key(sequence, frame), 0.0f);
+  if (inserted) {
+    it->second = inner_->cost(sequence, frame);
+    ++computed_;
+  }
+  return it->second;
+}
+
+void RememberedCosts::costs(std::uint32_t sequence, std::uint32_t first, std::uint32_t count,
+                            float* out) const {
+  std::uint32_t k = 0;
+  while (k < count) {
+    const auto it = memo_.find(key(sequence, first + k));
+    if (it != memo_.end()) {
+      out[k++] = it->second;
+      continue;
+    }
+    // A run of frames not costed yet: one call of the inner source, then remembered.
+    std::uint32_t end = k + 1;
+    while (end < count && memo_.find(key(sequence, first + end)) == memo_.end()) ++end;
+    inner_->costs(sequence, first + k, end - k, out + k);
+    for (std::uint32_t i = k; i < end; ++i) memo_.emplace(key(sequence, first + i), out[i]);
+    computed_ += end - k;
+    k = end;
+  }
+}
+
 DescriptorHistory::DescriptorHistory(const DescriptorCosts& like, std::size_t capacity)
     : ring_(like.kind() == DescriptorKind::Binary ? DescriptorMatrix::binary(capacity, like.dims())
                                                   : DescriptorMatrix::floats(capacity, like.dims())),
-      costs_(capacity, like) {
+      costs_(capacity, like),
+      remembered_(like.kind() == DescriptorKind::Binary ? 0 : capacity) {
   if (capacity == 0) throw Error("query history: the capacity must be at least 1");
 }
 
@@ -173,6 +208,7 @@ void DescriptorHistory::push(const DescriptorMatrix& query, std::size_t row) {
   else
     query.row_floats(row, ring_.mutable_vec(slot));
   costs_[slot].set_query(ring_, slot);
+  if (!remembered_.empty()) remembered_[slot].reset(&costs_[slot]);
   ++pushed_;
 }
 
@@ -184,7 +220,9 @@ const QueryCosts& DescriptorHistory::past(std::size_t age) const {
   if (age == 0 || age > depth())
     throw Error("query history: no query " + std::to_string(age) + " back (" +
                 std::to_string(depth()) + " kept)");
-  return costs_[(pushed_ - 1 - age) % ring_.rows()];
+  const std::size_t slot = (pushed_ - 1 - age) % ring_.rows();
+  if (!remembered_.empty()) return remembered_[slot];
+  return costs_[slot];
 }
 
 MatrixHistory::MatrixHistory(const MatrixCosts& matrix, std::size_t capacity)

@@ -1,7 +1,9 @@
 #pragma once
 // Cost sources the search can run on: descriptors of the current query against a map's
 // descriptors (any kind), and a precomputed cost or similarity matrix.
+#include <cstdint>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "features/distance.hpp"
@@ -66,12 +68,40 @@ class MatrixCosts : public QueryCosts {
   std::size_t row_ = 0;
 };
 
+// A past query's costs, each (sequence, frame) computed once: the traced relocalization
+// candidates ask the same past query and frame again and again (Nordland, configs/speeds.yaml:
+// 31% of the costs one query's traces ask for are distinct, 14.5% over the run), so a float
+// descriptor (an evaluation 0.05 - 1 us) is costed once. Measured (speeds.yaml, the same
+// answers): Nordland thumbnails (2048-d) p99 4126 -> 1800 us a query; `bench scaling
+// --config`, 10^5 x 4096, p99 8445 -> 5006 us. Not used for binary codes: a 256-bit Hamming
+// cost (~5 ns) is cheaper than the lookup. The search's evaluation counts still count the
+// costs it asks for. `inner` must outlive it.
+class RememberedCosts : public QueryCosts {
+ public:
+  void reset(const QueryCosts* inner);
+  float cost(std::uint32_t sequence, std::uint32_t frame) const override;
+  void costs(std::uint32_t sequence, std::uint32_t first, std::uint32_t count,
+             float* out) const override;
+  // Costs the inner source computed since reset().
+  std::size_t computed() const { return computed_; }
+
+ private:
+  static std::uint64_t key(std::uint32_t sequence, std::uint32_t frame) {
+    return (std::uint64_t{sequence} << 32) | frame;
+  }
+  const QueryCosts* inner_ = nullptr;
+  mutable std::unordered_map<std::uint64_t, float> memo_;
+  mutable std::size_t computed_ = 0;
+};
+
 // The last few query descriptors, as the search's QueryHistory: each query is pushed after
 // its own costs were set up; past(age) costs the query `age` pushes before the newest.
 class DescriptorHistory : public QueryHistory {
  public:
   // `like` gives the map and metric; `capacity` queries are kept (the newest among them).
   DescriptorHistory(const DescriptorCosts& like, std::size_t capacity);
+  DescriptorHistory(const DescriptorHistory&) = delete;  // remembered_ points into costs_
+  DescriptorHistory& operator=(const DescriptorHistory&) = delete;
   void push(const DescriptorMatrix& query, std::size_t row);
   void clear() { pushed_ = 0; }
   std::size_t depth() const override;
@@ -80,6 +110,7 @@ class DescriptorHistory : public QueryHistory {
  private:
   DescriptorMatrix ring_;
   std::vector<DescriptorCosts> costs_;
+  std::vector<RememberedCosts> remembered_;  // float maps: costs_ through a memo
   std::size_t pushed_ = 0;
 };
 

@@ -549,6 +549,52 @@ TEST(GraphSearch, QueryHistoriesHoldThePastQueries) {
   EXPECT_THROW(mh.set_row(6), Error);
 }
 
+// A float map's history remembers each past (sequence, frame) cost (RememberedCosts): the
+// same numbers as costing afresh, overlapping and repeated ranges computed once, and a slot
+// that takes a new query forgets the old one's costs.
+TEST(GraphSearch, FloatHistoriesRememberTheirCostsAndForgetThemOnANewQuery) {
+  std::mt19937 rng(3);
+  std::normal_distribution<float> n01(0.0f, 1.0f);
+  DescriptorMatrix ref = DescriptorMatrix::floats(40, 8);
+  DescriptorMatrix q = DescriptorMatrix::floats(6, 8);
+  for (std::size_t r = 0; r < 40; ++r)
+    for (std::size_t d = 0; d < 8; ++d) ref.mutable_vec(r)[d] = n01(rng);
+  for (std::size_t r = 0; r < 6; ++r)
+    for (std::size_t d = 0; d < 8; ++d) q.mutable_vec(r)[d] = n01(rng);
+  DescriptorCosts costs({&ref}, FloatMetric::L2);
+  DescriptorHistory h(costs, 3);
+  for (std::size_t r = 0; r < 6; ++r) {
+    h.push(q, r);
+    for (std::size_t age = 1; age <= h.depth(); ++age) {
+      DescriptorCosts expect({&ref}, FloatMetric::L2);
+      expect.set_query(q, r - age);
+      const QueryCosts& past = h.past(age);
+      std::vector<float> a(12), b(12), c(20);
+      past.costs(0, 5, 12, a.data());       // frames 5-16
+      past.costs(0, 10, 12, b.data());      // 10-21: 6 of them remembered
+      const float one = past.cost(0, 30);   // one more
+      past.costs(0, 0, 20, c.data());       // 0-19: 5 new
+      for (std::uint32_t j = 0; j < 12; ++j) {
+        EXPECT_EQ(a[j], expect.cost(0, 5 + j));
+        EXPECT_EQ(b[j], expect.cost(0, 10 + j));
+      }
+      for (std::uint32_t j = 0; j < 20; ++j) EXPECT_EQ(c[j], expect.cost(0, j));
+      EXPECT_EQ(one, expect.cost(0, 30));
+      const auto* remembered = dynamic_cast<const RememberedCosts*>(&past);
+      ASSERT_NE(remembered, nullptr);
+      // Asked again at every later query while in the history: computed once.
+      EXPECT_EQ(remembered->computed(), 12u + 5u + 1u + 5u) << "query " << r << ", age " << age;
+    }
+  }
+  // Binary maps are costed afresh (a Hamming cost is cheaper than the lookup).
+  DescriptorMatrix bref = DescriptorMatrix::binary(4, 64), bq = DescriptorMatrix::binary(2, 64);
+  DescriptorCosts bcosts({&bref});
+  DescriptorHistory bh(bcosts, 2);
+  bh.push(bq, 0);
+  bh.push(bq, 1);
+  EXPECT_EQ(dynamic_cast<const RememberedCosts*>(&bh.past(1)), nullptr);
+}
+
 TEST(GraphSearch, SpeedsParseAndValidate) {
   EXPECT_EQ(to_string(parse_speed("1/4")), "1/4");
   EXPECT_EQ(to_string(parse_speed("0.5")), "1/2");
