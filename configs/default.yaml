@@ -109,7 +109,8 @@ localizer:
   # > 0 it also asks after every "no match" and while the best path's raw costs stand out
   # from the background sample by less than 1.5 spreads, so it needs background_frames > 0
   # (refused otherwise): "no match" needs the paths elsewhere that the candidates seed
-  # (without that trigger 0.971 -> 0.000 of off-map queries hidden; configs/speeds.yaml).
+  # (without that trigger 0.971 -> 0.000 of off-map queries hidden with a contrast window of
+  # 10; configs/speeds.yaml).
   relocalization_confidence: 0.9
   # Queries back a candidate's path is traced (along its speed, each past node costed as the
   # search costed it then) and joined to the best node of the query where that is cheapest:

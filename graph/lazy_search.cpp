@@ -561,17 +561,18 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   last_real_ = answer.real;
   {
     const float c = std::min(head.cost, config_.non_match_cost);
-    const bool z_ok = bg.valid();
-    const float z = z_ok ? static_cast<float>((head.raw - bg.mean) / bg.spread) : 0.0f;
     if (head_samples_ == 0) {
       head_short_ = head_long_ = c;
-      head_z_ = z;
     } else {
       head_short_ += 0.25f * (c - head_short_);
       head_long_ += (c - head_long_) / 64.0f;
-      head_z_ += 0.25f * (z - head_z_);
     }
-    head_z_valid_ = z_ok;
+    // The background z: a query whose background sample has no spread adds nothing.
+    if (bg.valid()) {
+      const float z = static_cast<float>((head.raw - bg.mean) / bg.spread);
+      head_z_ = head_z_valid_ ? head_z_ + 0.25f * (z - head_z_) : z;
+      head_z_valid_ = true;
+    }
     ++head_samples_;
   }
   answer.lost = is_lost(head);
@@ -686,6 +687,12 @@ std::vector<PathEntry> LazySearch::finish() {
   fixed_ = false;
   was_lost_ = true;
   since_lost_ = 0;
+  // The gate's averages start again with the next stream (their warm-up included).
+  head_short_ = head_long_ = head_z_ = 0;
+  head_z_valid_ = false;
+  head_samples_ = 0;
+  last_confidence_ = 0;
+  last_real_ = true;
   return out;
 }
 

@@ -156,7 +156,9 @@ class LazySearch {
   // over about 4 queries); evidence_broke() when it no longer stands out.
   float head_z_ = 0;
   bool head_z_valid_ = false;
-  bool last_real_ = true;  // the last answer was real (hidden ones always ask the gate)
+  // The last answer was real. With the off-map decision a "no match" asks the gate's
+  // candidates whatever its confidence (which is then that of being off the map).
+  bool last_real_ = true;
   std::size_t head_samples_ = 0;
   bool evidence_broke() const;
   float junction_ = 0;

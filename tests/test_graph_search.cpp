@@ -299,6 +299,17 @@ TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedSpeedModelRawCosts) {
   expect_lazy_equals_exact(speed_config(), 13);
 }
 
+// With the off-map decision (the world's queries 40-49 match nothing): the two searches share
+// the margin's rules (young_head_margin included) and hide the same queries.
+TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedWithTheOffMapDecision) {
+  for (float threshold : {1.0f, 2.0f, 4.0f}) {
+    SCOPED_TRACE(threshold);
+    SearchConfig cfg = speed_config();
+    cfg.off_map_margin = threshold;
+    expect_lazy_equals_exact(cfg, 17);
+  }
+}
+
 TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedSpeedModelWithEntryCost) {
   SearchConfig cfg = speed_config();
   cfg.speed_entry_cost = 1.5f;  // a path entering at another speed than 1 pays for it
@@ -460,6 +471,41 @@ INSTANTIATE_TEST_SUITE_P(GraphSearch, OffMapMargin, ::testing::Values(0.0f, 0.9f
                            return info.param > 0 ? std::string("Gate") : std::string("Schedule");
                          });
 
+// finish() ends a stream and forgets it: the next stream's answers do not depend on what the
+// stream before it was - the gate's averages (node costs, background z) and their warm-up
+// included. (Local contrast, so that no spread is estimated from the streams.)
+TEST(GraphSearch, FinishForgetsTheStreamForTheNextOne) {
+  PlainLayout layout({400});
+  SearchConfig cfg = speed_config();
+  cfg.normalisation = CostNormalisation::LocalContrast;
+  cfg.relocalization_interval = 2;
+  cfg.off_map_margin = 5.0f;
+  cfg.relocalization_confidence = 0.9f;
+  // Before: a stream of strong matches, or one of background only (off the map).
+  TableCosts a(160, {400}, 98), b(160, {400}, 99);
+  for (std::uint32_t q = 0; q < 160; ++q) a.plant(q, 0, 200 + q, 0.05f, 0.3f);
+  LazySearch after_a(layout, cfg), after_b(layout, cfg);
+  test::run_lazy(a, after_a, layout);
+  test::run_lazy(b, after_b, layout);
+  after_a.finish();
+  after_b.finish();
+  // Then the same stream of weaker matches for both.
+  auto weaker = [] {
+    TableCosts c(160, {400}, 97);
+    for (std::uint32_t q = 0; q < 160; ++q) c.plant(q, 0, 20 + q, 0.4f, 0.5f);
+    return c;
+  };
+  TableCosts c1 = weaker(), c2 = weaker();
+  const auto x = test::run_lazy(c1, after_a, layout);
+  const auto y = test::run_lazy(c2, after_b, layout);
+  ASSERT_EQ(x.size(), y.size());
+  std::size_t differ = 0;
+  for (std::size_t q = 0; q < x.size(); ++q)
+    differ += x[q].match != y[q].match || x[q].real != y[q].real ||
+              x[q].used_candidates != y[q].used_candidates || x[q].confidence != y[q].confidence;
+  EXPECT_EQ(differ, 0u);
+}
+
 // A path at speed 1 for 60 queries, then (a jump) at speed 3/2 from frame 250; every query
 // has strong single-frame decoys that the candidate scan ranks first. A candidate traced
 // back over the queries before it carries its sequence's evidence at its speed: the jump is
@@ -555,35 +601,44 @@ TEST(GraphSearch, QueryHistoriesHoldThePastQueries) {
 TEST(GraphSearch, FloatHistoriesRememberTheirCostsAndForgetThemOnANewQuery) {
   std::mt19937 rng(3);
   std::normal_distribution<float> n01(0.0f, 1.0f);
-  DescriptorMatrix ref = DescriptorMatrix::floats(40, 8);
+  DescriptorMatrix ref = DescriptorMatrix::floats(40, 8), ref2 = DescriptorMatrix::floats(40, 8);
   DescriptorMatrix q = DescriptorMatrix::floats(6, 8);
   for (std::size_t r = 0; r < 40; ++r)
-    for (std::size_t d = 0; d < 8; ++d) ref.mutable_vec(r)[d] = n01(rng);
+    for (std::size_t d = 0; d < 8; ++d) {
+      ref.mutable_vec(r)[d] = n01(rng);
+      ref2.mutable_vec(r)[d] = n01(rng);
+    }
   for (std::size_t r = 0; r < 6; ++r)
     for (std::size_t d = 0; d < 8; ++d) q.mutable_vec(r)[d] = n01(rng);
-  DescriptorCosts costs({&ref}, FloatMetric::L2);
+  DescriptorCosts costs({&ref, &ref2}, FloatMetric::L2);
   DescriptorHistory h(costs, 3);
   for (std::size_t r = 0; r < 6; ++r) {
+    if (r == 3) h.clear();  // a new stream: only queries pushed since count
     h.push(q, r);
     for (std::size_t age = 1; age <= h.depth(); ++age) {
-      DescriptorCosts expect({&ref}, FloatMetric::L2);
+      DescriptorCosts expect({&ref, &ref2}, FloatMetric::L2);
       expect.set_query(q, r - age);
       const QueryCosts& past = h.past(age);
-      std::vector<float> a(12), b(12), c(20);
+      std::vector<float> a(12), b(12), c(20), d(5), e(12);
       past.costs(0, 5, 12, a.data());       // frames 5-16
-      past.costs(0, 10, 12, b.data());      // 10-21: 6 of them remembered
+      past.costs(0, 10, 12, b.data());      // 10-21: 7 of them remembered, 5 new
       const float one = past.cost(0, 30);   // one more
       past.costs(0, 0, 20, c.data());       // 0-19: 5 new
+      past.costs(0, 28, 5, d.data());       // 28-32: 30 remembered amid 4 new
+      past.costs(1, 5, 12, e.data());       // the other sequence: 12 new
       for (std::uint32_t j = 0; j < 12; ++j) {
         EXPECT_EQ(a[j], expect.cost(0, 5 + j));
         EXPECT_EQ(b[j], expect.cost(0, 10 + j));
       }
       for (std::uint32_t j = 0; j < 20; ++j) EXPECT_EQ(c[j], expect.cost(0, j));
+      for (std::uint32_t j = 0; j < 5; ++j) EXPECT_EQ(d[j], expect.cost(0, 28 + j));
+      for (std::uint32_t j = 0; j < 12; ++j) EXPECT_EQ(e[j], expect.cost(1, 5 + j));
       EXPECT_EQ(one, expect.cost(0, 30));
       const auto* remembered = dynamic_cast<const RememberedCosts*>(&past);
       ASSERT_NE(remembered, nullptr);
       // Asked again at every later query while in the history: computed once.
-      EXPECT_EQ(remembered->computed(), 12u + 5u + 1u + 5u) << "query " << r << ", age " << age;
+      EXPECT_EQ(remembered->computed(), 12u + 5u + 1u + 5u + 4u + 12u)
+          << "query " << r << ", age " << age;
     }
   }
   // Binary maps are costed afresh (a Hamming cost is cheaper than the lookup).

@@ -39,7 +39,7 @@ std::vector<Row> read_answers(const std::string& path) {
     Row r;
     r.real = cells.size() > 3 && cells[3] == "real";
     if (cells.size() > 2 && !cells[2].empty()) r.frame = std::stol(cells[2]);
-    if (!cells.empty()) r.confidence = std::stod(cells.back());  // the last column
+    if (cells.size() >= 9 && !cells[8].empty()) r.confidence = std::stod(cells[8]);
     rows.push_back(r);
   }
   return rows;
@@ -158,6 +158,26 @@ TEST(RealData, SpeedModelHoldsEverySpeedAndAnswersNoMatchOffTheMap) {
   std::printf("map of summer 1-1200: on-map right %.3f, off-map \"no match\" %.3f\n", on, off);
   EXPECT_GE(on, 0.965);
   EXPECT_GE(off, 0.95);
+
+  // The same with a local-contrast window of 10, where the best path's node costs do not
+  // rise off the map: the gate's background trigger is what asks for the candidates there
+  // (measured 0.971 "no match"; without the trigger 0.000).
+  std::string text = test::slurp(kConfig);
+  const std::string from = "  normalisation_window: 16\n";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(), "  normalisation_window: 10\n");
+  std::ofstream(dir.file("w10.yaml")) << text;
+  const auto r10 = test::run_seqloc(
+      "localize --map map1200 --query '" + base + "/winter' --config w10.yaml --out w10.csv", dir);
+  ASSERT_EQ(r10.code, 0) << r10.out;
+  const auto rows10 = read_answers(dir.file("w10.csv"));
+  ASSERT_EQ(rows10.size(), winter.size());
+  std::size_t hidden10 = 0;
+  for (std::size_t q = 1200; q < rows10.size(); ++q) hidden10 += !rows10[q].real;
+  const double off10 =
+      static_cast<double>(hidden10) / static_cast<double>(rows10.size() - 1200);
+  std::printf("window 10: off-map \"no match\" %.3f\n", off10);
+  EXPECT_GE(off10, 0.95);
 }
 
 // The Corridor (../shared/data/corridor): not below the default's best accuracy, 0.883.
@@ -225,8 +245,10 @@ TEST(SyntheticMatrix, SpeedModelFollowsTheDriveAndItsReturn) {
               right, hidden_off, first_back);
   EXPECT_GE(right, 1925u);
   EXPECT_GE(hidden_off, 135u);
+  // The bar: a right answer within 3 queries of the return (1000, 1001, 1002).
+  // Without the gate's "no match" trigger: 1003.
   EXPECT_GE(first_back, 1000u);
-  EXPECT_LE(first_back, 1003u);
+  EXPECT_LE(first_back, 1002u);
 }
 
 }  // namespace
