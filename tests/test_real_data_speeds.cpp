@@ -5,6 +5,7 @@
 // numbers (docs/graph-search.md).
 // Skips when ../shared is absent.
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
@@ -12,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "eval/eval_truth.hpp"
 #include "io/image_list.hpp"
 #include "test_util.hpp"
 
@@ -198,13 +200,11 @@ TEST(RealData, SpeedModelOnTheCorridorKeepsTheDefaultsAccuracy) {
                                       "/ground_truth.csv' --methods graph,exact --out ev",
                                   dir);
   ASSERT_EQ(e.code, 0) << e.out;
-  const std::string json = test::slurp(dir.file("ev/report.json"));
+  const YAML::Node report = YAML::LoadFile(dir.file("ev/report.json"));  // JSON is YAML
   for (const std::string m : {"graph", "exact"}) {
-    const auto at = json.find("\"" + m + "\": {");
-    ASSERT_NE(at, std::string::npos) << m;
-    const auto best = json.find("\"best_accuracy\": ", at);
-    ASSERT_NE(best, std::string::npos) << m;
-    const double acc = std::stod(json.substr(best + 17));
+    const YAML::Node best = report["methods"][m]["best_accuracy"];
+    ASSERT_TRUE(best.IsDefined()) << m;
+    const double acc = best.as<double>();
     std::printf("Corridor, %s: best accuracy %.3f\n", m.c_str(), acc);
     EXPECT_GE(acc, 0.875) << m;  // measured 0.883 (graph and exact)
   }
@@ -223,24 +223,18 @@ TEST(SyntheticMatrix, SpeedModelFollowsTheDriveAndItsReturn) {
   ASSERT_EQ(r.code, 0) << r.out;
   const auto rows = read_answers(dir.file("r.csv"));
   ASSERT_EQ(rows.size(), 2000u);
-  std::ifstream truth(dir.file("sm/truth.csv"));
-  std::string line;
-  std::getline(truth, line);
-  std::size_t right = 0, hidden_off = 0, q = 0, first_back = 0;
-  while (std::getline(truth, line) && q < rows.size()) {
-    std::stringstream ss(line.substr(line.find(',') + 1));
-    std::vector<long> match;
-    for (long f; ss >> f;) match.push_back(f);
-    const bool ok =
-        match.empty() ? !rows[q].real
-                      : rows[q].real && std::find(match.begin(), match.end(), rows[q].frame) !=
-                                            match.end();
+  // The matrix's truth as `seqloc eval` reads it (an empty set: off the map).
+  const GroundTruth truth = truth_from_csv(dir.file("sm/truth.csv"), 0, 10'000, rows.size());
+  std::size_t right = 0, hidden_off = 0, first_back = 0;
+  for (std::size_t q = 0; q < rows.size(); ++q) {
+    const bool off = !truth.has_match(q);
+    const bool ok = off ? !rows[q].real
+                        : rows[q].real &&
+                              truth.correct(q, FrameRef{0, static_cast<std::uint32_t>(rows[q].frame)});
     right += ok;
-    hidden_off += match.empty() && !rows[q].real;
+    hidden_off += off && !rows[q].real;
     if (q >= 1000 && ok && first_back == 0) first_back = q;
-    ++q;
   }
-  ASSERT_EQ(q, 2000u);
   std::printf("synthetic matrix: %zu of 2000 right, %zu of 200 off-map \"no match\", back at %zu\n",
               right, hidden_off, first_back);
   EXPECT_GE(right, 1925u);
