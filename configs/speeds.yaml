@@ -2,9 +2,9 @@
 # traced back 32 queries, the off-map decision. Measured (docs/graph-search.md): Nordland
 # winter vs summer, LDB 256: 0.982 at speed 1, 0.958 - 0.979 at speeds 0.5 - 3, 97.3% of
 # the queries right on a map of summer 1-1200 and 97.3% of those beyond it "no match";
-# Corridor 0.883 (the default's 0.883); the synthetic matrix of `seqloc synth matrix` 1943
-# of 2000 (default 1797), the issue's 1990 not reached. Keys as in configs/default.yaml;
-# every key is required, unknown keys are errors.
+# Corridor 0.883 (the default's 0.883); the synthetic matrix of `seqloc synth matrix` 1991
+# of 2000 (default 1797). Keys as in configs/default.yaml; every key is required, unknown
+# keys are errors.
 
 descriptor:
   # ldb: binary LDB codes (paper 000, ../shared/docs/descriptors.md), compared by Hamming.
@@ -56,8 +56,13 @@ localizer:
   # path is well ahead. Below off_map_margin the query is answered hidden ("no match"; the
   # search goes on as before), once the stream has had a first clear fix (a margin of
   # twice off_map_margin): before it a low margin means an ambiguous place, not an unmapped
-  # one. 0 = never. Measured on Nordland (map of summer 1-1200, whole winter drive): 5
-  # answers 99% of the off-map queries "no match" and keeps 97.6% of the on-map ones right.
+  # one. The margin also falls when the best path's fit (its raw cost against the
+  # background sample) is more than 3 spreads worse than the stream's own sure answers
+  # showed: a path far ahead on the map is hidden a few queries after the drive leaves it
+  # (the synthetic matrix: 196 of 200 off-map queries; Nordland's weak fit never crosses
+  # the limit). 0 = never. Measured on Nordland (map of summer 1-1200, whole winter
+  # drive): 5 answers 97.3% of the off-map queries "no match" and keeps 97.3% of the
+  # on-map ones right.
   distinct_radius: 20
   margin_window: 100
   off_map_margin: 5.0

@@ -57,6 +57,7 @@ class ExactSearch {
   std::vector<float> path_margin_;                        // per query, when keep_path
   std::vector<bool> path_off_;                            // per query: off the map
   bool fixed_ = false;                                    // a first clear fix was made
+  FitChart fit_;  // the head's fit against the stream's own on-map fit
   std::vector<float> window_;
 };
 

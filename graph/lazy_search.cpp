@@ -69,7 +69,7 @@ bool LazySearch::evidence_broke() const {
   // about -0.5, on the map about -1.6 (Nordland, docs/graph-search.md); without this the
   // gate kept the paths elsewhere away and the margin could not fall.
   constexpr float kBackgroundZ = 1.5f;
-  return config_.off_map_margin > 0 && head_z_valid_ && head_z_ > -kBackgroundZ;
+  return config_.off_map_margin > 0 && fit_.valid() && fit_.z() > -kBackgroundZ;
 }
 
 bool LazySearch::needs_candidates() const {
@@ -526,11 +526,19 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     } else {
       row.margin = (far_best - head.recent) / sigma;
     }
+    // The head's fit against the stream's own fit on the map (FitChart): however far ahead
+    // the path is, a fit that no longer looks like the stream's on the map lowers the margin.
+    // (A query whose background sample has no spread adds nothing.)
+    const float threshold = config_.off_map_margin;
+    fit_.add(head.raw, bg);
+    if (threshold > 0) row.margin = std::min(row.margin, fit_.margin(threshold));
     // Off the map only after a first clear fix (a margin of twice the threshold): before
     // it, a low margin says the place is ambiguous (a stream's start, a corridor of look-
     // alike frames), not that it is unmapped; the confidence says how unsure the answer is.
-    if (config_.off_map_margin > 0 && row.margin >= 2 * config_.off_map_margin) fixed_ = true;
-    row.off = config_.off_map_margin > 0 && fixed_ && row.margin < config_.off_map_margin;
+    if (threshold > 0 && row.margin >= 2 * threshold) fixed_ = true;
+    row.off = threshold > 0 && fixed_ && row.margin < threshold;
+    // A sure answer on the map teaches the chart the stream's fit.
+    if (threshold > 0 && head.real && row.margin >= 2 * threshold) fit_.learn();
   }
   if (prev != nullptr) {
     const std::size_t prev_index = rows_.size() - 1;
@@ -566,12 +574,6 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     } else {
       head_short_ += 0.25f * (c - head_short_);
       head_long_ += (c - head_long_) / 64.0f;
-    }
-    // The background z: a query whose background sample has no spread adds nothing.
-    if (bg.valid()) {
-      const float z = static_cast<float>((head.raw - bg.mean) / bg.spread);
-      head_z_ = head_z_valid_ ? head_z_ + 0.25f * (z - head_z_) : z;
-      head_z_valid_ = true;
     }
     ++head_samples_;
   }
@@ -688,8 +690,8 @@ std::vector<PathEntry> LazySearch::finish() {
   was_lost_ = true;
   since_lost_ = 0;
   // The gate's averages start again with the next stream (their warm-up included).
-  head_short_ = head_long_ = head_z_ = 0;
-  head_z_valid_ = false;
+  head_short_ = head_long_ = 0;
+  fit_.reset();
   head_samples_ = 0;
   last_confidence_ = 0;
   last_real_ = true;

@@ -153,9 +153,9 @@ class LazySearch {
   // place where the drive came back (tests/test_calibrate.cpp).
   float head_short_ = 0, head_long_ = 0;
   // With off_map_margin: the best path's raw cost against the background (z, an average
-  // over about 4 queries); evidence_broke() when it no longer stands out.
-  float head_z_ = 0;
-  bool head_z_valid_ = false;
+  // over about 4 queries) and the stream's own fit on the map (speed_model.hpp);
+  // evidence_broke() when it no longer stands out, and the margin falls when it deviates.
+  FitChart fit_;
   // The last answer was real. With the off-map decision a "no match" asks the gate's
   // candidates whatever its confidence (which is then that of being off the map).
   bool last_real_ = true;

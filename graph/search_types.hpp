@@ -161,7 +161,9 @@ struct SearchConfig {
   // the best one elsewhere is about as good; on it the true path is well ahead. A margin below
   // off_map_margin: the query is answered "no match" (0 = never). The decision does not feed
   // "lost": while lost, free candidates every query would replace every path elsewhere, and
-  // the margin, with nothing established to compare with, would freeze.
+  // the margin, with nothing established to compare with, would freeze. With
+  // off_map_margin > 0 and background_frames > 0 the margin also falls when the best path's
+  // fit against the background leaves the stream's own on-map fit (FitChart, speed_model.hpp).
   int distinct_radius = 20;
   int margin_window = 64;
   float off_map_margin = 0.0f;

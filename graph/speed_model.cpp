@@ -99,6 +99,34 @@ Background BackgroundSample::measure(const QueryCosts& costs) const {
   return b;
 }
 
+void FitChart::add(float raw, const Background& bg) {
+  fresh_ = bg.valid();
+  if (!fresh_) return;
+  const float z = static_cast<float>((raw - bg.mean) / bg.spread);
+  z_ = valid_ ? z_ + 0.25f * (z - z_) : z;
+  valid_ = true;
+}
+
+float FitChart::margin(float off_map_margin) const {
+  if (!fresh_ || n_ < kMinSamples) return INFINITY;
+  const double spread = std::max(std::sqrt(m2_ / n_), kMinSpread);
+  const double deviation = (static_cast<double>(z_) - mean_) / spread;
+  // Within kLimit - 1 spreads the chart says nothing (an infinite margin): the ordinary
+  // wobble of the fit would otherwise rank the sure answers by it, which it cannot do
+  // (exact search on Nordland: R@100%P 0.87 -> 0.73).
+  if (deviation < kLimit - 1) return INFINITY;
+  return static_cast<float>(off_map_margin * (1.0 + kLimit - deviation));
+}
+
+void FitChart::learn() {
+  if (!fresh_) return;
+  // Welford's running mean and variance.
+  n_ += 1;
+  const double d = static_cast<double>(z_) - mean_;
+  mean_ += d / n_;
+  m2_ += d * (static_cast<double>(z_) - mean_);
+}
+
 float on_map_confidence(float margin, const SearchConfig& config) {
   if (std::isinf(margin)) return 1.0f;
   const double x = -static_cast<double>(config.confidence_slope) *

@@ -78,6 +78,44 @@ class BackgroundSample {
   std::vector<FrameRef> frames_;
 };
 
+// The best path's fit against the stream's own fit on the map: a control chart for the
+// off-map decision (issue 11). The head's raw cost as a z against the query's background
+// sample, averaged (0.25 a query), is learned over the stream's sure answers (mean and
+// spread); a fit that deviates from it by more than kLimit spreads says the path left the
+// map, however far ahead it was. The path margin cannot say so quickly: it sums about
+// margin_window queries, and a path that was 177 sigma ahead on the map (the synthetic
+// matrix of `seqloc synth matrix`) needs some 50 queries of noise to fall under the threshold.
+// Streams whose on-map fit is weak (Nordland's LDB codes: z about -1.5 on the map, -0.5 off
+// it, a spread of 0.7) are left to the path margin: their chart limit lies beyond what a
+// path off the map shows.
+class FitChart {
+ public:
+  // Sure answers learned before the chart speaks.
+  static constexpr double kMinSamples = 64;
+  // Control limit in learned spreads (a 4-sigma chart).
+  static constexpr double kLimit = 4;
+  // Smallest spread (z units) the chart divides by: a fit learned as constant still
+  // allows the background sample's own noise.
+  static constexpr double kMinSpread = 0.1;
+
+  // This query's best path's raw cost; ignored when the background has no spread.
+  void add(float raw, const Background& bg);
+  bool valid() const { return valid_; }
+  float z() const { return z_; }
+  // The margin (sigma units) the fit allows: off_map_margin * (1 + kLimit - deviation) -
+  // twice the threshold at kLimit - 1 spreads, the threshold at kLimit; infinite within
+  // kLimit - 1 spreads, before kMinSamples sure answers, or without a z this query.
+  float margin(float off_map_margin) const;
+  // This query's answer is sure and on the map: its average z joins the learned fit.
+  void learn();
+  void reset() { *this = FitChart(); }
+
+ private:
+  float z_ = 0;
+  bool valid_ = false, fresh_ = false;
+  double n_ = 0, mean_ = 0, m2_ = 0;
+};
+
 // The transition rules, written once for both searches: every edge out of (from, state)
 // within its sequence (E^X) and through its correspondences (E^m), in a fixed order (the
 // moves slower, same, faster; the sequence, then each correspondence; steps ascending).

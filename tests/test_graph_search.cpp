@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "graph/cost_sources.hpp"
 #include "graph/exact_search.hpp"
@@ -212,6 +213,11 @@ TEST(GraphSearch, FollowsTheSequenceWhoseConditionMatches) {
 
 // The oracle: with nothing pruned (tiny expansion rate, no node cap, every frame a
 // candidate) the lazy search is the exact search, answer for answer.
+// The two searches step by step on `costs`, every frame a candidate for the lazy one; the
+// lazy search's answers into `out`.
+void compare_lazy_exact(SearchConfig cfg, const ReferenceLayout& layout, TableCosts& costs,
+                        std::vector<QueryAnswer>* out = nullptr);
+
 void expect_lazy_equals_exact(SearchConfig cfg, std::uint64_t seed) {
   std::vector<std::pair<FrameRef, FrameRef>> links;
   for (std::uint32_t p = 0; p < 60; p += 3) links.push_back({{0, p + 10}, {1, p}});
@@ -219,27 +225,35 @@ void expect_lazy_equals_exact(SearchConfig cfg, std::uint64_t seed) {
   TableCosts costs(80, {90, 70}, seed);
   for (std::uint32_t q = 0; q < 40; ++q) costs.plant(q, 0, 5 + q, 0.3f, 0.5f);
   for (std::uint32_t q = 50; q < 80; ++q) costs.plant(q, 1, 20 + q - 50, 0.3f, 0.5f);
+  compare_lazy_exact(cfg, layout, costs);
+}
+
+void compare_lazy_exact(SearchConfig cfg, const ReferenceLayout& layout, TableCosts& costs,
+                        std::vector<QueryAnswer>* out) {
   cfg.expansion_rate = 1e-6f;
   cfg.max_nodes = 1000000;
   cfg.max_lag = 1000;
   LazySearch lazy(layout, cfg);
   ExactSearch exact(layout, cfg);
   std::vector<FrameRef> all;
-  for (std::uint32_t t = 0; t < 2; ++t)
+  for (std::uint32_t t = 0; t < layout.sequence_count(); ++t)
     for (std::uint32_t j = 0; j < layout.sequence_length(t); ++j) all.push_back({t, j});
   for (std::size_t q = 0; q < costs.queries(); ++q) {
     costs.set_query(q);
     const QueryAnswer a = lazy.step(costs, all);
     const QueryAnswer b = exact.step(costs);
+    if (out) out->push_back(a);
     ASSERT_EQ(a.match, b.match) << "query " << q;
     ASSERT_EQ(a.real, b.real) << "query " << q;
     ASSERT_EQ(a.lost, b.lost) << "query " << q;
     ASSERT_FLOAT_EQ(a.accumulated, b.accumulated) << "query " << q;
+    // The margin is a difference of two recent costs, sums over about margin_window queries
+    // that the searches add up in their own order: equal to the rounding of those sums.
     if (std::isinf(a.margin) || std::isinf(b.margin))
       ASSERT_EQ(a.margin, b.margin) << "query " << q;
     else
-      ASSERT_FLOAT_EQ(a.margin, b.margin) << "query " << q;
-    ASSERT_FLOAT_EQ(a.confidence, b.confidence) << "query " << q;
+      ASSERT_NEAR(a.margin, b.margin, 1e-4f) << "query " << q;
+    ASSERT_NEAR(a.confidence, b.confidence, 1e-5f) << "query " << q;
     ASSERT_EQ(a.speed.num, b.speed.num) << "query " << q;
     ASSERT_EQ(a.speed.den, b.speed.den) << "query " << q;
     // Their ranked hypotheses are the same frames in the same order, the answer first.
@@ -470,6 +484,136 @@ INSTANTIATE_TEST_SUITE_P(GraphSearch, OffMapMargin, ::testing::Values(0.0f, 0.9f
                          [](const auto& info) {
                            return info.param > 0 ? std::string("Gate") : std::string("Schedule");
                          });
+
+// 120 queries on the map (frames 10..) with strong matches, so the best path is far ahead
+// of every path elsewhere, 40 queries of background only, then back at frame 250 for 40.
+TableCosts far_ahead_world() {
+  TableCosts costs(200, {300}, 41);
+  for (std::uint32_t q = 0; q < 120; ++q) costs.plant(q, 0, 10 + q);
+  for (std::uint32_t q = 160; q < 200; ++q) costs.plant(q, 0, 250 + (q - 160));
+  return costs;
+}
+
+// configs/speeds.yaml's localizer: local contrast, so that a path off the map is not hidden
+// by its node costs (the background's best frames look as good as any), only by the margin.
+SearchConfig far_ahead_config() {
+  SearchConfig cfg;
+  cfg.speeds = default_speeds();
+  cfg.normalisation = CostNormalisation::LocalContrast;
+  cfg.normalisation_window = 16;
+  cfg.contrast_floor = 1.0f;
+  cfg.background_frames = 64;
+  cfg.margin_window = 100;
+  cfg.off_map_margin = 5.0f;
+  cfg.non_match_cost = 1.5f;
+  cfg.transition_penalty = 12.0f;
+  cfg.max_nodes = 256;
+  cfg.relocalization_trace = 32;
+  return cfg;
+}
+
+// The path margin sums about margin_window queries, so a path far ahead on the map stays
+// ahead for long after the drive left it; the fit chart (FitChart) sees at once that its
+// costs no longer look like the stream's own on the map.
+class FarAhead : public ::testing::TestWithParam<float> {};
+
+TEST_P(FarAhead, LeavingTheMapIsNoMatchWithinAFewQueries) {
+  TableCosts costs = far_ahead_world();
+  PlainLayout layout({300});
+  SearchConfig cfg = far_ahead_config();
+  cfg.relocalization_confidence = GetParam();
+  LazySearch search(layout, cfg);
+  const auto answers = test::run_lazy(costs, search, layout, nullptr, true);
+  std::size_t right_on = 0, hidden_off = 0, right_back = 0;
+  for (std::size_t q = 20; q < 120; ++q) right_on += answers[q].real && answers[q].match.frame == 10 + q;
+  for (std::size_t q = 120; q < 160; ++q) hidden_off += !answers[q].real;
+  for (std::size_t q = 170; q < 200; ++q)
+    right_back += answers[q].real && answers[q].match.frame == 250 + (q - 160);
+  EXPECT_EQ(right_on, 100u);
+  // Measured: 40 of 40 (8 without the chart, whose path margin stays infinite).
+  EXPECT_GE(hidden_off, 36u);  // of 40
+  EXPECT_EQ(right_back, 30u);
+}
+
+INSTANTIATE_TEST_SUITE_P(GraphSearch, FarAhead, ::testing::Values(0.0f, 0.9f),
+                         [](const auto& info) {
+                           return info.param > 0 ? std::string("Gate") : std::string("Schedule");
+                         });
+
+// The fit chart is one rule of both searches: they hide the same queries.
+TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedWithTheFitChart) {
+  TableCosts costs = far_ahead_world();
+  PlainLayout layout({300});
+  std::vector<QueryAnswer> answers;
+  SearchConfig cfg = far_ahead_config();
+  // The exact search relaxes relocalization edges only while lost (and lost_window queries
+  // after), the rule of relocalization_interval 0; no query history for traced candidates.
+  cfg.relocalization_interval = 0;
+  cfg.relocalization_trace = 0;
+  compare_lazy_exact(cfg, layout, costs, &answers);
+  ASSERT_EQ(answers.size(), costs.queries());
+  std::size_t hidden_off = 0;
+  for (std::size_t q = 120; q < 160; ++q) hidden_off += !answers[q].real;
+  EXPECT_GE(hidden_off, 36u);  // measured 40 (5 without the chart)
+}
+
+// The chart itself: silent until it has learned kMinSamples sure answers, silent within
+// kLimit - 1 learned spreads, then the margin off_map_margin * (1 + kLimit - deviation).
+TEST(FitChart, SpeaksOnlyBeyondItsLimitOfTheStreamsOwnFit) {
+  const Background bg{1.0, 2.0};  // z = (raw - 1) / 2
+  FitChart chart;
+  EXPECT_FALSE(chart.valid());
+  EXPECT_TRUE(std::isinf(chart.margin(5.0f)));
+  for (int k = 0; k < FitChart::kMinSamples - 1; ++k) {
+    chart.add(-9.0f, bg);  // z = -5, every time: the average too
+    chart.learn();
+  }
+  EXPECT_FLOAT_EQ(chart.z(), -5.0f);
+  chart.add(19.0f, bg);  // z = 9: the average -5 + 0.25 * 14 = -1.5
+  EXPECT_FLOAT_EQ(chart.z(), -1.5f);
+  EXPECT_TRUE(std::isinf(chart.margin(5.0f))) << "one sure answer short of speaking";
+  // The 64th sure answer; the spread learned is 0, so the chart divides by kMinSpread.
+  chart.reset();
+  for (int k = 0; k < FitChart::kMinSamples; ++k) {
+    chart.add(-9.0f, bg);
+    chart.learn();
+  }
+  EXPECT_TRUE(std::isinf(chart.margin(5.0f)));
+  // Deviations of 2.8 and 4.5 spreads (0.1): silent, then 5 * (1 + 4 - 4.5) = 2.5.
+  FitChart near = chart;
+  near.add(-9.0f + 4 * 2 * 0.28f, bg);  // the average moves a quarter of 1.12 z
+  EXPECT_NEAR(near.z(), -5.0f + 0.28f, 1e-5f);
+  EXPECT_TRUE(std::isinf(near.margin(5.0f)));
+  FitChart far = chart;
+  far.add(-9.0f + 4 * 2 * 0.45f, bg);
+  EXPECT_NEAR(far.margin(5.0f), 2.5f, 1e-3f);
+  EXPECT_NEAR(far.margin(8.0f), 4.0f, 1e-3f);
+  // Better than the learned fit is never a reason for "no match".
+  FitChart better = chart;
+  better.add(-30.0f, bg);
+  EXPECT_TRUE(std::isinf(better.margin(5.0f)));
+  // A query without a background spread says nothing, and leaves the average as it was.
+  FitChart flat = far;
+  flat.add(100.0f, Background{1.0, 0.0});
+  EXPECT_TRUE(std::isinf(flat.margin(5.0f)));
+  EXPECT_FLOAT_EQ(flat.z(), far.z());
+  flat.learn();  // nothing to learn either
+  flat.add(-9.0f + 4 * 2 * 0.45f, bg);
+  EXPECT_LT(flat.margin(5.0f), 5.0f);
+  // A fit learned as wide (z alternating -3 and -7) allows the same move.
+  FitChart wide;
+  for (int k = 0; k < 2 * FitChart::kMinSamples; ++k) {
+    wide.add(k % 2 ? -5.0f : -13.0f, bg);
+    wide.learn();
+  }
+  FitChart moved = wide;
+  moved.add(-9.0f + 4 * 2 * 0.45f, bg);
+  EXPECT_TRUE(std::isinf(moved.margin(5.0f)));
+  // reset() forgets what was learned.
+  far.reset();
+  far.add(19.0f, bg);
+  EXPECT_TRUE(std::isinf(far.margin(5.0f)));
+}
 
 // finish() ends a stream and forgets it: the next stream's answers do not depend on what the
 // stream before it was - the gate's averages (node costs, background z) and their warm-up

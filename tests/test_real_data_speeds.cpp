@@ -212,8 +212,9 @@ TEST(RealData, SpeedModelOnTheCorridorKeepsTheDefaultsAccuracy) {
 
 // The synthetic 2000 x 10,000 similarity matrix of `seqloc synth matrix` (speed U(0.8, 1.2)
 // in segments, queries 800-999 off the map, then the path resumes at reference 6000).
-// Measured 1943 of 2000 right (148 of the 200 off-map queries "no match"), the first right
-// answer 2 queries after the return; the target, 1990, is not reached.
+// Measured 1991 of 2000 right (196 of the 200 off-map queries "no match": the fit chart
+// hides from the 4th off-map query on; without it 1943 and 148), the first right answer 2
+// queries after the return. The target: 1990.
 TEST(SyntheticMatrix, SpeedModelFollowsTheDriveAndItsReturn) {
   test::TempDir dir;
   ASSERT_EQ(test::run_seqloc("synth matrix --out sm", dir).code, 0);
@@ -237,8 +238,8 @@ TEST(SyntheticMatrix, SpeedModelFollowsTheDriveAndItsReturn) {
   }
   std::printf("synthetic matrix: %zu of 2000 right, %zu of 200 off-map \"no match\", back at %zu\n",
               right, hidden_off, first_back);
-  EXPECT_GE(right, 1925u);
-  EXPECT_GE(hidden_off, 135u);
+  EXPECT_GE(right, 1985u);
+  EXPECT_GE(hidden_off, 190u);
   // The bar: a right answer within 3 queries of the return (1000, 1001, 1002).
   // Without the gate's "no match" trigger: 1003.
   EXPECT_GE(first_back, 1000u);
