@@ -320,12 +320,16 @@ std::vector<RobustnessRow> robustness_rows(
     const GroundTruth t = derive_truth(gt, s);
     for (const std::string& name : searches) {
       const auto t0 = std::chrono::steady_clock::now();
-      rows.push_back(robustness_row(s.name, t, run(name, s), m));
+      rows.push_back(robustness_row(s.name, t, run(name, s), m, &s));
       const RobustnessRow& r = rows.back();
-      std::printf("%-16s %-6s accuracy %.4f  on-map right %s  off-map no match %s  (%.1f s)\n",
+      const std::string detour =
+          std::isfinite(r.detour_no_match) ? "  (the detour's own " + fmt(r.detour_no_match, 4) + ")"
+                                           : "";
+      std::printf("%-16s %-6s accuracy %.4f  on-map right %s  off-map no match %s%s  (%.1f s)\n",
                   s.name.c_str(), name.c_str(), r.accuracy,
                   std::isfinite(r.on_map_right) ? fmt(r.on_map_right, 4).c_str() : "-",
                   std::isfinite(r.off_map_no_match) ? fmt(r.off_map_no_match, 4).c_str() : "-",
+                  detour.c_str(),
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
   }

@@ -176,7 +176,8 @@ Recovery recovery_counts(const GroundTruth& truth, const std::vector<Answer>& de
 }
 
 RobustnessRow robustness_row(const std::string& stream, const GroundTruth& truth,
-                             const MethodRun& run, double configured_m) {
+                             const MethodRun& run, double configured_m,
+                             const DerivedStream* derived) {
   if (!run.decides) throw Error("robustness: " + run.name + " makes no match / no-match decision");
   if (run.decided.size() != truth.queries())
     throw Error("robustness: " + run.name + " answered " + std::to_string(run.decided.size()) +
@@ -200,6 +201,19 @@ RobustnessRow robustness_row(const std::string& stream, const GroundTruth& truth
   if (r.off_map)
     r.off_map_no_match = static_cast<double>(hidden_off) / static_cast<double>(r.off_map);
   if (r.on_map) r.on_map_right = static_cast<double>(right_on) / static_cast<double>(r.on_map);
+  if (derived != nullptr) {
+    if (derived->size() != r.queries)
+      throw Error("robustness: stream " + derived->name + " has " +
+                  std::to_string(derived->size()) + " queries, its truth " +
+                  std::to_string(r.queries));
+    std::size_t detour = 0, hidden = 0;
+    for (std::size_t q = 0; q < r.queries; ++q)
+      if (derived->picks[q].detour) {
+        ++detour;
+        hidden += !run.decided[q].present;
+      }
+    if (detour) r.detour_no_match = static_cast<double>(hidden) / static_cast<double>(detour);
+  }
   r.accuracy = accuracy_counts(truth, run.decided).accuracy();
   r.recovery = recovery_counts(truth, run.decided);
   const PRCurve pr = precision_recall(truth, scored_answers(run));
@@ -226,14 +240,14 @@ std::string fmt(double v, int d = 3) {
 std::string robustness_csv(const std::vector<RobustnessRow>& rows) {
   std::ostringstream o;
   o << "stream,method,queries,off_map,on_map,accuracy,off_map_no_match,on_map_right,returns,"
-       "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision\n";
+       "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision,detour_no_match\n";
   for (const RobustnessRow& r : rows) {
     const bool rec = r.recovery.returns > 0;
     o << r.stream << "," << r.method << "," << r.queries << "," << r.off_map << "," << r.on_map
       << "," << cell(r.accuracy) << "," << cell(r.off_map_no_match) << "," << cell(r.on_map_right)
       << "," << r.recovery.returns << "," << r.recovery.unrecovered << "," << cell(r.recovery.mean)
       << "," << (rec ? std::to_string(r.recovery.max) : "") << "," << cell(r.pr_auc) << ","
-      << cell(r.recall_at_full_precision) << "\n";
+      << cell(r.recall_at_full_precision) << "," << cell(r.detour_no_match) << "\n";
   }
   return o.str();
 }
@@ -256,7 +270,8 @@ nlohmann::ordered_json robustness_json(const std::vector<RobustnessRow>& rows) {
                    {"recover_mean", r.recovery.mean},
                    {"recover_max", rec ? nlohmann::ordered_json(r.recovery.max) : nlohmann::ordered_json()},
                    {"pr_auc", r.pr_auc},
-                   {"recall_at_100_precision", r.recall_at_full_precision}});
+                   {"recall_at_100_precision", r.recall_at_full_precision},
+                   {"detour_no_match", r.detour_no_match}});
   }
   return out;
 }
@@ -264,14 +279,15 @@ nlohmann::ordered_json robustness_json(const std::vector<RobustnessRow>& rows) {
 std::string robustness_markdown(const std::vector<RobustnessRow>& rows) {
   std::ostringstream o;
   o << "## Robustness\n\n"
-    << "| stream | method | queries | off map | accuracy | off-map answered no match | on-map "
-       "right | "
+    << "| stream | method | queries | off map | accuracy | off-map answered no match | the "
+       "detour's own: no match | on-map right | "
        "returns | queries to recover (mean / max) | PR AUC | R@100%P |\n"
-    << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+    << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const RobustnessRow& r : rows) {
     const bool rec = r.recovery.returns > 0;
     o << "| " << r.stream << " | " << r.method << " | " << r.queries << " | " << r.off_map << " | "
-      << fmt(r.accuracy) << " | " << fmt(r.off_map_no_match) << " | " << fmt(r.on_map_right)
+      << fmt(r.accuracy) << " | " << fmt(r.off_map_no_match) << " | " << fmt(r.detour_no_match)
+      << " | " << fmt(r.on_map_right)
       << " | " << r.recovery.returns
       << (r.recovery.unrecovered ? " (" + std::to_string(r.recovery.unrecovered) + " unrecovered)"
                                  : "")
@@ -282,7 +298,8 @@ std::string robustness_markdown(const std::vector<RobustnessRow>& rows) {
        "k = drive frame floor(k * s), its truth carried along; \"detour A:B\" replaces queries "
        "A .. B-1 by frames the map does not hold (no truth). Off map = queries without truth. "
        "Accuracy is paper 001's of the method's own decisions; off-map answered no match = "
-       "hidden answers / off-map queries; on-map right = real answers inside the truth / "
+       "hidden answers / off-map queries (the detour's own: among the queries the detour "
+       "put in only); on-map right = real answers inside the truth / "
        "on-map queries; queries to recover = per return to the map, the queries from the first "
        "on-map one until the first right answer (0 = right at once; an unrecovered return "
        "counts its stretch). PR scores a real answer 1 - confidence and a hidden one "

@@ -96,15 +96,21 @@ struct RobustnessRow {
   Recovery recovery;
   double pr_auc = 0, recall_at_full_precision = 0;  // PR of scored_answers(run)
   double configured_m = 0;
+  // Hidden answers among the detour's own queries (the frames --detour-images put in),
+  // whatever else of the stream is off the map (a map built from part of the drive); NaN
+  // for a stream without a detour.
+  double detour_no_match = std::numeric_limits<double>::quiet_NaN();
 };
-// The row of one run of a method that decides (graph, exact). Throws when the run does not
-// decide or its answers do not match the truth's query count.
+// The row of one run of a method that decides (graph, exact); `derived`, when given, is the
+// stream the run answered (for detour_no_match). Throws when the run does not decide or its
+// answers do not match the truth's query count.
 RobustnessRow robustness_row(const std::string& stream, const GroundTruth& truth,
-                             const MethodRun& run, double configured_m);
+                             const MethodRun& run, double configured_m,
+                             const DerivedStream* derived = nullptr);
 
 // robustness.csv: header
 //   stream,method,queries,off_map,on_map,accuracy,off_map_no_match,on_map_right,returns,
-//   unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision
+//   unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision,detour_no_match
 // (empty cells where a share or the recovery is undefined).
 std::string robustness_csv(const std::vector<RobustnessRow>& rows);
 // A JSON array of objects with the same keys (null where undefined).

@@ -186,8 +186,9 @@ def calibration_words(c):
 
 
 ROBUST_HEADER = ("| stream | method | queries | off map | online accuracy | off-map answered "
-                 "\"no match\" | on-map right | returns | queries to recover (mean / max) | "
-                 "PR AUC | R@100%P |\n|---|---|---|---|---|---|---|---|---|---|---|")
+                 "\"no match\" | the detour's own \"no match\" | on-map right | returns | "
+                 "queries to recover (mean / max) | "
+                 "PR AUC | R@100%P |\n|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def robust_rows(report, label):
@@ -203,9 +204,10 @@ def robust_row(stream, r):
     rec = "-" if not r["returns"] else "%s / %d%s" % (
         fmt(r["recover_mean"], 1), r["recover_max"],
         " (%d unrecovered)" % r["unrecovered"] if r["unrecovered"] else "")
-    return "| %s | %s | %d | %d | %s | %s | %s | %d | %s | %s | %s |" % (
+    return "| %s | %s | %d | %d | %s | %s | %s | %s | %d | %s | %s | %s |" % (
         stream, r["method"], r["queries"], r["off_map"], fmt(r["accuracy"]),
-        fmt(r["off_map_no_match"]), fmt(r["on_map_right"]), r["returns"], rec,
+        fmt(r["off_map_no_match"]), fmt(r.get("detour_no_match")), fmt(r["on_map_right"]),
+        r["returns"], rec,
         fmt(r["pr_auc"]), fmt(r["recall_at_100_precision"]))
 
 

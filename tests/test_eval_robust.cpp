@@ -239,8 +239,25 @@ TEST(EvalRobust, RobustnessRowAndConfidenceScores) {
   const std::string csv = robustness_csv({r});
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
             "stream,method,queries,off_map,on_map,accuracy,off_map_no_match,on_map_right,returns,"
-            "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision");
+            "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision,detour_no_match");
   EXPECT_NE(csv.find("\ndetour 2:4,graph,6,2,4,0.5,0.5,0.5,1,0,1,1,"), std::string::npos) << csv;
+  EXPECT_EQ(csv.back(), '\n');
+  EXPECT_EQ(csv[csv.size() - 2], ',') << "no stream given: the detour's share is empty";
+  EXPECT_TRUE(std::isnan(r.detour_no_match));
+  // With the stream: the share among the queries the detour put in (2 and 3; query 2 is
+  // hidden), not among every off-map query.
+  DerivedStream stream;
+  stream.name = "detour 2:4";
+  stream.picks = {{false, 0}, {false, 1}, {true, 0}, {true, 1}, {false, 4}, {false, 5}};
+  const RobustnessRow d = robustness_row("detour 2:4", gt, run, 1.5, &stream);
+  EXPECT_DOUBLE_EQ(d.detour_no_match, 0.5);
+  EXPECT_NE(robustness_csv({d}).find(",0.5\n"), std::string::npos);
+  stream.picks[3].detour = false;  // only query 2 is the detour's: hidden
+  EXPECT_DOUBLE_EQ(robustness_row("detour 2:4", gt, run, 1.5, &stream).detour_no_match, 1.0);
+  stream.picks.pop_back();
+  EXPECT_NE(test::error_message([&] { robustness_row("detour 2:4", gt, run, 1.5, &stream); })
+                .find("5 queries"),
+            std::string::npos);
   const nlohmann::ordered_json js = robustness_json({r});
   ASSERT_EQ(js.size(), 1u);
   EXPECT_EQ(js[0]["off_map_no_match"].get<double>(), 0.5);

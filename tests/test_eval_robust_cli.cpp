@@ -65,6 +65,13 @@ void check_row(const Row& r, std::size_t queries, std::size_t off_map, std::size
   } else {
     EXPECT_EQ(r.at("off_map_no_match"), "");  // undefined without off-map queries
   }
+  // The detour's own queries: a share for a detour stream, undefined for the others.
+  if (r.at("stream").rfind("detour", 0) == 0) {
+    EXPECT_GE(num(r, "detour_no_match"), 0.0);
+    EXPECT_LE(num(r, "detour_no_match"), 1.0);
+  } else {
+    EXPECT_EQ(r.at("detour_no_match"), "") << r.at("stream");
+  }
   EXPECT_EQ(num(r, "returns"), returns);
   if (returns) {
     EXPECT_LE(num(r, "recover_mean"), num(r, "recover_max"));

@@ -6,6 +6,8 @@
 // Nordland training and words take minutes). Skips when ../shared is absent.
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -42,6 +44,18 @@ TEST(ResultsScript, RegeneratesThePageFromSharedData) {
                         "| Nordland, map summer 1-1200, winter 1-1788 | graph | 1788 | 588 |",
                         "| synthetic matrix | graph | 2000 | 200 |"})
     EXPECT_NE(md.find(s), std::string::npos) << s;
+  // The detour's row carries the detour's own "no match" (12 columns, that one a number).
+  {
+    const std::string key = "| Nordland, map summer 1-1200, winter 1-1788, detour";
+    const std::size_t at = md.find(key);
+    ASSERT_NE(at, std::string::npos);
+    const std::string line = md.substr(at, md.find('\n', at) - at);
+    std::vector<std::string> cells;
+    for (std::size_t a = 1, b; (b = line.find('|', a)) != std::string::npos; a = b + 1)
+      cells.push_back(line.substr(a, b - a));
+    ASSERT_EQ(cells.size(), 12u) << line;
+    EXPECT_NE(cells[6], " - ") << line;
+  }
   // Both data sets: "the graph beats it" (exhaustive search), never "does NOT beat".
   std::size_t beats = 0;
   for (std::size_t at = md.find("the graph beats it"); at != std::string::npos;
