@@ -215,9 +215,14 @@ TEST(RealData, SpeedModelOnTheCorridorKeepsTheDefaultsAccuracy) {
 // Measured 1991 of 2000 right (196 of the 200 off-map queries "no match": the fit chart
 // hides from the 4th off-map query on; without it 1943 and 148), the first right answer 2
 // queries after the return. The target: 1990.
-TEST(SyntheticMatrix, SpeedModelFollowsTheDriveAndItsReturn) {
+struct SyntheticRun {
+  std::size_t right = 0, hidden_off = 0, first_back = 0;
+};
+// `seqloc synth matrix --seed SEED`, localized with speeds.yaml: right answers (off the map:
+// "no match"), off-map queries hidden, the first right answer from query 1000 on.
+void synthetic_run(unsigned seed, SyntheticRun* out) {
   test::TempDir dir;
-  ASSERT_EQ(test::run_seqloc("synth matrix --out sm", dir).code, 0);
+  ASSERT_EQ(test::run_seqloc("synth matrix --out sm --seed " + std::to_string(seed), dir).code, 0);
   const auto r = test::run_seqloc("localize --matrix sm/similarity.npy --matrix-values similarity "
                                   "--config '" + kConfig + "' --out r.csv",
                                   dir);
@@ -236,14 +241,36 @@ TEST(SyntheticMatrix, SpeedModelFollowsTheDriveAndItsReturn) {
     hidden_off += off && !rows[q].real;
     if (q >= 1000 && ok && first_back == 0) first_back = q;
   }
-  std::printf("synthetic matrix: %zu of 2000 right, %zu of 200 off-map \"no match\", back at %zu\n",
-              right, hidden_off, first_back);
-  EXPECT_GE(right, 1985u);
-  EXPECT_GE(hidden_off, 190u);
+  std::printf("synthetic matrix, seed %u: %zu of 2000 right, %zu of 200 off-map \"no match\", "
+              "back at %zu\n",
+              seed, right, hidden_off, first_back);
+  *out = SyntheticRun{right, hidden_off, first_back};
+}
+
+TEST(SyntheticMatrix, SpeedModelFollowsTheDriveAndItsReturn) {
+  SyntheticRun r;
+  synthetic_run(1, &r);
+  if (HasFatalFailure()) return;
+  EXPECT_GE(r.right, 1985u);
+  EXPECT_GE(r.hidden_off, 190u);
   // The bar: a right answer within 3 queries of the return (1000, 1001, 1002).
   // Without the gate's "no match" trigger: 1003.
-  EXPECT_GE(first_back, 1000u);
-  EXPECT_LE(first_back, 1002u);
+  EXPECT_GE(r.first_back, 1000u);
+  EXPECT_LE(r.first_back, 1002u);
+}
+
+// Another seed of the same generator, not looked at while the fit chart was built: measured
+// 1985 of 2000 right, 196 of 200 hidden (1939 and 151 without the chart), back at 1006 -
+// the return takes 6 queries here (a candidate enters relocalization_cost behind the path
+// that runs on through the background).
+TEST(SyntheticMatrix, SpeedModelOnAnotherSeed) {
+  SyntheticRun r;
+  synthetic_run(3, &r);
+  if (HasFatalFailure()) return;
+  EXPECT_GE(r.right, 1975u);
+  EXPECT_GE(r.hidden_off, 190u);
+  EXPECT_GE(r.first_back, 1000u);
+  EXPECT_LE(r.first_back, 1010u);
 }
 
 }  // namespace
