@@ -58,9 +58,11 @@ localizer:
   # twice off_map_margin): before it a low margin means an ambiguous place, not an unmapped
   # one. The margin also falls when the best path's fit (its raw cost against the
   # background sample) is more than 3 spreads worse than the stream's own sure answers
-  # showed: a path far ahead on the map is hidden a few queries after the drive leaves it
-  # (the synthetic matrix: 196 of 200 off-map queries; Nordland's weak fit never crosses
-  # the limit). 0 = never. Measured on Nordland (map of summer 1-1200, whole winter
+  # showed (from 64 of them on; limits fixed in code, graph/speed_model.hpp): a path far
+  # ahead on the map is hidden a few queries after the drive leaves it (the synthetic
+  # matrix: 196 of 200 off-map queries; Nordland's weak fit never crosses the limit). A fit
+  # that changes on the map is learned anew after margin_window queries of the path margin
+  # disagreeing. 0 = never. Measured on Nordland (map of summer 1-1200, whole winter
   # drive): 5 answers 97.3% of the off-map queries "no match" and keeps 97.3% of the
   # on-map ones right.
   distinct_radius: 20

@@ -190,15 +190,15 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
              : next_age_[best] >= kEstablishedAge ? INFINITY
              : first ? 0.0f
                      : young_head_margin(last_margin_, config_);
-    // The fit chart, then off the map only after a first clear fix, and a sure answer on the
-    // map teaches the chart (the lazy search's rules).
+    // The fit chart on the path margin, then off the map only after a first clear fix (the
+    // lazy search's rules; a young head inherits the capped margin).
     const float threshold = config_.off_map_margin;
-    fit_.add(raw_[best / ns_], bg);
-    if (threshold > 0) margin = std::min(margin, fit_.margin(threshold));
+    if (threshold > 0)
+      margin = fit_.decide(margin, raw_[best / ns_], bg, !(cost_[best / ns_] > m), threshold,
+                           static_cast<std::size_t>(config_.margin_window));
     last_margin_ = margin;
     if (threshold > 0 && margin >= 2 * threshold) fixed_ = true;
     off = threshold > 0 && fixed_ && margin < threshold;
-    if (threshold > 0 && !(cost_[best / ns_] > m) && margin >= 2 * threshold) fit_.learn();
   }
   if (!sigma_known_) {
     double sum = 0, ss = 0;

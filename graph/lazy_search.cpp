@@ -529,16 +529,22 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     // The head's fit against the stream's own fit on the map (FitChart): however far ahead
     // the path is, a fit that no longer looks like the stream's on the map lowers the margin.
     // (A query whose background sample has no spread adds nothing.)
+    // The capped margin is the row's: a young head inherits it and a traced candidate's
+    // junction is measured by it, the last query's belief in the head's lead. (Both with
+    // the uncapped path margin instead, as a review proposed: the candidates of an off-map
+    // stretch that the chart had hidden came back real, a matrix at speeds 0.5-2 hid 151
+    // of its 200 off-map queries instead of 184; the weak-stretch cases the same.)
     const float threshold = config_.off_map_margin;
-    fit_.add(head.raw, bg);
-    if (threshold > 0) row.margin = std::min(row.margin, fit_.margin(threshold));
+    if (threshold > 0)
+      row.margin = fit_.decide(row.margin, head.raw, bg, head.real, threshold,
+                               static_cast<std::size_t>(config_.margin_window));
+    else
+      fit_.add(head.raw, bg);
     // Off the map only after a first clear fix (a margin of twice the threshold): before
     // it, a low margin says the place is ambiguous (a stream's start, a corridor of look-
     // alike frames), not that it is unmapped; the confidence says how unsure the answer is.
     if (threshold > 0 && row.margin >= 2 * threshold) fixed_ = true;
     row.off = threshold > 0 && fixed_ && row.margin < threshold;
-    // A sure answer on the map teaches the chart the stream's fit.
-    if (threshold > 0 && head.real && row.margin >= 2 * threshold) fit_.learn();
   }
   if (prev != nullptr) {
     const std::size_t prev_index = rows_.size() - 1;

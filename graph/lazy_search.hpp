@@ -120,7 +120,7 @@ class LazySearch {
     std::vector<Node> nodes;
     std::size_t live = 0;
     std::uint32_t best = kNone;
-    float margin = 0;  // on-map margin of the query (sigma units)
+    float margin = 0;  // on-map margin of the query (sigma units), the fit chart's cap included
     bool off = false;  // the query is off the map
   };
 

@@ -102,7 +102,8 @@ Background BackgroundSample::measure(const QueryCosts& costs) const {
 void FitChart::add(float raw, const Background& bg) {
   fresh_ = bg.valid();
   if (!fresh_) return;
-  const float z = static_cast<float>((raw - bg.mean) / bg.spread);
+  const float z =
+      std::clamp(static_cast<float>((raw - bg.mean) / bg.spread), -kMaxZ, kMaxZ);
   z_ = valid_ ? z_ + 0.25f * (z - z_) : z;
   valid_ = true;
 }
@@ -125,6 +126,20 @@ void FitChart::learn() {
   const double d = static_cast<double>(z_) - mean_;
   mean_ += d / n_;
   m2_ += d * (static_cast<double>(z_) - mean_);
+}
+
+float FitChart::decide(float path_margin, float raw, const Background& bg, bool real,
+                       float threshold, std::size_t patience) {
+  add(raw, bg);
+  const float capped = std::min(path_margin, margin(threshold));
+  const bool sure = capped >= 2 * threshold;
+  doubt_ = real && !sure && path_margin >= 2 * threshold ? doubt_ + 1 : 0;
+  if (doubt_ > patience) {
+    n_ = mean_ = m2_ = 0;
+    doubt_ = 0;
+  }
+  if (real && sure) learn();
+  return capped;
 }
 
 float on_map_confidence(float margin, const SearchConfig& config) {

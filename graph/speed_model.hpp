@@ -85,9 +85,10 @@ class BackgroundSample {
 // map, however far ahead it was. The path margin cannot say so quickly: it sums about
 // margin_window queries, and a path that was 177 sigma ahead on the map (the synthetic
 // matrix of `seqloc synth matrix`) needs some 50 queries of noise to fall under the threshold.
-// Streams whose on-map fit is weak (Nordland's LDB codes: z about -1.5 on the map, -0.5 off
-// it, a spread of 0.7) are left to the path margin: their chart limit lies beyond what a
-// path off the map shows.
+// Streams whose on-map fit is weak (Nordland's LDB codes: the averaged z about -1.5 on the
+// map, -0.5 off it, a spread of 0.7) are left to the path margin: their chart limit lies
+// beyond what a path off the map shows. The limits are a standard control chart's, constants
+// here rather than config keys.
 class FitChart {
  public:
   // Sure answers learned before the chart speaks.
@@ -97,23 +98,38 @@ class FitChart {
   // Smallest spread (z units) the chart divides by: a fit learned as constant still
   // allows the background sample's own noise.
   static constexpr double kMinSpread = 0.1;
+  // A query's z is clamped to +-kMaxZ before it is averaged: a nearly flat background
+  // sample (a blank frame) would otherwise give one huge z that deafens the chart.
+  static constexpr float kMaxZ = 20.0f;
 
   // This query's best path's raw cost; ignored when the background has no spread.
   void add(float raw, const Background& bg);
   bool valid() const { return valid_; }
   float z() const { return z_; }
+  double samples() const { return n_; }
   // The margin (sigma units) the fit allows: off_map_margin * (1 + kLimit - deviation) -
   // twice the threshold at kLimit - 1 spreads, the threshold at kLimit; infinite within
   // kLimit - 1 spreads, before kMinSamples sure answers, or without a z this query.
   float margin(float off_map_margin) const;
   // This query's answer is sure and on the map: its average z joins the learned fit.
   void learn();
+  // One query of both searches' off-map rule: add() the head's raw cost, cap the path
+  // margin by margin(threshold), learn() when the answer is real and the capped margin is
+  // at least twice the threshold; returns the capped margin. The chart must not lock a
+  // stream out of the map: when it alone keeps a real head's margin under twice the
+  // threshold, while the path margin says sure, for more than `patience` queries in a row
+  // (margin_window: by then the path margin's evidence is all from after the change), the
+  // fit has changed on the map (a weaker stretch), not left it - the chart forgets what it
+  // learned and learns the stream's fit anew.
+  float decide(float path_margin, float raw, const Background& bg, bool real, float threshold,
+               std::size_t patience);
   void reset() { *this = FitChart(); }
 
  private:
   float z_ = 0;
   bool valid_ = false, fresh_ = false;
   double n_ = 0, mean_ = 0, m2_ = 0;
+  std::size_t doubt_ = 0;  // queries in a row the chart alone kept a sure path under 2T
 };
 
 // The transition rules, written once for both searches: every edge out of (from, state)

@@ -215,8 +215,9 @@ TEST(GraphSearch, FollowsTheSequenceWhoseConditionMatches) {
 // candidate) the lazy search is the exact search, answer for answer.
 // The two searches step by step on `costs`, every frame a candidate for the lazy one; the
 // lazy search's answers into `out`.
+// Margins (and confidences) to 4 ULPs, or within `margin_tolerance` when it is positive.
 void compare_lazy_exact(SearchConfig cfg, const ReferenceLayout& layout, TableCosts& costs,
-                        std::vector<QueryAnswer>* out = nullptr);
+                        std::vector<QueryAnswer>* out = nullptr, float margin_tolerance = 0);
 
 void expect_lazy_equals_exact(SearchConfig cfg, std::uint64_t seed) {
   std::vector<std::pair<FrameRef, FrameRef>> links;
@@ -229,7 +230,7 @@ void expect_lazy_equals_exact(SearchConfig cfg, std::uint64_t seed) {
 }
 
 void compare_lazy_exact(SearchConfig cfg, const ReferenceLayout& layout, TableCosts& costs,
-                        std::vector<QueryAnswer>* out) {
+                        std::vector<QueryAnswer>* out, float margin_tolerance) {
   cfg.expansion_rate = 1e-6f;
   cfg.max_nodes = 1000000;
   cfg.max_lag = 1000;
@@ -247,13 +248,17 @@ void compare_lazy_exact(SearchConfig cfg, const ReferenceLayout& layout, TableCo
     ASSERT_EQ(a.real, b.real) << "query " << q;
     ASSERT_EQ(a.lost, b.lost) << "query " << q;
     ASSERT_FLOAT_EQ(a.accumulated, b.accumulated) << "query " << q;
-    // The margin is a difference of two recent costs, sums over about margin_window queries
-    // that the searches add up in their own order: equal to the rounding of those sums.
-    if (std::isinf(a.margin) || std::isinf(b.margin))
+    if (std::isinf(a.margin) || std::isinf(b.margin)) {
       ASSERT_EQ(a.margin, b.margin) << "query " << q;
-    else
-      ASSERT_NEAR(a.margin, b.margin, 1e-4f) << "query " << q;
-    ASSERT_NEAR(a.confidence, b.confidence, 1e-5f) << "query " << q;
+    } else if (margin_tolerance > 0) {
+      ASSERT_NEAR(a.margin, b.margin, margin_tolerance) << "query " << q;
+      ASSERT_NEAR(a.confidence, b.confidence, margin_tolerance) << "query " << q;
+    } else {
+      ASSERT_FLOAT_EQ(a.margin, b.margin) << "query " << q;
+    }
+    if (margin_tolerance <= 0) {
+      ASSERT_FLOAT_EQ(a.confidence, b.confidence) << "query " << q;
+    }
     ASSERT_EQ(a.speed.num, b.speed.num) << "query " << q;
     ASSERT_EQ(a.speed.den, b.speed.den) << "query " << q;
     // Their ranked hypotheses are the same frames in the same order, the answer first.
@@ -540,6 +545,26 @@ INSTANTIATE_TEST_SUITE_P(GraphSearch, FarAhead, ::testing::Values(0.0f, 0.9f),
                            return info.param > 0 ? std::string("Gate") : std::string("Schedule");
                          });
 
+// A stretch on the map whose matches weaken at once (0.1 -> 0.45 among a background of
+// 0.6 - 1): the fit chart takes it for leaving the map, but the path margin stays sure, and
+// after margin_window queries the chart learns the new fit - the stream is not locked out.
+TEST_P(FarAhead, AWeakerStretchOnTheMapIsNotLockedOut) {
+  TableCosts costs(300, {330}, 43);
+  for (std::uint32_t q = 0; q < 120; ++q) costs.plant(q, 0, 10 + q);
+  for (std::uint32_t q = 120; q < 300; ++q) costs.plant(q, 0, 10 + q, 0.45f, 0.55f);
+  PlainLayout layout({330});
+  SearchConfig cfg = far_ahead_config();
+  cfg.relocalization_confidence = GetParam();
+  LazySearch search(layout, cfg);
+  const auto answers = test::run_lazy(costs, search, layout, nullptr, true);
+  std::size_t right_weak = 0, right_late = 0;
+  for (std::size_t q = 120; q < 300; ++q) right_weak += answers[q].real && answers[q].match.frame == 10 + q;
+  for (std::size_t q = 240; q < 300; ++q) right_late += answers[q].real && answers[q].match.frame == 10 + q;
+  // Measured: 79 of 180 (101 hidden: the patience and one), 0 without the patience rule.
+  EXPECT_GE(right_weak, 60u);  // of 180
+  EXPECT_EQ(right_late, 60u);
+}
+
 // The fit chart is one rule of both searches: they hide the same queries.
 TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedWithTheFitChart) {
   TableCosts costs = far_ahead_world();
@@ -550,7 +575,10 @@ TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedWithTheFitChart) {
   // after), the rule of relocalization_interval 0; no query history for traced candidates.
   cfg.relocalization_interval = 0;
   cfg.relocalization_trace = 0;
-  compare_lazy_exact(cfg, layout, costs, &answers);
+  // The margin is a difference of two recent costs, sums over about margin_window (100)
+  // queries that the searches add up in their own order: equal to the rounding of those
+  // sums (measured: 2e-5 apart at most), not to 4 ULPs of the difference.
+  compare_lazy_exact(cfg, layout, costs, &answers, 1e-4f);
   ASSERT_EQ(answers.size(), costs.queries());
   std::size_t hidden_off = 0;
   for (std::size_t q = 120; q < 160; ++q) hidden_off += !answers[q].real;
@@ -597,10 +625,17 @@ TEST(FitChart, SpeaksOnlyBeyondItsLimitOfTheStreamsOwnFit) {
   flat.add(100.0f, Background{1.0, 0.0});
   EXPECT_TRUE(std::isinf(flat.margin(5.0f)));
   EXPECT_FLOAT_EQ(flat.z(), far.z());
+  const double learned = flat.samples();
   flat.learn();  // nothing to learn either
+  EXPECT_EQ(flat.samples(), learned);
   flat.add(-9.0f + 4 * 2 * 0.45f, bg);
   EXPECT_LT(flat.margin(5.0f), 5.0f);
-  // A fit learned as wide (z alternating -3 and -7) allows the same move.
+  // One huge z (a nearly flat background sample) is clamped to kMaxZ before it is averaged.
+  FitChart huge = chart;
+  huge.add(1e9f, bg);
+  EXPECT_FLOAT_EQ(huge.z(), -5.0f + 0.25f * (FitChart::kMaxZ + 5.0f));
+  // A fit learned as wide allows the same move: inputs of z -3 and -7 in turn swing the
+  // average about -5 by some 0.3, a learned spread of about 0.37 instead of the floor's 0.1.
   FitChart wide;
   for (int k = 0; k < 2 * FitChart::kMinSamples; ++k) {
     wide.add(k % 2 ? -5.0f : -13.0f, bg);
@@ -613,6 +648,48 @@ TEST(FitChart, SpeaksOnlyBeyondItsLimitOfTheStreamsOwnFit) {
   far.reset();
   far.add(19.0f, bg);
   EXPECT_TRUE(std::isinf(far.margin(5.0f)));
+}
+
+// decide(): the chart caps the path margin, learns only from real answers it leaves sure,
+// and does not lock a stream out of the map - after `patience` queries in a row in which it
+// alone kept a real, path-sure head under twice the threshold it learns the fit anew.
+TEST(FitChart, DecideCapsLearnsAndForgetsAChangedFitAfterItsPatience) {
+  const Background bg{1.0, 2.0};  // z = (raw - 1) / 2
+  const float t = 5.0f;
+  const std::size_t patience = 10;
+  FitChart chart;
+  for (int k = 0; k < FitChart::kMinSamples; ++k)
+    EXPECT_TRUE(std::isinf(chart.decide(INFINITY, -9.0f, bg, true, t, patience)));
+  EXPECT_EQ(chart.samples(), FitChart::kMinSamples);
+  // A hidden answer or a path margin under 2T teaches nothing.
+  chart.decide(INFINITY, -9.0f, bg, false, t, patience);
+  chart.decide(7.0f, -9.0f, bg, true, t, patience);
+  EXPECT_EQ(chart.samples(), FitChart::kMinSamples);
+  // A path margin lower than the chart's is kept.
+  EXPECT_FLOAT_EQ(chart.decide(3.0f, -9.0f, bg, true, t, patience), 3.0f);
+  // The fit worsens to z = -1 and stays there: capped (under the threshold once the average
+  // has moved) for `patience` queries, then forgotten: the path margin again, and learning.
+  float first = 0, last = 0;
+  for (std::size_t k = 0; k <= patience; ++k) {
+    last = chart.decide(INFINITY, -1.0f, bg, true, t, patience);
+    if (k == 0) first = last;
+    EXPECT_LT(last, 2 * t) << k;
+  }
+  EXPECT_LT(last, t);
+  EXPECT_LT(last, first);
+  EXPECT_EQ(chart.samples(), 0);  // forgotten
+  EXPECT_TRUE(std::isinf(chart.decide(INFINITY, -1.0f, bg, true, t, patience)));
+  EXPECT_EQ(chart.samples(), 1);
+  // While the path margin itself is low (off the map), the chart's doubt is not counted:
+  // it keeps what it learned however long that lasts.
+  FitChart off;
+  for (int k = 0; k < FitChart::kMinSamples; ++k) off.decide(INFINITY, -9.0f, bg, true, t, patience);
+  for (std::size_t k = 0; k < 3 * patience; ++k) off.decide(2.0f, -1.0f, bg, true, t, patience);
+  EXPECT_EQ(off.samples(), FitChart::kMinSamples);
+  EXPECT_LT(off.decide(INFINITY, -1.0f, bg, true, t, patience), t);
+  // Nor while the answer is hidden by its node cost.
+  for (std::size_t k = 0; k < 3 * patience; ++k) off.decide(INFINITY, -1.0f, bg, false, t, patience);
+  EXPECT_EQ(off.samples(), FitChart::kMinSamples);
 }
 
 // finish() ends a stream and forgets it: the next stream's answers do not depend on what the
