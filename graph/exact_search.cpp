@@ -190,15 +190,13 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
              : next_age_[best] >= kEstablishedAge ? INFINITY
              : first ? 0.0f
                      : young_head_margin(last_margin_, config_);
-    // The fit chart on the path margin, then off the map only after a first clear fix (the
-    // lazy search's rules; a young head inherits the capped margin).
-    const float threshold = config_.off_map_margin;
-    if (threshold > 0)
-      margin = fit_.decide(margin, raw_[best / ns_], bg, !(cost_[best / ns_] > m), threshold,
-                           static_cast<std::size_t>(config_.margin_window));
+    // The off-map rule (the lazy search's OffMapRule; a young head inherits the capped
+    // margin).
+    const OffMapRule::Decision d =
+        off_map_.decide(margin, raw_[best / ns_], bg, !(cost_[best / ns_] > m), config_);
+    margin = d.margin;
+    off = d.off;
     last_margin_ = margin;
-    if (threshold > 0 && margin >= 2 * threshold) fixed_ = true;
-    off = threshold > 0 && fixed_ && margin < threshold;
   }
   if (!sigma_known_) {
     double sum = 0, ss = 0;

@@ -56,8 +56,7 @@ class ExactSearch {
   std::vector<std::vector<float>> path_cost_, path_raw_;  // per query, when keep_path
   std::vector<float> path_margin_;                        // per query, when keep_path
   std::vector<bool> path_off_;                            // per query: off the map
-  bool fixed_ = false;                                    // a first clear fix was made
-  FitChart fit_;  // the head's fit against the stream's own on-map fit
+  OffMapRule off_map_;  // the fit chart and the first fix
   std::vector<float> window_;
 };
 

@@ -69,7 +69,7 @@ bool LazySearch::evidence_broke() const {
   // about -0.5, on the map about -1.6 (Nordland, docs/graph-search.md); without this the
   // gate kept the paths elsewhere away and the margin could not fall.
   constexpr float kBackgroundZ = 1.5f;
-  return config_.off_map_margin > 0 && fit_.valid() && fit_.z() > -kBackgroundZ;
+  return config_.off_map_margin > 0 && off_map_.fit().valid() && off_map_.fit().z() > -kBackgroundZ;
 }
 
 bool LazySearch::needs_candidates() const {
@@ -526,25 +526,16 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     } else {
       row.margin = (far_best - head.recent) / sigma;
     }
-    // The head's fit against the stream's own fit on the map (FitChart): however far ahead
-    // the path is, a fit that no longer looks like the stream's on the map lowers the margin.
-    // (A query whose background sample has no spread adds nothing.)
-    // The capped margin is the row's: a young head inherits it and a traced candidate's
-    // junction is measured by it, the last query's belief in the head's lead. (Both with
-    // the uncapped path margin instead, as a review proposed: the candidates of an off-map
-    // stretch that the chart had hidden came back real, a matrix at speeds 0.5-2 hid 151
-    // of its 200 off-map queries instead of 184; the weak-stretch cases the same.)
-    const float threshold = config_.off_map_margin;
-    if (threshold > 0)
-      row.margin = fit_.decide(row.margin, head.raw, bg, head.real, threshold,
-                               static_cast<std::size_t>(config_.margin_window));
-    else
-      fit_.add(head.raw, bg);
-    // Off the map only after a first clear fix (a margin of twice the threshold): before
-    // it, a low margin says the place is ambiguous (a stream's start, a corridor of look-
-    // alike frames), not that it is unmapped; the confidence says how unsure the answer is.
-    if (threshold > 0 && row.margin >= 2 * threshold) fixed_ = true;
-    row.off = threshold > 0 && fixed_ && row.margin < threshold;
+    // The off-map rule (OffMapRule, both searches): the fit chart's cap, then "no match"
+    // under the threshold once the stream had a first clear fix. The capped margin is the
+    // row's: a young head inherits it and a traced candidate's junction is measured by it,
+    // the last query's belief in the head's lead. (Both with the uncapped path margin
+    // instead, as a review proposed: the candidates of an off-map stretch that the chart had
+    // hidden came back real, a matrix at speeds 0.5-2 hid 151 of its 200 off-map queries
+    // instead of 184; the weak-stretch cases the same.)
+    const OffMapRule::Decision d = off_map_.decide(row.margin, head.raw, bg, head.real, config_);
+    row.margin = d.margin;
+    row.off = d.off;
   }
   if (prev != nullptr) {
     const std::size_t prev_index = rows_.size() - 1;
@@ -692,12 +683,11 @@ std::vector<PathEntry> LazySearch::finish() {
   std::vector<PathEntry> out = take_committed();
   out.insert(out.end(), tail.begin(), tail.end());
   past_.clear();
-  fixed_ = false;
   was_lost_ = true;
   since_lost_ = 0;
   // The gate's averages start again with the next stream (their warm-up included).
   head_short_ = head_long_ = 0;
-  fit_.reset();
+  off_map_.reset();  // the fit chart and the first fix
   head_samples_ = 0;
   last_confidence_ = 0;
   last_real_ = true;

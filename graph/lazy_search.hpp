@@ -155,14 +155,13 @@ class LazySearch {
   // With off_map_margin: the best path's raw cost against the background (z, an average
   // over about 4 queries) and the stream's own fit on the map (speed_model.hpp);
   // evidence_broke() when it no longer stands out, and the margin falls when it deviates.
-  FitChart fit_;
+  OffMapRule off_map_;
   // The last answer was real. With the off-map decision a "no match" asks the gate's
   // candidates whatever its confidence (which is then that of being off the map).
   bool last_real_ = true;
   std::size_t head_samples_ = 0;
   bool evidence_broke() const;
   float junction_ = 0;
-  bool fixed_ = false;  // the stream has had a clear fix (off-map answers only after one)
   std::deque<Past> past_;  // the best node of the last relocalization_trace + 1 queries, newest first
 
   // Per-row scratch, reused.

@@ -142,6 +142,18 @@ float FitChart::decide(float path_margin, float raw, const Background& bg, bool 
   return capped;
 }
 
+OffMapRule::Decision OffMapRule::decide(float path_margin, float raw, const Background& bg,
+                                        bool real, const SearchConfig& config) {
+  const float threshold = config.off_map_margin;
+  if (!(threshold > 0)) return Decision{path_margin, false};
+  Decision d;
+  d.margin = fit_.decide(path_margin, raw, bg, real, threshold,
+                         static_cast<std::size_t>(config.margin_window));
+  if (d.margin >= 2 * threshold) fixed_ = true;
+  d.off = fixed_ && d.margin < threshold;
+  return d;
+}
+
 float on_map_confidence(float margin, const SearchConfig& config) {
   if (std::isinf(margin)) return 1.0f;
   const double x = -static_cast<double>(config.confidence_slope) *

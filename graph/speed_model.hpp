@@ -132,6 +132,28 @@ class FitChart {
   std::size_t doubt_ = 0;  // queries in a row the chart alone kept a sure path under 2T
 };
 
+// Both searches' off-map decision for a query, one object so that they cannot part: the
+// fit chart caps the path margin, and a margin under off_map_margin answers "no match" once
+// the stream has had a first clear fix (a margin of twice the threshold). Before it, a low
+// margin says the place is ambiguous (a stream's start, a corridor of look-alike frames),
+// not that it is unmapped. With off_map_margin 0: the path margin, never off the map.
+class OffMapRule {
+ public:
+  struct Decision {
+    float margin = 0;  // the path margin, capped by the chart
+    bool off = false;  // answered "no match"
+  };
+  // `real`: the head is a real node (its cost under the non-match cost).
+  Decision decide(float path_margin, float raw, const Background& bg, bool real,
+                  const SearchConfig& config);
+  const FitChart& fit() const { return fit_; }
+  void reset() { *this = OffMapRule(); }
+
+ private:
+  FitChart fit_;
+  bool fixed_ = false;  // the stream has had a clear fix
+};
+
 // The transition rules, written once for both searches: every edge out of (from, state)
 // within its sequence (E^X) and through its correspondences (E^m), in a fixed order (the
 // moves slower, same, faster; the sequence, then each correspondence; steps ascending).
