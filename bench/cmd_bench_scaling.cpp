@@ -29,6 +29,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <limits>
 #include <memory>
 #include <sstream>
@@ -74,6 +75,7 @@ struct ScalingOptions {
   std::string kinds = "binary,float";
   std::size_t queries = 20'000;
   std::string config;  // the "shipped" localizer's config file; empty = the built-in defaults
+  std::string times;   // --times: a CSV of the shipped run's queries; empty = none
 };
 
 // "1000", "10k", "1M" -> frames; throws naming the token.
@@ -237,6 +239,14 @@ std::size_t exhaustive_nearest(const DescriptorMatrix& refs, const DescriptorMat
 // the candidate index nothing), online and final-path accuracy, resident memory.
 struct StreamRun {
   std::vector<double> all_us, tracking_us;  // all_us: every query but the first
+  // Per query (the first included): time, whether it asked the index, cost evaluations
+  // (all, and the candidate index's), a right online answer.
+  struct Query {
+    double us = 0;
+    bool asked = false, right = false;
+    std::size_t evaluations = 0, candidate_evaluations = 0;
+  };
+  std::vector<Query> per_query;
   double setup_us = 0;  // the Localizer's construction: the candidate index is built there
   double first_us = 0;  // the first query (it asks the index)
   std::size_t online = 0, within1 = 0, within2 = 0, searched = 0, tracking_evaluations = 0;
@@ -275,7 +285,11 @@ StreamRun run_stream(const Map& map, const LocalizerConfig& config, const DriveW
       ++run.searched;
     else
       run.tracking_us.push_back(us), run.tracking_evaluations += r.evaluations;
-    run.online += r.matched && frame_distance(r.match.frame, w.truth[q], frames, true) <= kAccurate;
+    const bool right =
+        r.matched && frame_distance(r.match.frame, w.truth[q], frames, true) <= kAccurate;
+    run.online += right;
+    run.per_query.push_back({us, r.candidates_searched, right, r.evaluations,
+                             r.candidate_evaluations});
   }
   run.rss_end = rss_mb();
   score_final(loc.finish());
@@ -288,9 +302,23 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? 0 : sum / static_cast<double>(v.size());
 }
 
+// --times: one CSV row per query of the shipped run, appended (the header is written when the
+// benchmarks are registered), so that a p99 can be traced to the queries that make it.
+void append_times(const std::string& path, const std::string& name, const StreamRun& run) {
+  std::ofstream out(path, std::ios::app);
+  if (!out) throw Error("bench scaling: cannot open " + path + " to append the query times");
+  for (std::size_t q = 0; q < run.per_query.size(); ++q) {
+    const StreamRun::Query& x = run.per_query[q];
+    out << name << ',' << q << ',' << x.us << ',' << (x.asked ? 1 : 0) << ',' << x.evaluations
+        << ',' << x.candidate_evaluations << ',' << (x.right ? 1 : 0) << '\n';
+  }
+  if (!out) throw Error("bench scaling: writing " + path + " failed");
+}
+
 void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t frames,
                   std::size_t dims, bool float16, std::size_t pq, std::size_t queries,
-                  const LocalizerConfig& shipped_config, std::string* shipped_index) {
+                  const LocalizerConfig& shipped_config, std::string* shipped_index,
+                  const std::string& times_path) {
   for (auto _ : state) {
     release_free_memory();
     const bool peak_known = reset_peak_rss();
@@ -379,6 +407,8 @@ void scaling_case(benchmark::State& state, DescriptorKind kind, std::size_t fram
     *shipped_index = Localizer(map, shipped).candidate_index_name();
     const StreamRun shipped_run = run_stream(map, shipped, w);
     const Percentiles shipped_times = percentiles(shipped_run.all_us);
+    if (!times_path.empty())
+      append_times(times_path, case_name(kind, frames, dims, float16, pq), shipped_run);
     // The same with the exact scan: the accuracy the chosen index must keep.
     LocalizerConfig shipped_exact = shipped;
     shipped_exact.candidate_index = "exact";
@@ -627,9 +657,17 @@ BenchSuite make_scaling_suite() {
                    "built in), e.g. configs/speeds.yaml with candidate_index: auto for big "
                    "maps; the targets stay the default's")
         ->check(CLI::ExistingFile);
+    sub.add_option("--times", opts->times,
+                   "Also write the shipped run's queries to this CSV (case, query, us, asked, "
+                   "evaluations, candidate_evaluations, right): what makes its p99");
   };
   s.register_benchmarks = [opts, cases] {
     cases->clear();
+    if (!opts->times.empty()) {
+      std::ofstream out(opts->times, std::ios::trunc);
+      out << "case,query,us,asked,evaluations,candidate_evaluations,right\n";
+      if (!out) throw Error("bench scaling: cannot write " + opts->times);
+    }
     const std::vector<std::size_t> sizes = parse_sizes(opts->sizes);
     const auto shipped = std::make_shared<const LocalizerConfig>(
         opts->config.empty() ? LocalizerConfig{} : load_localizer_config(opts->config));
@@ -652,11 +690,13 @@ BenchSuite make_scaling_suite() {
         Case cs{kind, frames, dims, half, pq};
         cases->push_back(cs);
         const std::size_t queries = opts->queries;
-        benchmark::RegisterBenchmark(case_name(kind, frames, dims, half, pq).c_str(),
-                                     [kind, frames, dims, half, pq, queries, cs, shipped](benchmark::State& st) {
-                                       scaling_case(st, kind, frames, dims, half, pq, queries,
-                                                    *shipped, cs.shipped_index.get());
-                                     })
+        const std::string times = opts->times;
+        benchmark::RegisterBenchmark(
+            case_name(kind, frames, dims, half, pq).c_str(),
+            [kind, frames, dims, half, pq, queries, cs, shipped, times](benchmark::State& st) {
+              scaling_case(st, kind, frames, dims, half, pq, queries, *shipped,
+                           cs.shipped_index.get(), times);
+            })
             ->Iterations(1)
             ->UseManualTime()
             ->Unit(benchmark::kMicrosecond);
