@@ -63,7 +63,10 @@ bool LazySearch::is_lost(const Node& n) const {
 bool LazySearch::evidence_broke() const {
   constexpr std::size_t kWarmUp = 8;  // queries before the averages mean anything
   if (head_samples_ < kWarmUp) return false;
-  if (head_short_ - head_long_ > sigma_) return true;
+  // Risen for two queries in a row: one poor query (a blurred frame, a head a frame out of
+  // step for one query) lifts the short average by up to a quarter of the cost range, about
+  // a sigma, and is not evidence that broke off.
+  if (rise_run_ >= 2) return true;
   // With the off-map decision: the best path's raw costs no longer stand out from the
   // background by kBackgroundZ spreads. A path run on off the map through background has z
   // about -0.5, on the map about -1.6 (Nordland, docs/graph-search.md); without this the
@@ -159,7 +162,7 @@ bool LazySearch::better_parent(const Node& a, const Node& b) {
 }
 
 LazySearch::Backfill LazySearch::backfill(const QueryHistory& history, FrameRef c,
-                                          std::uint16_t state, float reloc) {
+                                          std::uint16_t state, float reloc, float cap) {
   // The candidate's path at its (phase-0) speed a/b, traced back: at age k (query t = -k)
   // it stood at frame c + n a + floor(r a / b), t = n b + r, 0 <= r < b. Each past node is
   // costed as the search would have costed it then (local contrast with that query's
@@ -207,7 +210,50 @@ LazySearch::Backfill LazySearch::backfill(const QueryHistory& history, FrameRef 
     b.traced = k;
   };
   consider(0);
+  // The trace stops where no deeper junction can beat the best one so far. A traced node's
+  // part of the incoming cost is at least `floor_e`: its local contrast is at least
+  // -sqrt(n - 1) for a window of n values (one value below n - 1 equal ones), a hidden node's
+  // is m. So past age k, the junction at k' > k costs at least
+  //   inc_k - floor_e S_k + (floor_e S_k' + d^k' (reloc + d (acc_k' + junction_)))
+  // with S_k = d + ... + d^k; the last term's minimum over k' > k is taken once, backwards.
+  // A wrong candidate's trace (costs about 0 against the head's -2 to -3 a query) stops after
+  // a few ages; the answer is the same as the whole trace's (the bound is a true bound, and
+  // a deeper junction is taken only when strictly cheaper). The same bound against `cap`
+  // stops a trace that cannot displace the node already at its frame and speed (a candidate
+  // on the head's own path: its relocalization cost and junction are never paid back), and
+  // the candidate is then left out, as relax() would leave it out.
+  // Written by hand: nothing in a library bounds this trace.
+  const bool bounded = contrast && trace_bound_;
+  if (bounded) {
+    const double floor_e =
+        std::min(-std::sqrt(2.0 * static_cast<double>(half)), static_cast<double>(m));
+    bound_.assign(ages + 2, INFINITY);
+    double dkk = 1, sk = 0;
+    std::vector<double>& term = bound_;
+    for (std::size_t k = 1; k <= ages; ++k) {
+      dkk *= d;
+      sk += dkk;
+      const double join =
+          k < past_.size() ? dkk * (reloc + d * (static_cast<double>(past_[k].acc) + junction_))
+                           : 0.0;
+      term[k] = floor_e * sk + join;
+    }
+    for (std::size_t k = ages; k >= 1; --k) term[k] = std::min(term[k], term[k + 1]);
+    bound_floor_e_ = floor_e;
+  }
+  double sk = 0, dkd = 1;
   for (std::size_t k = 1; k <= ages; ++k) {
+    if (bounded) {
+      // Past age k - 1: the best any junction at k - 1 < k' <= ages can give, with a slack
+      // for float rounding of the running sums.
+      const double lb = static_cast<double>(inc) - bound_floor_e_ * sk + bound_[k];
+      const double best = static_cast<double>(std::min(b.incoming, cap));
+      const double slack = 1e-4 * (std::abs(lb) + std::abs(best) + 1.0);
+      if (lb > best + slack) {
+        b.beaten = b.incoming > cap;
+        break;
+      }
+    }
     const std::int64_t t = -static_cast<std::int64_t>(k);
     const std::int64_t n = (t - (v.den - 1)) / v.den;  // floor(t / b) for t < 0
     const std::int64_t r = t - n * v.den;
@@ -231,6 +277,8 @@ LazySearch::Backfill LazySearch::backfill(const QueryHistory& history, FrameRef 
     }
     const bool hidden = e > m;
     dk *= d;
+    dkd *= d;
+    sk += dkd;
     wk *= w;
     inc += dk * (hidden ? m : e);
     rec += wk * (hidden ? m : e);
@@ -365,8 +413,12 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
           // paths elsewhere are known to be behind it, at most the expansion margin (a path
           // pruned from the search was at least that far behind). Lost: level with it.
           junction_ = lost ? 0.0f : std::min(std::max(prev->margin, 0.0f) * sigma, margin);
-          const Backfill bf = backfill(*history, c, st, reloc);
+          const std::uint32_t there = child_index_.find(c, st);
+          const float cap =
+              there == detail::FrameTable::kMissing ? INFINITY : children_[there].incoming - ec;
+          const Backfill bf = backfill(*history, c, st, reloc, cap);
           backfill_evaluations += bf.evaluations;
+          if (bf.beaten) continue;
           Backfill entered = bf;
           entered.incoming += ec;
           entered.recent_in += ec;
@@ -573,6 +625,7 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       head_long_ += (c - head_long_) / 64.0f;
     }
     ++head_samples_;
+    rise_run_ = head_short_ - head_long_ > sigma_ ? rise_run_ + 1 : 0;
   }
   answer.lost = is_lost(head);
   answer.relocalized = was_lost_ && !answer.lost;
@@ -689,6 +742,7 @@ std::vector<PathEntry> LazySearch::finish() {
   head_short_ = head_long_ = 0;
   off_map_.reset();  // the fit chart and the first fix
   head_samples_ = 0;
+  rise_run_ = 0;
   last_confidence_ = 0;
   last_real_ = true;
   return out;

@@ -41,6 +41,9 @@ class LazySearch {
   // True when the next query should be given relocalization candidates: before the first
   // node exists, and whenever the best path is lost.
   bool needs_candidates() const;
+  // Off: every traced candidate is traced to its full depth, not stopped where no deeper
+  // junction can win (the same answers; the tests' oracle of the bound).
+  void set_trace_bound(bool on) { trace_bound_ = on; }
 
   // Processes the next query. `candidates` are used only when needs_candidates().
   // `history`, when given and relocalization_trace > 0, holds the costs of the queries
@@ -113,8 +116,12 @@ class LazySearch {
     std::uint8_t hist_len_in = 0;
     std::size_t traced = 0;  // past queries on the traced path
     std::size_t evaluations = 0;
+    bool beaten = false;  // stopped: its incoming cannot come under `cap` (the rest is not set)
   };
-  Backfill backfill(const QueryHistory& history, FrameRef c, std::uint16_t state, float reloc);
+  // `cap`: the incoming cost of the node already at the candidate's frame and speed, less
+  // the entry cost (INFINITY: none); a trace that cannot come under it stops, beaten.
+  Backfill backfill(const QueryHistory& history, FrameRef c, std::uint16_t state, float reloc,
+                    float cap);
   struct Row {
     std::size_t query = 0;
     std::vector<Node> nodes;
@@ -152,6 +159,7 @@ class LazySearch {
   // without this a confident path ran on through an off-map stretch and never found the
   // place where the drive came back (tests/test_calibrate.cpp).
   float head_short_ = 0, head_long_ = 0;
+  std::size_t rise_run_ = 0;  // queries in a row the short average was a sigma over the long
   // With off_map_margin: the best path's raw cost against the background (z, an average
   // over about 4 queries) and the stream's own fit on the map (speed_model.hpp);
   // evidence_broke() when it no longer stands out, and the margin falls when it deviates.
@@ -167,6 +175,10 @@ class LazySearch {
   // Per-row scratch, reused.
   std::vector<float> cached_costs_;  // raw costs evaluated this row
   std::vector<float> window_;        // raw costs of one traced-back node's window
+  // backfill()'s bound on the deeper junctions (per age, minimum over the deeper ones).
+  std::vector<double> bound_;
+  double bound_floor_e_ = 0;
+  bool trace_bound_ = true;  // false: every trace to its full depth (the tests' oracle)
   detail::FrameTable child_index_;
   detail::FrameTable kept_index_;
   std::vector<Node> children_;

@@ -731,17 +731,20 @@ TEST(GraphSearch, FinishForgetsTheStreamForTheNextOne) {
 // has strong single-frame decoys that the candidate scan ranks first. A candidate traced
 // back over the queries before it carries its sequence's evidence at its speed: the jump is
 // followed at once, where untraced candidates need queries of their own to overtake.
+// Six decoys a query (stronger than the path's matches), a path from frame 10 at speed 1,
+// and at query 60 a jump to frame 250 at speed 3/2.
+TableCosts decoys_and_jump_world() {
+  TableCosts costs(140, {400}, 41);
+  std::mt19937 rng(9);
+  std::uniform_int_distribution<std::uint32_t> frame(0, 399);
+  for (std::uint32_t q = 0; q < 140; ++q)
+    for (int k = 0; k < 6; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
+  for (std::uint32_t q = 0; q < 60; ++q) costs.plant(q, 0, 10 + q, 0.3f, 0.45f);
+  for (std::uint32_t q = 60; q < 140; ++q) costs.plant(q, 0, 250 + (3 * (q - 60)) / 2, 0.3f, 0.45f);
+  return costs;
+}
+
 TEST(GraphSearch, TracedCandidatesFollowAJumpAtAnotherSpeedSooner) {
-  auto world = [] {
-    TableCosts costs(140, {400}, 41);
-    std::mt19937 rng(9);
-    std::uniform_int_distribution<std::uint32_t> frame(0, 399);
-    for (std::uint32_t q = 0; q < 140; ++q)
-      for (int k = 0; k < 6; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
-    for (std::uint32_t q = 0; q < 60; ++q) costs.plant(q, 0, 10 + q, 0.3f, 0.45f);
-    for (std::uint32_t q = 60; q < 140; ++q) costs.plant(q, 0, 250 + (3 * (q - 60)) / 2, 0.3f, 0.45f);
-    return costs;
-  };
   auto first_right_after_jump = [](const std::vector<QueryAnswer>& a) {
     for (std::uint32_t q = 60; q < a.size(); ++q) {
       bool run = true;  // right from q on for 10 queries
@@ -756,7 +759,7 @@ TEST(GraphSearch, TracedCandidatesFollowAJumpAtAnotherSpeedSooner) {
   SearchConfig cfg = speed_config();
   cfg.relocalization_interval = 2;
   cfg.relocalization_trace = 32;
-  TableCosts a = world(), b = world();
+  TableCosts a = decoys_and_jump_world(), b = decoys_and_jump_world();
   LazySearch traced(layout, cfg), plain(layout, cfg);
   const auto with = test::run_lazy(a, traced, layout, nullptr, true);
   const auto without = test::run_lazy(b, plain, layout, nullptr, false);
@@ -772,6 +775,81 @@ TEST(GraphSearch, TracedCandidatesFollowAJumpAtAnotherSpeedSooner) {
   EXPECT_EQ(right_before, 30u);
   EXPECT_LE(t_with, 6u);  // measured 3 (untraced 8)
   EXPECT_LT(t_with, t_without);
+}
+
+// The gate asks the index when the best path's node costs rise a sigma over their long
+// average - for two queries in a row: one poor query on a strong track (its frame's cost
+// background-level, as a head one frame out of step on a map of unrelated frames) is no
+// reason, three in a row are.
+TEST(GraphSearch, TheGateIgnoresOnePoorQueryButNotABreak) {
+  auto asks_after = [](std::uint32_t poor) {
+    TableCosts costs(200, {300}, 47);
+    // Strong matches (contrast about -3), poor queries near the background's worst (about
+    // +1.3, still under m: real, not hidden).
+    for (std::uint32_t q = 0; q < 200; ++q)
+      costs.plant(q, 0, 10 + q, q < 121 || q >= 121 + poor ? 0.1f : 0.95f, 1.0f);
+    PlainLayout layout({300});
+    SearchConfig cfg = far_ahead_config();
+    cfg.relocalization_confidence = 0.9f;
+    // Without the off-map decision: on this clean world the fit chart answers "no match"
+    // for a few queries after one poor query (the gate then asks for that reason).
+    cfg.off_map_margin = 0.0f;
+    LazySearch search(layout, cfg);
+    const auto answers = test::run_lazy(costs, search, layout, nullptr, true);
+    std::size_t asked = 0, right = 0;
+    for (std::size_t q = 121; q < 131; ++q) asked += answers[q].used_candidates;
+    for (std::size_t q = 140; q < 200; ++q) right += answers[q].real && answers[q].match.frame == 10 + q;
+    EXPECT_EQ(right, 60u) << poor << " poor queries";
+    return asked;
+  };
+  EXPECT_EQ(asks_after(1), 0u);
+  EXPECT_GE(asks_after(3), 1u);
+}
+
+// The trace stops where no deeper junction can win (LazySearch::backfill's bound): every
+// answer is the full trace's, bit for bit, at fewer cost evaluations - on a world of decoys
+// and a jump at another speed (candidates traced at every speed), and on one that leaves the
+// map and comes back.
+TEST(GraphSearch, TheTraceBoundGivesTheFullTracesAnswersAtFewerCosts) {
+  struct World {
+    TableCosts costs;
+    std::uint32_t frames;
+    SearchConfig cfg;
+  };
+  SearchConfig jump_cfg = speed_config();
+  jump_cfg.relocalization_interval = 2;
+  jump_cfg.relocalization_trace = 32;
+  jump_cfg.normalisation = CostNormalisation::LocalContrast;  // the bound is for local contrast
+  jump_cfg.normalisation_window = 16;
+  SearchConfig off_cfg = far_ahead_config();
+  off_cfg.relocalization_confidence = 0.9f;
+  for (World w : {World{decoys_and_jump_world(), 400, jump_cfg}, World{far_ahead_world(), 300, off_cfg}}) {
+    ASSERT_EQ(w.cfg.normalisation, CostNormalisation::LocalContrast);
+    PlainLayout layout({w.frames});
+    TableCosts other = w.costs;
+    LazySearch bounded(layout, w.cfg), full(layout, w.cfg);
+    full.set_trace_bound(false);
+    const auto a = test::run_lazy(w.costs, bounded, layout, nullptr, true);
+    const auto b = test::run_lazy(other, full, layout, nullptr, true);
+    ASSERT_EQ(a.size(), b.size());
+    std::size_t evals_a = 0, evals_b = 0, asked = 0;
+    for (std::size_t q = 0; q < a.size(); ++q) {
+      SCOPED_TRACE("query " + std::to_string(q));
+      EXPECT_EQ(a[q].match, b[q].match);
+      EXPECT_EQ(a[q].real, b[q].real);
+      EXPECT_EQ(to_string(a[q].speed), to_string(b[q].speed));
+      EXPECT_EQ(a[q].accumulated, b[q].accumulated);
+      EXPECT_EQ(a[q].margin, b[q].margin);
+      EXPECT_EQ(a[q].confidence, b[q].confidence);
+      EXPECT_EQ(a[q].nodes, b[q].nodes);
+      evals_a += a[q].evaluations;
+      evals_b += b[q].evaluations;
+      asked += a[q].used_candidates;
+    }
+    ASSERT_GT(asked, 10u);
+    std::printf("cost evaluations: bounded %zu, full trace %zu\n", evals_a, evals_b);
+    EXPECT_LT(evals_a, evals_b);
+  }
 }
 
 // The histories of past queries the Localizer keeps: the newest `capacity` queries, age 1 =
