@@ -82,8 +82,8 @@ BackgroundSample::BackgroundSample(const ReferenceLayout& layout, std::size_t co
 Background BackgroundSample::measure(const QueryCosts& costs) const {
   Background b;
   if (frames_.empty()) return b;
-  double sum = 0, ss = 0;
-  std::vector<double> v(frames_.size());
+  std::vector<double>& v = values_;
+  v.resize(frames_.size());
   for (std::size_t k = 0; k < frames_.size(); ++k) {
     const float c = costs.cost(frames_[k].sequence, frames_[k].frame);
     if (!std::isfinite(c))
@@ -91,11 +91,29 @@ Background BackgroundSample::measure(const QueryCosts& costs) const {
                   std::to_string(frames_[k].sequence) + ", frame " +
                   std::to_string(frames_[k].frame));
     v[k] = c;
-    sum += c;
   }
-  b.mean = sum / static_cast<double>(v.size());
-  for (double c : v) ss += (c - b.mean) * (c - b.mean);
-  b.spread = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size())) : 0.0;
+  // The median and the median absolute deviation (std::nth_element: 64 values).
+  auto median = [](std::vector<double>& x) {
+    const std::size_t h = x.size() / 2;
+    std::nth_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(h), x.end());
+    const double upper = x[h];
+    if (x.size() % 2 == 1) return upper;
+    return 0.5 * (upper + *std::max_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(h)));
+  };
+  sorted_ = v;
+  const double med = median(sorted_);
+  for (std::size_t k = 0; k < v.size(); ++k) sorted_[k] = std::abs(v[k] - med);
+  // With a MAD of 0 (most samples alike) nothing is left out: low = med, and only costs
+  // under the median would go - so then keep them all.
+  const double mad = median(sorted_);
+  const double low = mad > 0 ? med - kOutlier * 1.4826 * mad : -INFINITY;
+  double sum = 0, ss = 0, n = 0;
+  for (double c : v)
+    if (!(c < low)) sum += c, n += 1;
+  b.mean = sum / n;
+  for (double c : v)
+    if (!(c < low)) ss += (c - b.mean) * (c - b.mean);
+  b.spread = n > 1 ? std::sqrt(ss / n) : 0.0;
   return b;
 }
 
@@ -104,6 +122,7 @@ void FitChart::add(float raw, const Background& bg) {
   if (!fresh_) return;
   const float z =
       std::clamp(static_cast<float>((raw - bg.mean) / bg.spread), -kMaxZ, kMaxZ);
+  query_z_ = z;
   z_ = valid_ ? z_ + 0.25f * (z - z_) : z;
   valid_ = true;
 }
@@ -111,7 +130,12 @@ void FitChart::add(float raw, const Background& bg) {
 float FitChart::margin(float off_map_margin) const {
   if (!fresh_ || n_ < kMinSamples) return INFINITY;
   const double spread = std::max(std::sqrt(m2_ / n_), kMinSpread);
-  const double deviation = (static_cast<double>(z_) - mean_) / spread;
+  // The average's deviation, but no more than this query's own: after one poor query (a
+  // blurred frame) the average stays beyond the limit for 4-5 queries whose own fit is back
+  // on the map's, and those were answered "no match" with confidence 1 on a clean world
+  // (TheFitChartForgivesOnePoorQuery). A drive that left the map is beyond it in both.
+  const double deviation = std::min(static_cast<double>(z_) - mean_,
+                                    static_cast<double>(query_z_) - mean_) / spread;
   // Within kLimit - 1 spreads the chart says nothing (an infinite margin): the ordinary
   // wobble of the fit would otherwise rank the sure answers by it, which it cannot do
   // (exact search on Nordland: R@100%P 0.87 -> 0.73).

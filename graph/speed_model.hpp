@@ -61,7 +61,12 @@ class SpeedStates {
 
 // The query's costs against a fixed sample of map frames spread evenly over the map (every
 // frame when the map is smaller): their mean and spread are the background that a match
-// must stand out from.
+// must stand out from. A sample frame the query matches is not background: costs more than
+// kOutlier robust spreads (1.4826 median absolute deviations) under the sample's median are
+// left out. Without that, a query at a sample frame of a clean map (unrelated frames, a
+// distinct match) saw its own match in the background, the spread 4x and the head's z a
+// third of its usual, and the fit chart answered "no match" for 3-4 queries at every
+// sample frame the drive passed (a 3000-frame map of 512-d unit vectors: 32 of 600).
 struct Background {
   double mean = 0, spread = 0;
   bool valid() const { return spread > 0; }
@@ -73,9 +78,11 @@ class BackgroundSample {
   std::size_t size() const { return frames_.size(); }
   // Costs size() frames; throws when the source gives a non-finite cost.
   Background measure(const QueryCosts& costs) const;
+  static constexpr double kOutlier = 4.0;
 
  private:
   std::vector<FrameRef> frames_;
+  mutable std::vector<double> values_, sorted_;  // measure()'s scratch
 };
 
 // The best path's fit against the stream's own fit on the map: a control chart for the
@@ -106,10 +113,13 @@ class FitChart {
   void add(float raw, const Background& bg);
   bool valid() const { return valid_; }
   float z() const { return z_; }
+  // This query's own z (not averaged).
+  float query_z() const { return query_z_; }
   double samples() const { return n_; }
   // The margin (sigma units) the fit allows: off_map_margin * (1 + kLimit - deviation) -
   // twice the threshold at kLimit - 1 spreads, the threshold at kLimit; infinite within
-  // kLimit - 1 spreads, before kMinSamples sure answers, or without a z this query.
+  // kLimit - 1 spreads, before kMinSamples sure answers, or without a z this query. The
+  // deviation is the smaller of the average z's and this query's own z's.
   float margin(float off_map_margin) const;
   // This query's answer is sure and on the map: its average z joins the learned fit.
   void learn();
@@ -126,7 +136,7 @@ class FitChart {
   void reset() { *this = FitChart(); }
 
  private:
-  float z_ = 0;
+  float z_ = 0, query_z_ = 0;
   bool valid_ = false, fresh_ = false;
   double n_ = 0, mean_ = 0, m2_ = 0;
   std::size_t doubt_ = 0;  // queries in a row the chart alone kept a sure path under 2T

@@ -14,6 +14,7 @@
 #include <zlib.h>
 
 #include "engine/localizer.hpp"
+#include "engine/localizer_config.hpp"
 #include "features/distance.hpp"
 #include "hashing/candidate_index.hpp"
 #include "io/npy.hpp"
@@ -266,6 +267,32 @@ TEST(Float16, BadFloat16MapsAreRefusedNamingTheFile) {
   std::ofstream(tmp.file("f32") + "/manifest.yaml") << v2;
   msg = test::error_message([&] { (void)load_map(tmp.file("f32")); });
   EXPECT_NE(msg.find("'bfloat16'"), std::string::npos) << msg;
+}
+
+// configs/speeds.yaml on the same world (512-d): its off-map decision must not take the
+// drive's passing a background sample frame for leaving the map. Before the sample left
+// out the query's own match (BackgroundSample) it answered "no match" 3-4 queries at each
+// of them: 568 of 600 right; now 600.
+TEST(Float16, TheSpeedModelFollowsACleanFloatDrivePastItsBackgroundFrames) {
+  const std::size_t dims = 512;
+  const DescriptorMatrix m = unit_vectors(3'000, dims, 21);
+  const Map map = vector_map(m);
+  std::mt19937_64 rng(22);
+  std::normal_distribution<float> g(0, 0.5f / std::sqrt(static_cast<float>(dims)));
+  DescriptorMatrix queries = DescriptorMatrix::floats(600, dims);
+  for (std::size_t q = 0; q < queries.rows(); ++q)
+    for (std::size_t d = 0; d < dims; ++d) queries.mutable_vec(q)[d] = m.vec(700 + q)[d] + g(rng);
+  const LocalizerConfig cfg =
+      load_localizer_config(std::string(SEQLOC_SOURCE_DIR) + "/configs/speeds.yaml");
+  ASSERT_GT(cfg.search.off_map_margin, 0.0f);
+  ASSERT_GT(cfg.search.background_frames, 0u);
+  Localizer loc(map, cfg);
+  std::size_t right = 0;
+  for (std::size_t q = 0; q < queries.rows(); ++q) {
+    const LocalizeResult x = loc.localize(queries, q);
+    right += x.matched && x.match.frame + 2 >= 700 + q && x.match.frame <= 702 + q;
+  }
+  EXPECT_GE(right, 594u);  // of 600
 }
 
 // The synthetic float world of the relocalization tests: a drive along 3000 random unit

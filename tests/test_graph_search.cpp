@@ -587,6 +587,45 @@ TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedWithTheFitChart) {
 
 // The chart itself: silent until it has learned kMinSamples sure answers, silent within
 // kLimit - 1 learned spreads, then the margin off_map_margin * (1 + kLimit - deviation).
+// The background sample leaves out the frames the query matches (costs beyond
+// BackgroundSample::kOutlier robust spreads under the median) and keeps everything else:
+// mean and spread are those of the other frames, as if the match were not sampled.
+TEST(BackgroundSample, LeavesOutTheQuerysOwnMatch) {
+  PlainLayout layout({64});
+  BackgroundSample sample(layout, 64);
+  ASSERT_EQ(sample.size(), 64u);
+  TableCosts costs(1, {64}, 5);  // background U(0.6, 1)
+  costs.set_query(0);
+  auto plain = [&](bool skip_match) {
+    double sum = 0, ss = 0, n = 0;
+    for (std::uint32_t j = 0; j < 64; ++j)
+      if (!(skip_match && j == 30)) sum += costs.at(0, 0, j), n += 1;
+    const double mean = sum / n;
+    for (std::uint32_t j = 0; j < 64; ++j)
+      if (!(skip_match && j == 30)) ss += (costs.at(0, 0, j) - mean) * (costs.at(0, 0, j) - mean);
+    return Background{mean, std::sqrt(ss / n)};
+  };
+  // No frame stands out: every one counts.
+  Background got = sample.measure(costs);
+  Background want = plain(false);
+  EXPECT_NEAR(got.mean, want.mean, 1e-9);
+  EXPECT_NEAR(got.spread, want.spread, 1e-9);
+  // A match at frame 30 (its neighbours left as they are).
+  costs.plant(0, 0, 30, 0.05f, 1.0f);
+  got = sample.measure(costs);
+  want = plain(true);
+  EXPECT_NEAR(got.mean, want.mean, 1e-9);
+  EXPECT_NEAR(got.spread, want.spread, 1e-9);
+  EXPECT_GT(plain(false).spread, 1.2 * got.spread);  // what the match did to the spread
+  // A flat sample (MAD 0) keeps every frame; its spread is then that of the odd ones.
+  TableCosts flat(1, {64}, 5, 0.5f, 0.5f);
+  flat.set_query(0);
+  flat.plant(0, 0, 10, 0.1f, 0.5f);
+  got = sample.measure(flat);
+  EXPECT_NEAR(got.mean, (63 * 0.5 + 0.1) / 64, 1e-6);
+  EXPECT_GT(got.spread, 0.0);
+}
+
 TEST(FitChart, SpeaksOnlyBeyondItsLimitOfTheStreamsOwnFit) {
   const Background bg{1.0, 2.0};  // z = (raw - 1) / 2
   FitChart chart;
@@ -804,6 +843,28 @@ TEST(GraphSearch, TheGateIgnoresOnePoorQueryButNotABreak) {
   };
   EXPECT_EQ(asks_after(1), 0u);
   EXPECT_GE(asks_after(3), 1u);
+}
+
+// With the off-map decision on a clean world: the fit chart caps the margin only while
+// this query's own fit, not only the recent average, lies beyond its limit. One poor query
+// is then "no match" itself at most; the queries after it, back on the map's fit, are
+// right (before: the 4 after it "no match", the first 3 with confidence 1).
+TEST(GraphSearch, TheFitChartForgivesOnePoorQuery) {
+  TableCosts costs(200, {300}, 47);
+  for (std::uint32_t q = 0; q < 200; ++q) costs.plant(q, 0, 10 + q, q == 121 ? 0.95f : 0.1f, 1.0f);
+  PlainLayout layout({300});
+  SearchConfig cfg = far_ahead_config();
+  cfg.relocalization_confidence = 0.9f;
+  ASSERT_GT(cfg.off_map_margin, 0.0f);
+  LazySearch search(layout, cfg);
+  const auto answers = test::run_lazy(costs, search, layout, nullptr, true);
+  std::size_t right_after = 0, right_before = 0;
+  for (std::size_t q = 100; q < 121; ++q)
+    right_before += answers[q].real && answers[q].match.frame == 10 + q;
+  for (std::size_t q = 122; q < 200; ++q)
+    right_after += answers[q].real && answers[q].match.frame == 10 + q;
+  EXPECT_EQ(right_before, 21u);
+  EXPECT_EQ(right_after, 78u);  // of 78
 }
 
 // The trace stops where no deeper junction can win (LazySearch::backfill's bound): every
