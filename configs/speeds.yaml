@@ -1,7 +1,7 @@
 # seqloc's speed model (issue 11, opt-in): speeds 1/4 .. 4 in the path's state, candidates
 # traced back 32 queries, the off-map decision. Measured (docs/graph-search.md): Nordland
 # winter vs summer, LDB 256: 0.982 at speed 1, 0.958 - 0.979 at speeds 0.5 - 3, 97.3% of
-# the queries right on a map of summer 1-1200 and 97.3% of those beyond it "no match";
+# the queries right on a map of summer 1-1200 and 97.1% of those beyond it "no match";
 # Corridor 0.883 (the default's 0.883); the synthetic matrix of `seqloc synth matrix` 1991
 # of 2000 (default 1797). Keys as in configs/default.yaml; every key is required, unknown
 # keys are errors.
