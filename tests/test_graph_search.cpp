@@ -387,16 +387,22 @@ TEST(GraphSearch, SpeedModelFollowsSpeedsFromAQuarterToFour) {
   EXPECT_LT(without, truth.size() * 80 / 100) << "of " << truth.size();
 }
 
+// `per_query` decoys in every query of sequence 0: single frames anywhere, drawn from a
+// generator seeded with `seed`, at 0.15 (stronger than a planted path's usual match).
+void plant_decoys(TableCosts& costs, std::uint32_t seed, int per_query) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<std::uint32_t> frame(0, costs.lengths()[0] - 1);
+  for (std::size_t q = 0; q < costs.queries(); ++q)
+    for (int k = 0; k < per_query; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
+}
+
 // On the map (frames 10..) for 50 queries, 60 queries of background only, then back at
 // frame 200 for 50. Decoys: single frames anywhere that look like matches (repeated
 // structure), which the candidate scan returns beside the true frame, so paths elsewhere
 // exist to compare with.
 TableCosts off_map_world() {
   TableCosts costs(160, {400}, 31);
-  std::mt19937 rng(5);
-  std::uniform_int_distribution<std::uint32_t> frame(0, 399);
-  for (std::uint32_t q = 0; q < 160; ++q)
-    for (int k = 0; k < 4; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
+  plant_decoys(costs, 5, 4);
   for (std::uint32_t q = 0; q < 50; ++q) costs.plant(q, 0, 10 + q);
   for (std::uint32_t q = 110; q < 160; ++q) costs.plant(q, 0, 200 + (q - 110));
   return costs;
@@ -774,10 +780,7 @@ TEST(GraphSearch, FinishForgetsTheStreamForTheNextOne) {
 // and at query 60 a jump to frame 250 at speed 3/2.
 TableCosts decoys_and_jump_world() {
   TableCosts costs(140, {400}, 41);
-  std::mt19937 rng(9);
-  std::uniform_int_distribution<std::uint32_t> frame(0, 399);
-  for (std::uint32_t q = 0; q < 140; ++q)
-    for (int k = 0; k < 6; ++k) costs.plant(q, 0, frame(rng), 0.15f, 1.0f);
+  plant_decoys(costs, 9, 6);
   for (std::uint32_t q = 0; q < 60; ++q) costs.plant(q, 0, 10 + q, 0.3f, 0.45f);
   for (std::uint32_t q = 60; q < 140; ++q) costs.plant(q, 0, 250 + (3 * (q - 60)) / 2, 0.3f, 0.45f);
   return costs;
