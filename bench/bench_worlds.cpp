@@ -116,6 +116,7 @@ Map single_sequence_map(DescriptorMatrix descriptors) {
 
 LocalizerConfig tracking_localizer_config() {
   LocalizerConfig c;
+  c.search = SearchConfig{};  // the constant-speed model: the tracking loop alone
   c.search.relocalization_interval = 0;
   c.search.non_match_cost = -1.0f;
   c.candidate_index = "exact";  // the shipped default is auto; these suites measure the scan

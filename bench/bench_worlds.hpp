@@ -60,7 +60,7 @@ DriveWorld make_drive_world(const DriveWorldParams& p);
 // matrix gives a float16 map.
 Map single_sequence_map(DescriptorMatrix descriptors);
 
-// The Localizer set up for a stream that keeps on the map: candidates from the index only
+// The Localizer set up for a stream that keeps on the map: the constant-speed model, candidates from the index only
 // when lost (relocalization_interval 0), and m = -1 so that lost is detectable (with local
 // contrast a random frame's cost is about 0, a true match's about -3 on these worlds).
 LocalizerConfig tracking_localizer_config();

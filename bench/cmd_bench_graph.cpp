@@ -95,7 +95,9 @@ void exact_benchmark(benchmark::State& state) {
   const Map map = single_sequence_map(w.map.clone());
   for (auto _ : state) {
     std::vector<double> lazy_us, exact_us;
-    Localizer loc(map, LocalizerConfig{});
+    LocalizerConfig plain;
+    plain.search = SearchConfig{};  // the constant-speed model on both sides
+    Localizer loc(map, plain);
     DescriptorCosts costs({&map.sequence(0).descriptors()});
     PlainLayout layout({static_cast<std::uint32_t>(w.map.rows())});
     ExactSearch exact(layout, SearchConfig{}, false);
@@ -118,17 +120,26 @@ void exact_benchmark(benchmark::State& state) {
   }
 }
 
-// The speed model: configs/speeds.yaml itself (issue 11, opt-in), read from the source tree
-// this program was built from, so that the bench measures the file users run, not a copy.
-LocalizerConfig speeds_localizer_config() {
-  return load_localizer_config(std::string(SEQLOC_SOURCE_DIR) + "/configs/speeds.yaml");
+// The default: configs/default.yaml itself (the speed model), read from the source tree
+// this program was built from, so that the bench measures the file users run, not a copy
+// (a test holds it equal to LocalizerConfig{}).
+LocalizerConfig default_localizer_config() {
+  return load_localizer_config(std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml");
 }
 
-// The default's constant-speed model on the fixed schedule (candidates every 2 queries
-// however sure the search is): the default when issue 11 was filed (15 us a query), the
-// baseline of its time target (the speed model asks the index when unsure, as its config).
-LocalizerConfig schedule_localizer_config() {
+// The constant-speed model (SearchConfig{}, configs/constant-speed.yaml), asking the index
+// when unsure: the default before the speed model.
+LocalizerConfig constant_localizer_config() {
   LocalizerConfig c;
+  c.search = SearchConfig{};
+  return c;
+}
+
+// The constant-speed model on the fixed schedule (candidates every 2 queries however sure
+// the search is): the default when issue 11 was filed (15 us a query), the baseline of its
+// time target.
+LocalizerConfig schedule_localizer_config() {
+  LocalizerConfig c = constant_localizer_config();
   c.search.relocalization_confidence = 0.0f;
   return c;
 }
@@ -136,7 +147,16 @@ LocalizerConfig schedule_localizer_config() {
 void register_graph_benchmarks() {
   benchmark::RegisterBenchmark(
       "graph_stream_10k_default",
-      [](benchmark::State& s) { stream_benchmark(s, 10'000, LocalizerConfig{}); })
+      [](benchmark::State& s) {
+        LocalizerConfig c;
+        try {
+          c = default_localizer_config();
+        } catch (const std::exception& e) {
+          s.SkipWithError(e.what());
+          return;
+        }
+        stream_benchmark(s, 10'000, c);
+      })
       ->Iterations(1)
       ->UseManualTime()
       ->Unit(benchmark::kMicrosecond);
@@ -147,17 +167,8 @@ void register_graph_benchmarks() {
       ->UseManualTime()
       ->Unit(benchmark::kMicrosecond);
   benchmark::RegisterBenchmark(
-      "graph_stream_10k_speeds",
-      [](benchmark::State& s) {
-        LocalizerConfig c;
-        try {
-          c = speeds_localizer_config();
-        } catch (const std::exception& e) {
-          s.SkipWithError(e.what());
-          return;
-        }
-        stream_benchmark(s, 10'000, c);
-      })
+      "graph_stream_10k_constant",
+      [](benchmark::State& s) { stream_benchmark(s, 10'000, constant_localizer_config()); })
       ->Iterations(1)
       ->UseManualTime()
       ->Unit(benchmark::kMicrosecond);
@@ -187,7 +198,7 @@ void graph_summary(const Results& r, std::ostream& os) {
                 "end/start");
   os << line;
   for (const char* name :
-       {"graph_stream_10k_default", "graph_stream_10k_schedule", "graph_stream_10k_speeds",
+       {"graph_stream_10k_default", "graph_stream_10k_schedule", "graph_stream_10k_constant",
         "graph_stream_10k_tracking",
         "graph_stream_1M_tracking"}) {
     const Measurement* m = r.find(name);
@@ -211,10 +222,10 @@ void graph_summary(const Results& r, std::ostream& os) {
         m->counters.at("speedup"));
     os << line;
   }
-  os << "  (default = the shipped config: candidates when unsure (relocalization_confidence"
-        " 0.9); schedule = the same model with candidates every 2 queries, the default before"
-        " the gate (issue 11's baseline); speeds = configs/speeds.yaml's speed model; tracking ="
-        " candidates only when lost, m = -1)\n";
+  os << "  (default = configs/default.yaml, the speed model; constant = the constant-speed"
+        " model (configs/constant-speed.yaml), candidates when unsure; schedule = that model with"
+        " candidates every 2 queries, the default when issue 11 was filed (its baseline);"
+        " tracking = the constant-speed model, candidates only when lost, m = -1)\n";
 }
 
 BenchSuite make_graph_suite() {
@@ -226,7 +237,7 @@ BenchSuite make_graph_suite() {
   s.summary = graph_summary;
   using K = Target::Kind;
   s.targets = {
-      {"median us per query at start, 10k refs, default config", K::AtMost,
+      {"median us per query at start, 10k refs, default config (speed model)", K::AtMost,
        "graph_stream_10k_default", "start_median_us", 20.0, "us"},
       {"end / start median, 10k refs, default config", K::AtMost, "graph_stream_10k_default",
        "end_over_start", 1.2, ""},
@@ -236,11 +247,9 @@ BenchSuite make_graph_suite() {
        "rss_growth_mb", 16.0, "MB"},
       {"lazy search vs exact DP, 10k refs (speed-up)", K::AtLeast, "graph_exact_dp_10k", "speedup",
        10.0, "x"},
-      {"speed model / constant-speed model on the fixed schedule, median at start, 10k refs",
-       K::RatioAtMost, "graph_stream_10k_speeds", "graph_stream_10k_schedule", 2.0, "",
+      {"default (speed model) / constant-speed model on the fixed schedule, median at start, 10k refs",
+       K::RatioAtMost, "graph_stream_10k_default", "graph_stream_10k_schedule", 2.0, "",
        "start_median_us"},
-      {"end / start median, 10k refs, speed model", K::AtMost, "graph_stream_10k_speeds",
-       "end_over_start", 1.2, ""},
   };
   return s;
 }

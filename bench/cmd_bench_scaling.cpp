@@ -654,8 +654,7 @@ BenchSuite make_scaling_suite() {
         ->check(CLI::Range(static_cast<std::size_t>(100), static_cast<std::size_t>(1'000'000)));
     sub.add_option("--config", opts->config,
                    "The shipped localizer's config (default: configs/default.yaml's values, "
-                   "built in), e.g. configs/speeds.yaml with candidate_index: auto for big "
-                   "maps; the targets stay the default's")
+                   "built in), e.g. configs/constant-speed.yaml; the targets stay the default's")
         ->check(CLI::ExistingFile);
     sub.add_option("--times", opts->times,
                    "Also write the shipped run's queries to this CSV (case, query, us, asked, "

@@ -1,5 +1,10 @@
-# seqloc default configuration. Every key is required: a config says what it means.
-# Unknown keys are an error.
+# seqloc default configuration: the speed model (speeds 1/4 .. 4 in the path's state,
+# candidates traced back 32 queries, the off-map decision; docs/graph-search.md). Every key
+# is required: a config says what it means. Unknown keys are an error. Measured (Nordland
+# winter vs summer, LDB 256): 0.982 at speed 1, 0.958 - 0.979 at speeds 0.5 - 3; on a map of
+# summer 1-1200, 97.3% of the queries on it right and 97.1% of those beyond it "no match";
+# Corridor 0.883; the synthetic matrix of `seqloc synth matrix` 1991 of 2000.
+# configs/constant-speed.yaml is paper 001's constant-speed model (the default before).
 
 descriptor:
   # ldb: binary LDB codes (paper 000, ../shared/docs/descriptors.md), compared by Hamming.
@@ -31,29 +36,38 @@ localizer:
   #
   # Node costs: `none` uses the raw cost (Hamming bits, L2...), `local_contrast` the
   # SeqSLAM local contrast of the cost along the reference axis, (c - mean) / std over
-  # `normalisation_window` frames (helps on Nordland, hurts on the Corridor: measure).
+  # `normalisation_window` frames. 16 (the default's 10 otherwise): with the speed model a
+  # window of 10 let look-alike stretches of the Corridor win (0.80); 16 - 30 give 0.87 -
+  # 0.88 there (exact search 0.88 - 0.89) and cost Nordland 0.2 - 0.5 points a speed.
   normalisation: local_contrast
-  normalisation_window: 10
+  normalisation_window: 16
   # Local contrast divides by max(window spread, contrast_floor * background spread), so a
   # frame among far worse neighbours (a tunnel's edge) does not look like a strong match.
-  contrast_floor: 0.0
+  contrast_floor: 1.0
   # Map frames, spread evenly, costed every query as its background for the contrast floor
   # (the query's costs elsewhere in the map). 0 = none.
-  background_frames: 0
+  background_frames: 64
   # "No match" off the map, decided per query. Each path carries a recent cost (node costs
   # and transitions, relocalization edges included, over about margin_window queries). The
   # margin is how much lower (sigma units) the best path's recent cost is than that of the
-  # best established path elsewhere in the map (farther than distinct_radius frames from the head and its
-  # correspondences, not born of a relocalization candidate in the last 8 queries). Off the
+  # best established path elsewhere in the map (farther than distinct_radius frames from
+  # the head and its correspondences, with at least 8 queries of its own evidence). Off the
   # map every path fits noise and the best one elsewhere is about as good; on it the true
   # path is well ahead. Below off_map_margin the query is answered hidden ("no match"; the
-  # search goes on as before). 0 = never. Measured on Nordland (map of summer 1-1200, whole
-  # winter drive): 4 answers 94% of the off-map queries "no match" and keeps 93% of the
-  # on-map ones right (0: 1.5% and 96%); at speed 1 on the whole map 0.953 instead of 0.974.
-  # (With off_map_margin > 0 and relocalization_confidence > 0, background_frames must be > 0.)
+  # search goes on as before), once the stream has had a first clear fix (a margin of
+  # twice off_map_margin): before it a low margin means an ambiguous place, not an unmapped
+  # one. The margin also falls when the best path's fit (its raw cost against the
+  # background sample) is more than 3 spreads worse than the stream's own sure answers
+  # showed (from 64 of them on; limits fixed in code, graph/speed_model.hpp): a path far
+  # ahead on the map is hidden a few queries after the drive leaves it (the synthetic
+  # matrix: 196 of 200 off-map queries; Nordland's weak fit never crosses the limit). A fit
+  # that changes on the map is learned anew after margin_window queries of the path margin
+  # disagreeing. 0 = never. Measured on Nordland (map of summer 1-1200, whole winter
+  # drive): 5 answers 97.3% of the off-map queries "no match" and keeps 97.3% of the
+  # on-map ones right.
   distinct_radius: 20
-  margin_window: 64
-  off_map_margin: 0.0
+  margin_window: 100
+  off_map_margin: 5.0
   # confidence = 1 / (1 + exp(-confidence_slope * (margin - confidence_center))) that the
   # query is on the map: for a real answer that it is right, for a hidden one 1 minus that.
   confidence_center: 4.0
@@ -66,18 +80,18 @@ localizer:
   # queries at no transition cost (1/2 steps 0, 1, 0, 1; 3/2 steps 1, 2, 1, 2). The query
   # may run at any speed in this range and change it within a drive. [1] alone is the
   # constant-speed model (query and map frames taken at the same spacing).
-  speeds: [1]
+  speeds: [1/4, 1/3, 1/2, 2/3, 4/5, 1, 5/4, 3/2, 2, 3, 4]
   # Moving to the next slower or faster speed of the list, in sigma units.
   speed_change_cost: 10.0
   # A path entering (first query, relocalization) at a speed k places from 1 in the list
-  # pays k * speed_entry_cost * sigma: speed 1 is the prior (configs/speeds.yaml; without
-  # it a look-alike frame starts a path that stands still on it at speed 1/4).
+  # pays k * speed_entry_cost * sigma: speed 1 is the prior (without it a look-alike frame
+  # starts a path that stands still on it at speed 1/4: Corridor 0.88 -> 0.47).
   speed_entry_cost: 3.0
   # Steps around the expected step e of the path's speed: e + step_min - 1 ..
   # e + step_max - 1 frames, each charged transition_penalty * sigma * |step - e|.
   step_min: 0
   step_max: 2
-  transition_penalty: 6.0
+  transition_penalty: 12.0
   # sigma, the spread of node costs: 0 = 1 with local_contrast, estimated online for raw
   # costs; or a fixed positive number.
   sigma: 0
@@ -87,7 +101,7 @@ localizer:
   expansion_rate: 0.05
   # At most this many nodes per query row; nodes within hypothesis_radius frames of a
   # better one of the same sequence count as the same hypothesis and are dropped.
-  max_nodes: 32
+  max_nodes: 256
   hypothesis_radius: 0
   # Extra cost (sigma units) of moving to another sequence through a correspondence.
   switch_cost: 0.0
@@ -101,22 +115,20 @@ localizer:
   relocalization_candidates: 10
   relocalization_cost: 12.0
   relocalization_interval: 2
-  # Those periodic candidates only while the last answer's confidence is below this
-  # (0 = the fixed schedule above; being lost or starting asks the index whatever it says).
-  # 0.9 keeps the accuracy of the fixed schedule on Nordland, Corridor and the synthetic
-  # worlds while asking the index for 1-2% of the queries instead of half of them (the time
-  # targets of big float maps, `seqloc bench scaling`, docs/scale.md). With off_map_margin
-  # > 0 it also asks after every "no match" and while the best path's raw costs stand out
-  # from the background sample by less than 1.5 spreads, so it needs background_frames > 0
-  # (refused otherwise): "no match" needs the paths elsewhere that the candidates seed
-  # (without that trigger 0.971 -> 0.000 of off-map queries hidden with a contrast window of
-  # 10; configs/speeds.yaml).
+  # The gate: the periodic candidates only while the last answer's confidence is under this
+  # (0 = the fixed schedule above; being lost or starting asks the index whatever it says),
+  # after a "no match", or when the best path's evidence broke off (its node costs rise a
+  # sigma two queries in a row, or its raw costs no longer stand out from the background
+  # sample by 1.5 spreads; so off_map_margin > 0 with a gate needs background_frames > 0).
+  # The same accuracy and "no match" as the fixed schedule, at 0.4x the constant-speed
+  # model's time on that schedule (`seqloc bench graph`), and the index asked for about 1%
+  # of the queries on big maps (`seqloc bench scaling`, docs/scale.md).
   relocalization_confidence: 0.9
   # Queries back a candidate's path is traced (along its speed, each past node costed as the
   # search costed it then) and joined to the best node of the query where that is cheapest:
   # the candidate enters with a sequence's evidence, not one frame's. 0 = not traced (the
-  # candidate joins the current best node). configs/speeds.yaml uses 32.
-  relocalization_trace: 0
+  # candidate joins the current best node).
+  relocalization_trace: 32
   # Candidate index (hashing/factory.cpp), a FAISS-style string: auto (chosen by the map:
   # exact for small maps, LSH for binary maps over 20k frames, kd-trees for float maps over
   # 2^24 floats; hashing/auto_index.hpp; `seqloc localize` prints the choice); exact (every frame);

@@ -13,7 +13,7 @@ namespace seqloc {
 
 struct LocalizerConfig {
   DescriptorConfig descriptor;  // how query images are described (must match the map)
-  SearchConfig search;          // the graph search
+  SearchConfig search = default_search_config();  // the graph search (the default model)
   FloatMetric float_metric = FloatMetric::L2;  // cost of float descriptors
   // The candidate search behind relocalization (hashing/factory.cpp): "auto" chooses by
   // the map (exact for small maps: hashing/auto_index.hpp), "exact" scans every map frame.

@@ -69,9 +69,9 @@ class MatrixCosts : public QueryCosts {
 };
 
 // A past query's costs, each (sequence, frame) computed once: the traced relocalization
-// candidates ask the same past query and frame again and again (Nordland, configs/speeds.yaml:
+// candidates ask the same past query and frame again and again (Nordland, the speed model:
 // 31% of the costs one query's traces ask for are distinct, 14.5% over the run), so a float
-// descriptor (an evaluation 0.05 - 1 us) is costed once. Measured (speeds.yaml, the same
+// descriptor (an evaluation 0.05 - 1 us) is costed once. Measured (the speed model, the same
 // answers): Nordland thumbnails (2048-d) p99 4126 -> 1800 us a query; `bench scaling
 // --config`, 10^5 x 4096, p99 8445 -> 5006 us. Not used for binary codes: a 256-bit Hamming
 // cost (~5 ns) is cheaper than the lookup. The search's evaluation counts still count the

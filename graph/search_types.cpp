@@ -89,6 +89,20 @@ std::vector<Speed> default_speeds() {
   return {{1, 4}, {1, 3}, {1, 2}, {2, 3}, {1, 1}, {3, 2}, {2, 1}, {3, 1}, {4, 1}};
 }
 
+SearchConfig default_search_config() {
+  SearchConfig c;
+  c.speeds = {{1, 4}, {1, 3}, {1, 2}, {2, 3}, {4, 5}, {1, 1}, {5, 4}, {3, 2}, {2, 1}, {3, 1}, {4, 1}};
+  c.transition_penalty = 12.0f;
+  c.normalisation_window = 16;
+  c.contrast_floor = 1.0f;
+  c.background_frames = 64;
+  c.margin_window = 100;
+  c.off_map_margin = 5.0f;
+  c.max_nodes = 256;
+  c.relocalization_trace = 32;
+  return c;
+}
+
 void SearchConfig::validate() const {
   auto bad = [](const std::string& field, const std::string& why) {
     throw Error("search config: " + field + " " + why);

@@ -113,13 +113,15 @@ struct Speed {
 std::string to_string(Speed s);
 // "1/4", "3/2", "2" or a decimal with an exact small denominator ("0.5", "1.5").
 Speed parse_speed(const std::string& text);
-// The speeds 1/4 .. 4 of the default model.
+// Nine speeds 1/4 .. 4 (the graph tests' list; default_search_config() adds 4/5 and 5/4).
 std::vector<Speed> default_speeds();
 
-// Every parameter of the search; each is a config key of the Localizer. The defaults are
-// the values measured best on Nordland winter against summer with LDB 256 (see
-// docs/graph-search.md): online accuracy 0.975 within one frame, about 94 cost
-// evaluations a query, where the exact search over every frame gives 0.975.
+// Every parameter of the search; each is a config key of the Localizer. SearchConfig{} is
+// the plain constant-speed model of paper 001 (speeds [1], no background, no off-map
+// decision, candidates not traced): measured on Nordland winter against summer with LDB 256
+// 0.974 within one frame, the graph tests' base and the baseline of `seqloc bench graph`.
+// seqloc's default model (LocalizerConfig's, configs/default.yaml) is
+// default_search_config() below.
 struct SearchConfig {
   // Non-match cost m, in node-cost units (after normalisation): a node costlier than m is
   // hidden ("no match") and enters path costs with the constant cost m.
@@ -210,6 +212,12 @@ struct SearchConfig {
   // Throws seqloc::Error naming the first bad field.
   void validate() const;
 };
+
+// seqloc's default model (issue 11; docs/graph-search.md): speeds 1/4 .. 4 in the path's
+// state, candidates traced back 32 queries, local contrast over 16 frames with a background
+// floor of 64 frames, and the off-map decision ("no match" below a margin of 5). The values
+// of configs/default.yaml; a test holds the two the same.
+SearchConfig default_search_config();
 
 // The answer for one query, as soon as it arrives.
 struct QueryAnswer {

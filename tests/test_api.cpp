@@ -97,8 +97,17 @@ TEST(ApiConfig, DefaultsAreTheEngineDefaults) {
   expect_same(api::to_engine(api::Config{}), seqloc::LocalizerConfig{});
 }
 
+// configs/default.yaml is the engine's default (default_search_config()): a user who drops
+// --config, or builds a Config in code, runs the model the file documents.
+TEST(ApiConfig, TheDefaultFileIsTheEngineDefault) {
+  expect_same(seqloc::load_localizer_config(config_path("default.yaml")), seqloc::LocalizerConfig{});
+  const seqloc::LocalizerConfig plain = seqloc::load_localizer_config(config_path("constant-speed.yaml"));
+  EXPECT_EQ(plain.search.speeds.size(), 1u);
+  EXPECT_EQ(plain.search.off_map_margin, 0.0f);
+}
+
 TEST(ApiConfig, LoadConfigReadsWhatTheCommandLineReads) {
-  for (const char* name : {"default.yaml", "speeds.yaml"}) {
+  for (const char* name : {"default.yaml", "constant-speed.yaml"}) {
     SCOPED_TRACE(name);
     const std::string p = config_path(name);
     expect_same(api::to_engine(api::load_config(p)), seqloc::load_localizer_config(p));

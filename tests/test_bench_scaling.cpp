@@ -150,8 +150,8 @@ TEST(BenchScaling, OnlyTheAskedKindRuns) {
 // case runs, naming the file and the key.
 TEST(BenchScaling, TheShippedLocalizerCanBeAConfigFile) {
   TempDir dir;
-  std::string text = test::slurp(std::string(SEQLOC_SOURCE_DIR) + "/configs/speeds.yaml");
-  const std::string from = "  candidate_index: exact\n";
+  std::string text = test::slurp(std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml");
+  const std::string from = "  candidate_index: auto\n";
   ASSERT_NE(text.find(from), std::string::npos);
   text.replace(text.find(from), from.size(), "  candidate_index: lsh:tables=2,key=6,probe=1\n");
   std::ofstream(dir.file("lsh.yaml")) << text;

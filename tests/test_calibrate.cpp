@@ -105,8 +105,17 @@ World make_world(std::size_t off, std::uint64_t seed) {
   return w;
 }
 
-double accuracy_at(const World& w, double m, SweptSearch s = SweptSearch::Graph) {
+// The constant-speed model without the off-map decision: m alone hides a query here, so
+// m = 10^6 never hides one (the default model's off_map_margin would hide the stretch at
+// any m).
+LocalizerConfig m_only() {
   LocalizerConfig c;
+  c.search = SearchConfig{};
+  return c;
+}
+
+double accuracy_at(const World& w, double m, SweptSearch s = SweptSearch::Graph) {
+  LocalizerConfig c = m_only();
   c.search.non_match_cost = static_cast<float>(m);
   const MethodRun r = s == SweptSearch::Graph ? run_graph(w.map, w.queries, c) : run_exact(w.map, w.queries, c);
   return accuracy_counts(w.truth, r.decided).accuracy();
@@ -119,7 +128,7 @@ TEST(CalibrateTruth, BestPointIsTheBestOfIndependentRuns) {
   o.refine_points = 3;
   std::size_t calls = 0, last_total = 0;
   const TruthCalibration t = calibrate_with_truth(
-      w.map, w.queries, LocalizerConfig{}, w.truth, o,
+      w.map, w.queries, m_only(), w.truth, o,
       [&](std::size_t done, std::size_t total) {
         ++calls;
         last_total = total;
@@ -148,12 +157,12 @@ TEST(CalibrateTruth, BestPointIsTheBestOfIndependentRuns) {
   // A truth of another length is refused.
   GroundTruth short_truth = w.truth;
   short_truth.matches.pop_back();
-  EXPECT_THROW(calibrate_with_truth(w.map, w.queries, LocalizerConfig{}, short_truth, o), Error);
+  EXPECT_THROW(calibrate_with_truth(w.map, w.queries, m_only(), short_truth, o), Error);
 }
 
 TEST(CalibrateBlind, OffMapStretchIsHiddenWithoutTruth) {
   const World w = make_world(40, 21);
-  const HeadCostSamples s = head_cost_samples(w.map, w.queries, LocalizerConfig{});
+  const HeadCostSamples s = head_cost_samples(w.map, w.queries, m_only());
   ASSERT_EQ(s.on.size(), w.queries.rows());
   ASSERT_EQ(s.off.size(), w.queries.rows());
   const BlindChoice c = choose_m_without_truth(s.on, s.off, 40.0 / 200.0);

@@ -191,7 +191,10 @@ TEST(EvalBaselines, GraphAndExactFindTheRevisit) {
   const DescriptorMatrix q = revisit(seqs[0], 40, 60, 50, 9);
   const Map map = make_map(std::move(seqs));
   LocalizerConfig cfg;
-  cfg.search.relocalization_confidence = 0;  // the fixed schedule: a scan every 2 queries
+  // The constant-speed model (the default's background sample and traced candidates cost
+  // more than a scan of this 2000-frame map), on the fixed schedule: a scan every 2 queries.
+  cfg.search = SearchConfig{};
+  cfg.search.relocalization_confidence = 0;
   const MethodRun graph = run_graph(map, q, cfg);
   const MethodRun exact = run_exact(map, q, cfg);
   ASSERT_TRUE(graph.decides && exact.decides);

@@ -1,5 +1,5 @@
 // The evaluation harness on the real Nordland images in ../shared/data (summer map, winter
-// query, LDB 256, the default search config, ground truth +-1 frame): the graph search beats
+// query, LDB 256, the default config (the speed model), ground truth +-1 frame): the graph search beats
 // exhaustive single-image search (FI) in best accuracy and in PR AUC, and ABLE-M too; the
 // lazy search comes within 2 % of the exact search's accuracy. Skips when ../shared is absent.
 #include <gtest/gtest.h>
@@ -20,7 +20,7 @@ TEST(EvalRealData, NordlandGraphBeatsExhaustiveSearch) {
   const std::string base = test::shared_dir() + "/data/nordland_summer_winter";
   if (!std::filesystem::exists(base + "/summer"))
     GTEST_SKIP() << "no " << base << " (../shared absent): real-data test skipped";
-  const LocalizerConfig cfg;  // the defaults (LDB 256 even256, default search)
+  const LocalizerConfig cfg;  // the defaults (LDB 256 even256, the speed model)
   const Describer d(cfg.descriptor);
   Map map(d.spec());
   {

@@ -269,7 +269,7 @@ TEST(Float16, BadFloat16MapsAreRefusedNamingTheFile) {
   EXPECT_NE(msg.find("'bfloat16'"), std::string::npos) << msg;
 }
 
-// configs/speeds.yaml on the same world (512-d): its off-map decision must not take the
+// configs/default.yaml (the speed model) on the same world (512-d): its off-map decision must not take the
 // drive's passing a background sample frame for leaving the map. Before the sample left
 // out the query's own match (BackgroundSample) it answered "no match" 3-4 queries at each
 // of them: 568 of 600 right; now 600.
@@ -283,7 +283,7 @@ TEST(Float16, TheSpeedModelFollowsACleanFloatDrivePastItsBackgroundFrames) {
   for (std::size_t q = 0; q < queries.rows(); ++q)
     for (std::size_t d = 0; d < dims; ++d) queries.mutable_vec(q)[d] = m.vec(700 + q)[d] + g(rng);
   const LocalizerConfig cfg =
-      load_localizer_config(std::string(SEQLOC_SOURCE_DIR) + "/configs/speeds.yaml");
+      load_localizer_config(std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml");
   ASSERT_GT(cfg.search.off_map_margin, 0.0f);
   ASSERT_GT(cfg.search.background_frames, 0u);
   Localizer loc(map, cfg);

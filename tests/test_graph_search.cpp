@@ -505,23 +505,10 @@ TableCosts far_ahead_world() {
   return costs;
 }
 
-// configs/speeds.yaml's localizer: local contrast, so that a path off the map is not hidden
-// by its node costs (the background's best frames look as good as any), only by the margin.
-SearchConfig far_ahead_config() {
-  SearchConfig cfg;
-  cfg.speeds = default_speeds();
-  cfg.normalisation = CostNormalisation::LocalContrast;
-  cfg.normalisation_window = 16;
-  cfg.contrast_floor = 1.0f;
-  cfg.background_frames = 64;
-  cfg.margin_window = 100;
-  cfg.off_map_margin = 5.0f;
-  cfg.non_match_cost = 1.5f;
-  cfg.transition_penalty = 12.0f;
-  cfg.max_nodes = 256;
-  cfg.relocalization_trace = 32;
-  return cfg;
-}
+// The default model (default_search_config(), configs/default.yaml): local contrast, so that
+// a path off the map is not hidden by its node costs (the background's best frames look as
+// good as any), only by the margin.
+SearchConfig far_ahead_config() { return default_search_config(); }
 
 // The path margin sums about margin_window queries, so a path far ahead on the map stays
 // ahead for long after the drive left it; the fit chart (FitChart) sees at once that its

@@ -110,7 +110,7 @@ TEST(HostileInputs, DuplicateYamlKeysAreAnError) {
                 .find("key 'max_nodes' appears twice"),
             std::string::npos);
   // The shipped configs have none.
-  for (const char* c : {"default.yaml", "speeds.yaml", "fabmap.yaml", "fabmap-stack.yaml"})
+  for (const char* c : {"default.yaml", "constant-speed.yaml", "fabmap.yaml", "fabmap-stack.yaml"})
     EXPECT_NO_THROW(load_yaml_file(std::string(SEQLOC_SOURCE_DIR) + "/configs/" + c, "config"));
 }
 
@@ -240,7 +240,7 @@ TEST(FuzzRegressions, AManifestValueYamlCannotConvert) {
 TEST(FuzzRegressions, ConfigFromOneParseEqualsEachLoad) {
   TempDir dir;
   std::vector<std::string> files;
-  for (const char* c : {"default.yaml", "speeds.yaml", "fabmap.yaml", "fabmap-stack.yaml"})
+  for (const char* c : {"default.yaml", "constant-speed.yaml", "fabmap.yaml", "fabmap-stack.yaml"})
     files.push_back(std::string(SEQLOC_SOURCE_DIR) + "/configs/" + c);
   for (const auto& e : fs::directory_iterator(kRegressions + "config")) files.push_back(e.path());
   for (const auto& [key, value] : {std::pair<const char*, const char*>{"max_nodes", "1000000000000"},

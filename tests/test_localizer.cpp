@@ -45,7 +45,7 @@ Sequence make_sequence(const std::string& name, Drive& drive) {
 
 TEST(LocalizerConfig, ShippedDefaultLoadsAndMatchesTheSearchDefaults) {
   const LocalizerConfig c = load_localizer_config(kDefaultConfig);
-  const SearchConfig d;
+  const SearchConfig d = default_search_config();
   EXPECT_EQ(c.search.non_match_cost, d.non_match_cost);
   EXPECT_EQ(c.search.transition_penalty, d.transition_penalty);
   EXPECT_EQ(c.search.expansion_rate, d.expansion_rate);
@@ -55,6 +55,10 @@ TEST(LocalizerConfig, ShippedDefaultLoadsAndMatchesTheSearchDefaults) {
   EXPECT_EQ(c.candidate_index, "auto");
   EXPECT_EQ(c.candidate_index, LocalizerConfig{}.candidate_index);
   EXPECT_EQ(c.search.relocalization_confidence, d.relocalization_confidence);
+  EXPECT_EQ(c.search.speeds.size(), d.speeds.size());
+  EXPECT_EQ(c.search.off_map_margin, d.off_map_margin);
+  EXPECT_EQ(c.search.relocalization_trace, d.relocalization_trace);
+  EXPECT_EQ(c.search.background_frames, d.background_frames);
 }
 
 TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
@@ -78,12 +82,13 @@ TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
     EXPECT_NE(at, std::string::npos) << from;
     return t.replace(at, from.size(), to);
   };
+  const std::string kSpeeds = "  speeds: [1/4, 1/3, 1/2, 2/3, 4/5, 1, 5/4, 3/2, 2, 3, 4]\n";
   expect(replace("  decay: 0.98\n", "  decay: 0.98\n  speed: 3\n"), "unknown key 'speed'");
   expect(replace("  decay: 0.98\n", ""), "missing key 'decay'");
-  expect(replace("  speeds: [1]\n", "  speeds: [1/2, 2]\n"), "must contain 1");
-  expect(replace("  speeds: [1]\n", "  speeds: [1, fast]\n"), "speed 'fast'");
-  expect(replace("  speeds: [1]\n", "  speeds: 1\n"), "expected a list of speeds");
-  expect(replace("  off_map_margin: 0.0\n", "  off_map_margin: .nan\n"), "off_map_margin");
+  expect(replace(kSpeeds, "  speeds: [1/2, 2]\n"), "must contain 1");
+  expect(replace(kSpeeds, "  speeds: [1, fast]\n"), "speed 'fast'");
+  expect(replace(kSpeeds, "  speeds: 1\n"), "expected a list of speeds");
+  expect(replace("  off_map_margin: 5.0\n", "  off_map_margin: .nan\n"), "off_map_margin");
   expect(replace("  decay: 0.98\n", "  decay: 1.5\n"), "decay");
   expect(replace("  normalisation: local_contrast\n", "  normalisation: zscore\n"), "zscore");
   expect(replace("  candidate_index: auto\n", "  candidate_index: magic\n"), "magic");
@@ -91,22 +96,20 @@ TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
          "relocalization_confidence must be in [0, 1]");
   // The gate with the off-map decision needs the background sample (its trigger), and with
   // one it loads.
-  expect(replace("  off_map_margin: 0.0\n", "  off_map_margin: 4\n"),
+  expect(replace("  background_frames: 64\n", "  background_frames: 0\n"),
          "relocalization_confidence must be 0 when off_map_margin is above 0 and "
          "background_frames is 0");
   {
-    std::string t = replace("  off_map_margin: 0.0\n", "  off_map_margin: 4\n");
-    const std::string from = "  background_frames: 0\n";
-    ASSERT_NE(t.find(from), std::string::npos);
-    t.replace(t.find(from), from.size(), "  background_frames: 16\n");
+    std::string t = replace("  background_frames: 64\n", "  background_frames: 16\n");
     const std::string p = dir.file("gate.yaml");
     std::ofstream(p) << t;
     const LocalizerConfig c = load_localizer_config(p);
-    EXPECT_EQ(c.search.off_map_margin, 4.0f);
+    EXPECT_EQ(c.search.off_map_margin, 5.0f);
+    EXPECT_EQ(c.search.background_frames, 16u);
     EXPECT_EQ(c.search.relocalization_confidence, 0.9f);
   }
-  expect(replace("  max_nodes: 32\n", "  max_nodes: lots\n"), "max_nodes");
-  expect(replace("  relocalization_trace: 0\n", "  relocalization_trace: 1000\n"),
+  expect(replace("  max_nodes: 256\n", "  max_nodes: lots\n"), "max_nodes");
+  expect(replace("  relocalization_trace: 32\n", "  relocalization_trace: 1000\n"),
          "relocalization_trace must be at most 256");
   expect(replace("  speed_entry_cost: 3.0\n", "  speed_entry_cost: -1\n"), "speed_entry_cost");
   expect(replace("  speed_entry_cost: 3.0\n", ""), "missing key 'speed_entry_cost'");

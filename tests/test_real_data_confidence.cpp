@@ -1,5 +1,5 @@
 // The answers' confidence on the real Nordland images in ../shared/data (summer map, winter
-// query, LDB 256, the default search config): calibrated (binned reliability) and ranking
+// query, LDB 256, the constant-speed search, SearchConfig{}): calibrated (binned reliability) and ranking
 // (the most confident answers are right), on the whole map and on a map of the first 1200
 // summer frames where winter 1200.. lie off the map. Skips when ../shared is absent.
 #include <gtest/gtest.h>
@@ -22,7 +22,7 @@ struct Scored {
   bool right = false;
 };
 
-// Runs the default search over every winter query against the first `map_frames` summer
+// Runs the constant-speed search over every winter query against the first `map_frames` summer
 // frames; an answer is right when real and within one frame, or hidden for a query off the
 // map (its frame beyond the map).
 std::vector<Scored> run(const DescriptorMatrix& summer, const DescriptorMatrix& winter,
@@ -32,7 +32,7 @@ std::vector<Scored> run(const DescriptorMatrix& summer, const DescriptorMatrix& 
     std::copy_n(summer.code(r), summer.words_per_row(), map.mutable_code(r));
   DescriptorCosts costs({&map});
   PlainLayout layout({static_cast<std::uint32_t>(map_frames)});
-  const SearchConfig cfg;  // the defaults
+  const SearchConfig cfg;  // the constant-speed model (SearchConfig{})
   LazySearch search(layout, cfg);
   std::vector<Scored> out;
   for (std::size_t q = 0; q < winter.rows(); ++q) {
@@ -100,7 +100,7 @@ TEST(RealData, NordlandConfidenceIsCalibratedAndRanksTheAnswers) {
   EXPECT_EQ(sure_right, sure);
   EXPECT_GE(static_cast<double>(sure), 0.85 * static_cast<double>(whole.size()));
 
-  // Off the map (winter 1200..1787): its answers are real (the default config answers "no
+  // Off the map (winter 1200..1787): its answers are real (the constant-speed model answers "no
   // match" only by node cost), so they are wrong, and their confidence must say so.
   const auto part = run(summer, winter, 1200);
   expect_calibrated(part, "map of summer 1-1200");

@@ -1,5 +1,5 @@
 // float16 storage on the real Nordland images (summer map, winter query) with the SeqSLAM
-// thumbnail floats (2048-d): the default search with exact candidates on the float32 map and
+// thumbnail floats (2048-d): the constant-speed search with exact candidates on the float32 map and
 // on its float16 copy (as `build-map --float16` stores it). Prints both online accuracies;
 // asserts they are within 0.005 (issue 15's bar). The same for PQ codes of the summer map
 // (`build-map --pq M`, the codebook learnt from the summer frames) at 128 and 64 bytes a
@@ -29,7 +29,7 @@ struct StorageRun {
 StorageRun run(const DescriptorMatrix& summer, const DescriptorMatrix& winter) {
   DescriptorCosts costs({&summer});
   PlainLayout layout({static_cast<std::uint32_t>(summer.rows())});
-  const SearchConfig cfg;  // the defaults
+  const SearchConfig cfg;  // the constant-speed model (SearchConfig{})
   LazySearch search(layout, cfg);
   StorageRun r;
   std::size_t correct = 0;

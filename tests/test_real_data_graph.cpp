@@ -1,5 +1,5 @@
 // The graph search on the real Nordland images in ../shared/data (summer map, winter
-// query, LDB 256, the default search config): at least 0.95 of the winter frames answered
+// query, LDB 256, the constant-speed search, SearchConfig{}): at least 0.95 of the winter frames answered
 // correctly online (real, within one frame), more than the best single image and ABLE-M's
 // 80-frame sequences give on the same descriptors. Skips when ../shared is absent.
 #include <gtest/gtest.h>
@@ -27,7 +27,7 @@ TEST(RealData, NordlandWinterOnSummerMapOnline) {
   const auto winter = describe_images(d, list_images(base + "/winter")).descriptors;
   DescriptorCosts costs({&summer});
   PlainLayout layout({static_cast<std::uint32_t>(summer.rows())});
-  const SearchConfig cfg;  // the defaults
+  const SearchConfig cfg;  // the constant-speed model (SearchConfig{})
   LazySearch search(layout, cfg);
   std::size_t correct = 0, single = 0, evaluations = 0;
   for (std::size_t q = 0; q < winter.rows(); ++q) {

@@ -26,7 +26,7 @@ struct ScheduleResult {
 ScheduleResult run(const DescriptorMatrix& summer, const DescriptorMatrix& winter, float gate) {
   DescriptorCosts costs({&summer});
   PlainLayout layout({static_cast<std::uint32_t>(summer.rows())});
-  SearchConfig cfg;  // the defaults
+  SearchConfig cfg;  // the constant-speed model (SearchConfig{})
   cfg.relocalization_confidence = gate;
   LazySearch search(layout, cfg);
   std::size_t correct = 0, asked = 0;

@@ -1,4 +1,4 @@
-// The speed model (configs/speeds.yaml) end to end through the command line on the real
+// The speed model (configs/default.yaml) end to end through the command line on the real
 // Nordland images in ../shared/data: the winter drive played at speeds 0.5 - 3 against the
 // summer map, and the whole winter drive against a map of summer frames 1-1200 (the rest is
 // off the map), each with its confidence calibrated. Thresholds a little under the measured
@@ -20,7 +20,7 @@
 namespace seqloc {
 namespace {
 
-const std::string kConfig = std::string(SEQLOC_SOURCE_DIR) + "/configs/speeds.yaml";
+const std::string kConfig = std::string(SEQLOC_SOURCE_DIR) + "/configs/default.yaml";
 
 struct Row {
   bool real = false;
@@ -182,8 +182,9 @@ TEST(RealData, SpeedModelHoldsEverySpeedAndAnswersNoMatchOffTheMap) {
   EXPECT_GE(off10, 0.95);
 }
 
-// The Corridor (../shared/data/corridor): not below the default's best accuracy, 0.883.
-// With a local-contrast window of 10 the speed model gave 0.802 (configs/speeds.yaml).
+// The Corridor (../shared/data/corridor): not below the constant-speed model's best
+// accuracy, 0.883. With a local-contrast window of 10 the speed model gave 0.802 (hence
+// normalisation_window 16 in configs/default.yaml).
 TEST(RealData, SpeedModelOnTheCorridorKeepsTheDefaultsAccuracy) {
   const std::string base = test::shared_dir() + "/data/corridor";
   if (!std::filesystem::exists(base + "/ref")) {
@@ -218,7 +219,7 @@ TEST(RealData, SpeedModelOnTheCorridorKeepsTheDefaultsAccuracy) {
 struct SyntheticRun {
   std::size_t right = 0, hidden_off = 0, first_back = 0;
 };
-// `seqloc synth matrix --seed SEED`, localized with speeds.yaml: right answers (off the map:
+// `seqloc synth matrix --seed SEED`, localized with configs/default.yaml: right answers (off the map:
 // "no match"), off-map queries hidden, the first right answer from query 1000 on.
 void synthetic_run(unsigned seed, SyntheticRun* out) {
   test::TempDir dir;

@@ -31,25 +31,27 @@ struct DescriptorSettings {
 // `localizer:` - the graph search and its candidate index.
 struct SearchSettings {
   float non_match_cost = 1.5f;
-  std::vector<std::string> speeds = {"1"};  // map frames per query: "1/2", "1", "3/2", ...
+  // map frames per query: "1/2", "1", "3/2", ...; {"1"} alone is the constant-speed model
+  std::vector<std::string> speeds = {"1/4", "1/3", "1/2", "2/3", "4/5", "1",
+                                     "5/4", "3/2", "2",   "3",   "4"};
   float speed_change_cost = 10.0f;
   float speed_entry_cost = 3.0f;
   int step_min = 0;
   int step_max = 2;
-  float transition_penalty = 6.0f;
+  float transition_penalty = 12.0f;
   float sigma = 0.0f;
   std::string normalisation = "local_contrast";  // "local_contrast" | "none"
-  int normalisation_window = 10;
-  float contrast_floor = 0.0f;
-  std::size_t background_frames = 0;
+  int normalisation_window = 16;
+  float contrast_floor = 1.0f;
+  std::size_t background_frames = 64;
   int distinct_radius = 20;
-  int margin_window = 64;
-  float off_map_margin = 0.0f;
+  int margin_window = 100;
+  float off_map_margin = 5.0f;  // 0: never "no match"
   float confidence_center = 4.0f;
   float confidence_slope = 1.0f;
   float decay = 0.98f;
   float expansion_rate = 0.05f;
-  std::size_t max_nodes = 32;
+  std::size_t max_nodes = 256;
   int hypothesis_radius = 0;
   float switch_cost = 0.0f;
   int lost_window = 5;
@@ -58,7 +60,7 @@ struct SearchSettings {
   float relocalization_cost = 12.0f;
   std::size_t relocalization_interval = 2;
   float relocalization_confidence = 0.9f;  // 0: every relocalization_interval queries
-  std::size_t relocalization_trace = 0;
+  std::size_t relocalization_trace = 32;
   std::size_t max_lag = 500;
 };
 

@@ -68,7 +68,9 @@ def test_bad_queries_raise_the_cli_messages(day_map):
 
 
 def test_config_in_code_and_from_yaml():
-    c = seqloc.load_config(f"{SOURCE}/configs/speeds.yaml")
+    c = seqloc.load_config(f"{SOURCE}/configs/constant-speed.yaml")
+    assert c.search.speeds == ["1"] and c.search.relocalization_trace == 0
+    c = seqloc.load_config(f"{SOURCE}/configs/default.yaml")
     assert c.search.speeds[0] == "1/4" and c.search.relocalization_trace > 0
     c = seqloc.Config()
     assert c.descriptor.method == "ldb" and c.search.non_match_cost == pytest.approx(1.5)
