@@ -36,7 +36,7 @@ localizer:
   #
   # Node costs: `none` uses the raw cost (Hamming bits, L2...), `local_contrast` the
   # SeqSLAM local contrast of the cost along the reference axis, (c - mean) / std over
-  # `normalisation_window` frames. 16 (the default's 10 otherwise): with the speed model a
+  # `normalisation_window` frames. 16 (configs/constant-speed.yaml: 10): with the speed model a
   # window of 10 let look-alike stretches of the Corridor win (0.80); 16 - 30 give 0.87 -
   # 0.88 there (exact search 0.88 - 0.89) and cost Nordland 0.2 - 0.5 points a speed.
   normalisation: local_contrast
