@@ -74,6 +74,7 @@ LocalizerConfig to_engine(const Config& c, const std::string& where) {
   }
   o.normalisation_window = s.normalisation_window;
   o.contrast_floor = s.contrast_floor;
+  o.contrast_leave_one_out = s.contrast_leave_one_out;
   o.background_frames = s.background_frames;
   o.distinct_radius = s.distinct_radius;
   o.margin_window = s.margin_window;
@@ -139,6 +140,7 @@ Config from_engine(const LocalizerConfig& e, const MapConfig& map) {
   s.normalisation = to_string(o.normalisation);
   s.normalisation_window = o.normalisation_window;
   s.contrast_floor = o.contrast_floor;
+  s.contrast_leave_one_out = o.contrast_leave_one_out;
   s.background_frames = o.background_frames;
   s.distinct_radius = o.distinct_radius;
   s.margin_window = o.margin_window;

@@ -41,6 +41,8 @@ localizer:
   # Local contrast divides by max(window spread, contrast_floor * background spread), so a
   # frame among far worse neighbours (a tunnel's edge) does not look like a strong match.
   contrast_floor: 0.0
+  # The frame counted in its own window's mean and spread (SeqSLAM's contrast).
+  contrast_leave_one_out: false
   # Map frames, spread evenly, costed every query as its background for the contrast floor
   # (the query's costs elsewhere in the map). 0 = none.
   background_frames: 0

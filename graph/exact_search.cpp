@@ -66,7 +66,8 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
       const std::int64_t lo = std::max<std::int64_t>(0, j - half);
       const std::int64_t hi = std::min<std::int64_t>(len - 1, j + half);
       window_.assign(row + lo, row + hi + 1);
-      c = local_contrast(window_.data(), window_.size(), static_cast<std::size_t>(j - lo), floor);
+      c = local_contrast(window_.data(), window_.size(), static_cast<std::size_t>(j - lo), floor,
+                         config_.contrast_leave_one_out);
     }
   }
 

@@ -7,7 +7,8 @@
 
 namespace seqloc {
 
-float local_contrast(const float* window, std::size_t n, std::size_t center, double floor) {
+float local_contrast(const float* window, std::size_t n, std::size_t center, double floor,
+                     bool leave_one_out) {
   if (n < 2) return 0.0f;
   // Four partial sums a pass: four independent chains of additions instead of one (the
   // speed model calls this about a thousand times a query, on windows of 11 values). The
@@ -17,7 +18,10 @@ float local_contrast(const float* window, std::size_t n, std::size_t center, dou
   for (; k + 4 <= n; k += 4)
     for (std::size_t i = 0; i < 4; ++i) s[i] += window[k + i];
   for (; k < n; ++k) s[0] += window[k];
-  const double mean = ((s[0] + s[1]) + (s[2] + s[3])) / static_cast<double>(n);
+  // Left out, the centre is measured against the other n - 1 frames only.
+  const double others = leave_one_out ? static_cast<double>(n - 1) : static_cast<double>(n);
+  const double total = (s[0] + s[1]) + (s[2] + s[3]);
+  const double mean = (leave_one_out ? total - window[center] : total) / others;
   double q[4] = {0, 0, 0, 0};
   for (k = 0; k + 4 <= n; k += 4)
     for (std::size_t i = 0; i < 4; ++i) {
@@ -28,12 +32,19 @@ float local_contrast(const float* window, std::size_t n, std::size_t center, dou
     const double d = window[k] - mean;
     q[0] += d * d;
   }
-  const double ss = (q[0] + q[1]) + (q[2] + q[3]);
-  const double sd = std::sqrt(ss / static_cast<double>(n));
+  double ss = (q[0] + q[1]) + (q[2] + q[3]);
+  const double dc = window[center] - mean;
+  if (leave_one_out) ss = std::max(0.0, ss - dc * dc);
+  const double sd = std::sqrt(ss / others);
+  const double spread = std::max(sd, floor);
   // A flat window (identical frames, a tunnel) carries no contrast: neither a match nor
-  // a mismatch, the cost is the window's mean level 0.
-  if (!(sd > 1e-9 * (std::abs(mean) + 1.0))) return 0.0f;
-  return static_cast<float>((window[center] - mean) / std::max(sd, floor));
+  // a mismatch, the cost is the window's mean level 0. Left out, a flat rest with the floor
+  // 0 gives no spread to measure the centre by: 0 too.
+  if (!((leave_one_out ? spread : sd) > 1e-9 * (std::abs(mean) + 1.0))) return 0.0f;
+  const double c = dc / spread;
+  if (!leave_one_out) return static_cast<float>(c);
+  const double bound = kLeaveOneOutBound * std::sqrt(static_cast<double>(n - 1));
+  return static_cast<float>(std::clamp(c, -bound, bound));
 }
 
 LazySearch::LazySearch(const ReferenceLayout& layout, SearchConfig config)
@@ -64,8 +75,8 @@ bool LazySearch::evidence_broke() const {
   constexpr std::size_t kWarmUp = 8;  // queries before the averages mean anything
   if (head_samples_ < kWarmUp) return false;
   // Risen for two queries in a row: one poor query (a blurred frame, a head a frame out of
-  // step for one query) lifts the short average by up to a quarter of the cost range, about
-  // a sigma, and is not evidence that broke off.
+  // step for one query) lifts the short average by up to a quarter of the cost range
+  // (step(), the limit), and is not evidence that broke off.
   if (rise_run_ >= 2) return true;
   // With the off-map decision: the best path's raw costs no longer stand out from the
   // background by kBackgroundZ spreads. A path run on off the map through background has z
@@ -143,7 +154,8 @@ void LazySearch::cost_children(const QueryCosts& costs, double contrast_floor) {
         const std::int64_t wlo = std::max<std::int64_t>(0, j - half);
         const std::int64_t whi = std::min<std::int64_t>(len - 1, j + half);
         last_cost = local_contrast(run + (wlo - lo), static_cast<std::size_t>(whi - wlo + 1),
-                                   static_cast<std::size_t>(j - wlo), contrast_floor);
+                                   static_cast<std::size_t>(j - wlo), contrast_floor,
+                                   config_.contrast_leave_one_out);
         last_j = j;
       }
       n.cost = last_cost;
@@ -212,8 +224,8 @@ LazySearch::Backfill LazySearch::backfill(const QueryHistory& history, FrameRef 
   consider(0);
   // The trace stops where no deeper junction can beat the best one so far. A traced node's
   // part of the incoming cost is at least `floor_e`: its local contrast is at least
-  // -sqrt(n - 1) for a window of n values (one value below n - 1 equal ones), a hidden node's
-  // is m. So past age k, the junction at k' > k costs at least
+  // -sqrt(n - 1) for a window of n values (one value below n - 1 equal ones; left out, the
+  // clamp -kLeaveOneOutBound sqrt(n - 1)), a hidden node's is m. So past age k, the junction at k' > k costs at least
   //   inc_k - floor_e S_k + (floor_e S_k' + d^k' (reloc + d (acc_k' + junction_)))
   // with S_k = d + ... + d^k; the last term's minimum over k' > k is taken once, backwards.
   // A wrong candidate's trace (costs about 0 against the head's -2 to -3 a query) stops after
@@ -226,7 +238,9 @@ LazySearch::Backfill LazySearch::backfill(const QueryHistory& history, FrameRef 
   const bool bounded = contrast && trace_bound_;
   if (bounded) {
     const double floor_e =
-        std::min(-std::sqrt(2.0 * static_cast<double>(half)), static_cast<double>(m));
+        std::min(-(config_.contrast_leave_one_out ? kLeaveOneOutBound : 1.0) *
+                     std::sqrt(2.0 * static_cast<double>(half)),
+                 static_cast<double>(m));
     bound_.assign(ages + 2, INFINITY);
     double dkk = 1, sk = 0;
     std::vector<double>& term = bound_;
@@ -272,7 +286,8 @@ LazySearch::Backfill LazySearch::backfill(const QueryHistory& history, FrameRef 
                       std::to_string(c.sequence) + ", frame " + std::to_string(lo + i) + " (" +
                       std::to_string(k) + " queries back)");
       e = contrast ? local_contrast(window_.data(), window_.size(),
-                                    static_cast<std::size_t>(pos - lo), past_[k - 1].floor)
+                                    static_cast<std::size_t>(pos - lo), past_[k - 1].floor,
+                                    config_.contrast_leave_one_out)
                    : window_[static_cast<std::size_t>(pos - lo)];
     }
     const bool hidden = e > m;
@@ -625,7 +640,12 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       head_long_ += (c - head_long_) / 64.0f;
     }
     ++head_samples_;
-    rise_run_ = head_short_ - head_long_ > sigma_ ? rise_run_ + 1 : 0;
+    // One poor query lifts the short average by a quarter of its gap to the long one, at
+    // most a quarter of (m - long average); the rise must pass that to count. On Nordland
+    // that is about a sigma; a track of clean matches (left-out contrast, down to -8) lies
+    // farther under m.
+    const float limit = std::max(sigma_, 0.25f * (config_.non_match_cost - head_long_));
+    rise_run_ = head_short_ - head_long_ > limit ? rise_run_ + 1 : 0;
   }
   answer.lost = is_lost(head);
   answer.relocalized = was_lost_ && !answer.lost;

@@ -190,8 +190,16 @@ class LazySearch {
 // Shared by the lazy and the exact search so both compute bit-identical node costs:
 // local contrast of window[center] against window[0 .. n).
 // The spread divided by is at least `floor` (SearchConfig::contrast_floor times the
-// background spread; 0 = the window's own spread).
-float local_contrast(const float* window, std::size_t n, std::size_t center, double floor = 0);
+// background spread; 0 = the window's own spread). With `leave_one_out`
+// (SearchConfig::contrast_leave_one_out) the mean and spread are those of the other n - 1
+// values, and the result is clamped to +-kLeaveOneOutBound sqrt(n - 1).
+float local_contrast(const float* window, std::size_t n, std::size_t center, double floor = 0,
+                     bool leave_one_out = false);
+// Counted in, a window's centre is part of its own mean and spread, so its contrast is at
+// least -sqrt(n - 1) (one value under n - 1 equal ones): a clean match earns no more
+// evidence a query than a blurred one. Left out, it is unbounded; the clamp keeps one frame
+// from outweighing a few queries of evidence and gives the candidate trace its bound.
+constexpr double kLeaveOneOutBound = 2.0;
 
 // Keeps the k best of `h` in ranked order (Hypothesis's order); shared by both searches.
 void rank_hypotheses(std::size_t k, std::vector<Hypothesis>& h);

@@ -151,6 +151,13 @@ struct SearchConfig {
   // frame among far worse neighbours (a tunnel's edge) does not look like a strong match
   // when it is only a little better than they are. 0 = the window's spread alone.
   float contrast_floor = 0.0f;
+  // Local contrast of a frame against the other frames of its window only (the frame left
+  // out of the mean and spread it is measured by). Counted in, a strong match inflates its
+  // own window's spread, and its contrast can never pass -sqrt(window - 1): on the synthetic
+  // matrix of `seqloc synth matrix` the true frame (10 background spreads out) scored -3.4,
+  // barely more than the best of a noise path's fan-out (about -1.5), so a return to the map
+  // or a corrected speed took 5-6 queries to earn its margin (docs/graph-search.md).
+  bool contrast_leave_one_out = false;
   // Map frames (evenly spread over the map) costed every query as the background for the
   // contrast floor: the query's costs elsewhere in the map. 0 = none (no floor).
   std::size_t background_frames = 0;

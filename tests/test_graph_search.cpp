@@ -335,6 +335,47 @@ TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedSpeedModelWithEntryCost
   expect_lazy_equals_exact(cfg, 15);
 }
 
+// The frame left out of its own window (the default's contrast): a clean match is measured
+// by the other frames alone, clamped to 2 sqrt(n - 1); counted in, it can never pass
+// -sqrt(n - 1).
+TEST(LocalContrast, LeftOutTheCentreIsMeasuredByTheOtherFramesAlone) {
+  std::vector<float> w(17);
+  for (std::size_t k = 0; k < w.size(); ++k) w[k] = k % 2 == 0 ? 1.0f : 0.9f;
+  w[8] = 0.75f;  // the centre; the other 16 are eight 1.0 and eight 0.9
+  // The others: mean 0.95, spread 0.05, so (0.75 - 0.95) / 0.05 = -4.
+  EXPECT_NEAR(local_contrast(w.data(), w.size(), 8, 0.0, true), -4.0f, 1e-4f);
+  const float counted_in = local_contrast(w.data(), w.size(), 8, 0.0, false);
+  EXPECT_GT(counted_in, -4.0f);  // -sqrt(16) is its bound
+  EXPECT_LT(counted_in, -2.5f);  // -2.79: the centre inflates its own spread
+  // A floor larger than the others' spread divides instead.
+  EXPECT_NEAR(local_contrast(w.data(), w.size(), 8, 0.1, true), -2.0f, 1e-4f);
+  // A cleaner match reaches the clamp, -2 sqrt(16).
+  w[8] = 0.2f;
+  EXPECT_EQ(local_contrast(w.data(), w.size(), 8, 0.0, true), -8.0f);
+  EXPECT_EQ(local_contrast(w.data(), w.size(), 8, 0.0, false),
+            local_contrast(w.data(), w.size(), 8, 0.0));  // counted in is the plain default
+  // Other frames all alike and no floor: nothing to measure the centre by.
+  std::vector<float> flat(11, 0.5f);
+  flat[5] = 0.1f;
+  EXPECT_EQ(local_contrast(flat.data(), flat.size(), 5, 0.0, true), 0.0f);
+  EXPECT_NEAR(local_contrast(flat.data(), flat.size(), 5, 0.1, true), -4.0f, 1e-4f);
+  // A mismatch is clamped on the other side too.
+  w[8] = 3.0f;
+  EXPECT_EQ(local_contrast(w.data(), w.size(), 8, 0.0, true), 8.0f);
+}
+
+TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedLeftOutContrast) {
+  SearchConfig cfg = speed_config();
+  cfg.normalisation = CostNormalisation::LocalContrast;
+  cfg.contrast_floor = 1.0f;
+  cfg.contrast_leave_one_out = true;
+  cfg.sigma = 0;
+  cfg.non_match_cost = -1.0f;
+  cfg.transition_penalty = 4.0f;
+  cfg.speed_change_cost = 4.0f;
+  expect_lazy_equals_exact(cfg, 16);
+}
+
 TEST(GraphSearch, EqualsTheExactSearchWhenNothingIsPrunedSpeedModelLocalContrast) {
   SearchConfig cfg = speed_config();
   cfg.normalisation = CostNormalisation::LocalContrast;
@@ -874,7 +915,11 @@ TEST(GraphSearch, TheTraceBoundGivesTheFullTracesAnswersAtFewerCosts) {
   jump_cfg.normalisation_window = 16;
   SearchConfig off_cfg = far_ahead_config();
   off_cfg.relocalization_confidence = 0.9f;
-  for (World w : {World{decoys_and_jump_world(), 400, jump_cfg}, World{far_ahead_world(), 300, off_cfg}}) {
+  ASSERT_TRUE(off_cfg.contrast_leave_one_out);  // the default's contrast, and its clamp
+  SearchConfig jump_loo = jump_cfg;  // the decoys (0.1 against 0.6 - 1) reach the clamp
+  jump_loo.contrast_leave_one_out = true;
+  for (World w : {World{decoys_and_jump_world(), 400, jump_cfg}, World{far_ahead_world(), 300, off_cfg},
+                  World{decoys_and_jump_world(), 400, jump_loo}}) {
     ASSERT_EQ(w.cfg.normalisation, CostNormalisation::LocalContrast);
     PlainLayout layout({w.frames});
     TableCosts other = w.costs;

@@ -34,6 +34,7 @@ class SearchSettings:
     normalisation: str
     normalisation_window: int
     contrast_floor: float
+    contrast_leave_one_out: bool
     background_frames: int
     distinct_radius: int
     margin_window: int
