@@ -2,8 +2,8 @@
 # candidates traced back 32 queries, the off-map decision; docs/graph-search.md). Every key
 # is required: a config says what it means. Unknown keys are an error. Measured (Nordland
 # winter vs summer, LDB 256): 0.982 at speed 1, 0.958 - 0.979 at speeds 0.5 - 3; on a map of
-# summer 1-1200, 97.2% of the queries on it right and 97.3% of those beyond it "no match";
-# Corridor 0.883; the synthetic matrix of `seqloc synth matrix` 1989 / 1994 / 1986 of 2000
+# summer 1-1200, 97.3% of the queries on it right and 97.1% of those beyond it "no match";
+# Corridor 0.883; the synthetic matrix of `seqloc synth matrix` 1991 / 1983 / 1985 of 2000
 # (seeds 1 / 2 / 3).
 # configs/constant-speed.yaml is paper 001's constant-speed model (the default before).
 
@@ -45,10 +45,12 @@ localizer:
   # Local contrast divides by max(window spread, contrast_floor * background spread), so a
   # frame among far worse neighbours (a tunnel's edge) does not look like a strong match.
   contrast_floor: 1.0
-  # The frame left out of its own window's mean and spread: counted in, a clean match can
-  # never score past -sqrt(window - 1) (about -4 here), so a sure return to the map or a
-  # corrected speed earned its margin no faster than a weak one (docs/graph-search.md).
-  contrast_leave_one_out: true
+  # true: the frame left out of its own window's mean and spread. Counted in (false,
+  # SeqSLAM's contrast), a clean match never scores past -sqrt(window - 1), about -4 here.
+  # Left out, the synthetic matrix's seeds 2 and 3 come back sooner (1994 / 1986 of 2000
+  # instead of 1983 / 1985), but seed 1 falls to 1989, the graph on FAB-MAP costs on
+  # Nordland from 0.68 to 0.59, Nordland thumbnails 0.2-0.3 points (docs/graph-search.md).
+  contrast_leave_one_out: false
   # Map frames, spread evenly, costed every query as its background for the contrast floor
   # (the query's costs elsewhere in the map). 0 = none.
   background_frames: 64

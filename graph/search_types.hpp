@@ -156,7 +156,9 @@ struct SearchConfig {
   // own window's spread, and its contrast can never pass -sqrt(window - 1): on the synthetic
   // matrix of `seqloc synth matrix` the true frame (10 background spreads out) scored -3.4,
   // barely more than the best of a noise path's fan-out (about -1.5), so a return to the map
-  // or a corrected speed took 5-6 queries to earn its margin (docs/graph-search.md).
+  // or a corrected speed took 5-6 queries to earn its margin. Off in the default too: left
+  // out, that matrix's seeds 2 and 3 gain, but seed 1 and the graph on FAB-MAP costs lose
+  // (docs/graph-search.md, "The frame left out of its own window").
   bool contrast_leave_one_out = false;
   // Map frames (evenly spread over the map) costed every query as the background for the
   // contrast floor: the query's costs elsewhere in the map. 0 = none (no floor).

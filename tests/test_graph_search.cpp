@@ -852,7 +852,7 @@ TEST(GraphSearch, TracedCandidatesFollowAJumpAtAnotherSpeedSooner) {
 // background-level, as a head one frame out of step on a map of unrelated frames) is no
 // reason, three in a row are.
 TEST(GraphSearch, TheGateIgnoresOnePoorQueryButNotABreak) {
-  auto asks_after = [](std::uint32_t poor) {
+  auto asks_after = [](std::uint32_t poor, bool left_out = false) {
     TableCosts costs(200, {300}, 47);
     // Strong matches (contrast about -3), poor queries near the background's worst (about
     // +1.3, still under m: real, not hidden).
@@ -864,6 +864,7 @@ TEST(GraphSearch, TheGateIgnoresOnePoorQueryButNotABreak) {
     // Without the off-map decision: on this clean world the fit chart answers "no match"
     // for a few queries after one poor query (the gate then asks for that reason).
     cfg.off_map_margin = 0.0f;
+    cfg.contrast_leave_one_out = left_out;
     LazySearch search(layout, cfg);
     const auto answers = test::run_lazy(costs, search, layout, nullptr, true);
     std::size_t asked = 0, right = 0;
@@ -874,6 +875,11 @@ TEST(GraphSearch, TheGateIgnoresOnePoorQueryButNotABreak) {
   };
   EXPECT_EQ(asks_after(1), 0u);
   EXPECT_GE(asks_after(3), 1u);
+  // With the frame left out of its window the matches score about -8, not -3: one poor
+  // query lifts the short average by 2.4, past a sigma; the rise limit is a quarter of
+  // (m - the long average), so it is still ignored (with a limit of one sigma: asked).
+  EXPECT_EQ(asks_after(1, true), 0u);
+  EXPECT_GE(asks_after(3, true), 1u);
 }
 
 // With the off-map decision on a clean world: the fit chart caps the margin only while
@@ -915,11 +921,12 @@ TEST(GraphSearch, TheTraceBoundGivesTheFullTracesAnswersAtFewerCosts) {
   jump_cfg.normalisation_window = 16;
   SearchConfig off_cfg = far_ahead_config();
   off_cfg.relocalization_confidence = 0.9f;
-  ASSERT_TRUE(off_cfg.contrast_leave_one_out);  // the default's contrast, and its clamp
-  SearchConfig jump_loo = jump_cfg;  // the decoys (0.1 against 0.6 - 1) reach the clamp
-  jump_loo.contrast_leave_one_out = true;
+  // The contrast with the frame left out, and its clamp: the decoys (0.1 against 0.6 - 1)
+  // reach it.
+  SearchConfig jump_loo = jump_cfg, off_loo = off_cfg;
+  jump_loo.contrast_leave_one_out = off_loo.contrast_leave_one_out = true;
   for (World w : {World{decoys_and_jump_world(), 400, jump_cfg}, World{far_ahead_world(), 300, off_cfg},
-                  World{decoys_and_jump_world(), 400, jump_loo}}) {
+                  World{decoys_and_jump_world(), 400, jump_loo}, World{far_ahead_world(), 300, off_loo}}) {
     ASSERT_EQ(w.cfg.normalisation, CostNormalisation::LocalContrast);
     PlainLayout layout({w.frames});
     TableCosts other = w.costs;

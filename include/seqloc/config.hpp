@@ -43,7 +43,7 @@ struct SearchSettings {
   std::string normalisation = "local_contrast";  // "local_contrast" | "none"
   int normalisation_window = 16;
   float contrast_floor = 1.0f;
-  bool contrast_leave_one_out = true;
+  bool contrast_leave_one_out = false;
   std::size_t background_frames = 64;
   int distinct_radius = 20;
   int margin_window = 100;
