@@ -92,6 +92,9 @@ TEST(LocalizerConfig, BadKeysAreErrorsNamingFileAndKey) {
   expect(replace("  decay: 0.98\n", "  decay: 1.5\n"), "decay");
   expect(replace("  normalisation: local_contrast\n", "  normalisation: zscore\n"), "zscore");
   expect(replace("  candidate_index: auto\n", "  candidate_index: magic\n"), "magic");
+  expect(replace("  contrast_leave_one_out: false\n", "  contrast_leave_one_out: maybe\n"),
+         "localizer.contrast_leave_one_out: expected true or false");
+  expect(replace("  contrast_leave_one_out: false\n", ""), "missing key 'contrast_leave_one_out'");
   expect(replace("  relocalization_confidence: 0.9\n", "  relocalization_confidence: 2\n"),
          "relocalization_confidence must be in [0, 1]");
   // The gate with the off-map decision needs the background sample (its trigger), and with
