@@ -75,6 +75,7 @@ LocalizerConfig to_engine(const Config& c, const std::string& where) {
   o.normalisation_window = s.normalisation_window;
   o.contrast_floor = s.contrast_floor;
   o.contrast_leave_one_out = s.contrast_leave_one_out;
+  o.standout_entry = s.standout_entry;
   o.background_frames = s.background_frames;
   o.distinct_radius = s.distinct_radius;
   o.margin_window = s.margin_window;
@@ -141,6 +142,7 @@ Config from_engine(const LocalizerConfig& e, const MapConfig& map) {
   s.normalisation_window = o.normalisation_window;
   s.contrast_floor = o.contrast_floor;
   s.contrast_leave_one_out = o.contrast_leave_one_out;
+  s.standout_entry = o.standout_entry;
   s.background_frames = o.background_frames;
   s.distinct_radius = o.distinct_radius;
   s.margin_window = o.margin_window;

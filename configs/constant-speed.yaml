@@ -123,6 +123,9 @@ localizer:
   # the candidate enters with a sequence's evidence, not one frame's. 0 = not traced (the
   # candidate joins the current best node). configs/default.yaml uses 32.
   relocalization_trace: 0
+  # true: a candidate whose raw cost fits like the stream's own sure answers enters
+  # without relocalization_cost, where those lie beyond the map's best chance frame.
+  standout_entry: false
   # Candidate index (hashing/factory.cpp), a FAISS-style string: auto (chosen by the map:
   # exact for small maps, LSH for binary maps over 20k frames, kd-trees for float maps over
   # 2^24 floats; hashing/auto_index.hpp; `seqloc localize` prints the choice); exact (every frame);

@@ -3,7 +3,7 @@
 # is required: a config says what it means. Unknown keys are an error. Measured (Nordland
 # winter vs summer, LDB 256): 0.982 at speed 1, 0.958 - 0.979 at speeds 0.5 - 3; on a map of
 # summer 1-1200, 97.3% of the queries on it right and 97.1% of those beyond it "no match";
-# Corridor 0.883; the synthetic matrix of `seqloc synth matrix` 1991 / 1983 / 1985 of 2000
+# Corridor 0.883; the synthetic matrix of `seqloc synth matrix` 1993 / 1987 / 1990 of 2000
 # (seeds 1 / 2 / 3).
 # configs/constant-speed.yaml is paper 001's constant-speed model (the default before).
 
@@ -47,9 +47,9 @@ localizer:
   contrast_floor: 1.0
   # true: the frame left out of its own window's mean and spread. Counted in (false,
   # SeqSLAM's contrast), a clean match never scores past -sqrt(window - 1), about -4 here.
-  # Left out, the synthetic matrix's seeds 2 and 3 come back sooner (1994 / 1986 of 2000
-  # instead of 1983 / 1985), but seed 1 falls to 1989, the graph on FAB-MAP costs on
-  # Nordland from 0.68 to 0.59, Nordland thumbnails 0.2-0.3 points (docs/graph-search.md).
+  # Left out, the synthetic matrix's seeds 2 and 3 come back sooner, but the graph on FAB-MAP
+  # costs on Nordland falls from 0.68 to 0.59 and Nordland thumbnails 0.2-0.3 points
+  # (docs/graph-search.md).
   contrast_leave_one_out: false
   # Map frames, spread evenly, costed every query as its background for the contrast floor
   # (the query's costs elsewhere in the map). 0 = none.
@@ -136,6 +136,13 @@ localizer:
   # the candidate enters with a sequence's evidence, not one frame's. 0 = not traced (the
   # candidate joins the current best node).
   relocalization_trace: 32
+  # true: a candidate away from the head whose raw cost fits like the stream's own sure
+  # answers (within 2 spreads of their z against the background sample) enters without
+  # relocalization_cost - where those answers lie beyond the map's best chance frame,
+  # -sqrt(2 ln frames) spreads. Nordland's and the Corridor's matches do not (nothing
+  # changes there); the synthetic matrix's do: back on the map 0 / 2 / 1 queries after its
+  # detour instead of 2 / 6 / 6, 1993 / 1987 / 1990 of 2000 right instead of 1991 / 1983 / 1985.
+  standout_entry: true
   # Candidate index (hashing/factory.cpp), a FAISS-style string: auto (chosen by the map:
   # exact for small maps, LSH for binary maps over 20k frames, kd-trees for float maps over
   # 2^24 floats; hashing/auto_index.hpp; `seqloc localize` prints the choice); exact (every frame);

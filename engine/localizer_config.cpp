@@ -30,6 +30,7 @@ const std::vector<std::string> kLocalizerKeys = {"non_match_cost",
                                                  "normalisation_window",
                                                  "contrast_floor",
                                                  "contrast_leave_one_out",
+                                                 "standout_entry",
                                                  "background_frames",
                                                  "distinct_radius",
                                                  "margin_window",
@@ -118,6 +119,7 @@ void parse_localizer_section(const YAML::Node& node, const std::string& where,
   s.normalisation_window = get<int>(node, "normalisation_window", where, "a whole number");
   s.contrast_floor = get<float>(node, "contrast_floor", where, "a number");
   s.contrast_leave_one_out = get<bool>(node, "contrast_leave_one_out", where, "true or false");
+  s.standout_entry = get<bool>(node, "standout_entry", where, "true or false");
   s.background_frames = get<std::size_t>(node, "background_frames", where, "a whole number");
   s.distinct_radius = get<int>(node, "distinct_radius", where, "a whole number");
   s.margin_window = get<int>(node, "margin_window", where, "a whole number");

@@ -121,12 +121,18 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
     if (since_lost_ < static_cast<std::size_t>(config_.lost_window)) {
       // The lazy search's rule: while lost and for lost_window queries after, relocalization
       // edges to every frame - at no extra cost while lost, at relocalization_cost after.
-      const float reloc =
-          config_.decay * acc_[best_] + (was_lost_ ? 0.0f : config_.relocalization_cost * sigma);
-      for (std::size_t g = 0; g < total_; ++g)
+      // A frame that stands out enters free (the lazy search's rule, OffMapRule::stands_out).
+      const float base = config_.decay * acc_[best_];
+      const float extra = was_lost_ ? 0.0f : config_.relocalization_cost * sigma;
+      for (std::size_t g = 0; g < total_; ++g) {
+        const float reloc =
+            base + (extra > 0 && distinct_place(layout_, refs_[best_ / ns_], refs_[g], config_.distinct_radius) &&
+                            off_map_.stands_out(raw_[g], bg, total_, config_)
+                        ? 0.0f
+                        : extra);
         for (const std::uint16_t st : states_.entries())
-          relax(g * ns_ + st, reloc + entry_cost(st),
-                reloc - config_.decay * acc_[best_] + entry_cost(st), best_, true);
+          relax(g * ns_ + st, reloc + entry_cost(st), reloc - base + entry_cost(st), best_, true);
+      }
     }
   }
 

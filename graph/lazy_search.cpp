@@ -52,6 +52,7 @@ LazySearch::LazySearch(const ReferenceLayout& layout, SearchConfig config)
       config_((config.validate(), config)),
       states_(config_.speeds),
       background_(layout, config_.background_frames) {
+  for (std::uint32_t t = 0; t < layout_.sequence_count(); ++t) map_frames_ += layout_.sequence_length(t);
   if (layout_.sequence_count() == 0) throw Error("search: the map has no sequences");
   if (layout_.sequence_count() > 65535)
     throw Error("search: a map of more than 65535 sequences is not supported");
@@ -381,12 +382,20 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
                           });
     }
   }
+  // The background sample; measured before the candidates when they may stand out.
+  Background bg;
+  bool have_bg = false;
+  std::size_t standout_evaluations = 0;
   if (use_candidates) {
+    if (config_.standout_entry) {
+      bg = background_.measure(costs);
+      have_bg = true;
+    }
     // While the best path is lost its costs say nothing: a candidate then enters at no
     // extra cost. While it is not lost, the relocalization cost keeps a single strong
     // false match from hijacking a good path.
     const bool lost = prev != nullptr && is_lost(prev->nodes[prev->best]);
-    const float reloc = lost ? 0.0f : config_.relocalization_cost * sigma;
+    const float reloc_all = lost ? 0.0f : config_.relocalization_cost * sigma;
     // Lost, recently lost or starting: the query may run at any speed, and a candidate's path
     // starts at each. Periodic candidates beside a path that is not lost start at its speed
     // and at speed 1:
@@ -420,6 +429,16 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
       if (c.sequence >= layout_.sequence_count() || c.frame >= layout_.sequence_length(c.sequence))
         throw Error("search: relocalization candidate (sequence " + std::to_string(c.sequence) +
                     ", frame " + std::to_string(c.frame) + ") is not in the map");
+      // A candidate that fits like the stream's own sure answers enters free, away from the
+      // head's place (beside it, a free entry would replace the head's own path by a young
+      // one, and the margin with it).
+      float reloc = reloc_all;
+      if (config_.standout_entry && reloc > 0 && prev != nullptr &&
+          distinct_place(layout_, prev->nodes[prev->best].ref, c, config_.distinct_radius)) {
+        ++standout_evaluations;
+        if (off_map_.stands_out(costs.cost(c.sequence, c.frame), bg, map_frames_, config_))
+          reloc = 0.0f;
+      }
       for (const std::uint16_t st : entry_states) {
         const float ec = config_.speed_entry_cost * sigma *
                          static_cast<float>(states_.changes_from_one(st));
@@ -457,7 +476,7 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
     return answer;
   }
 
-  const Background bg = background_.measure(costs);
+  if (!have_bg) bg = background_.measure(costs);
   const double contrast_floor = config_.contrast_floor * bg.spread;
   cost_children(costs, contrast_floor);
   const float m = config_.non_match_cost;
@@ -649,7 +668,8 @@ QueryAnswer LazySearch::step(const QueryCosts& costs, const std::vector<FrameRef
   }
   answer.lost = is_lost(head);
   answer.relocalized = was_lost_ && !answer.lost;
-  answer.evaluations = evaluations_ + background_.size() + backfill_evaluations;
+  answer.evaluations =
+      evaluations_ + background_.size() + backfill_evaluations + standout_evaluations;
   answer.nodes = last.nodes.size();
   past_.push_front(Past{head.acc, head.recent, head.hist, head.hist_len, contrast_floor,
                         std::isfinite(far_best) ? far_best : 0.0f});

@@ -164,6 +164,7 @@ class LazySearch {
   // over about 4 queries) and the stream's own fit on the map (speed_model.hpp);
   // evidence_broke() when it no longer stands out, and the margin falls when it deviates.
   OffMapRule off_map_;
+  std::size_t map_frames_ = 0;  // frames of every sequence (the standout rule's chance extreme)
   // The last answer was real. With the off-map decision a "no match" asks the gate's
   // candidates whatever its confidence (which is then that of being off the map).
   bool last_real_ = true;

@@ -95,6 +95,7 @@ SearchConfig default_search_config() {
   c.transition_penalty = 12.0f;
   c.normalisation_window = 16;
   c.contrast_floor = 1.0f;
+  c.standout_entry = true;
   c.background_frames = 64;
   c.margin_window = 100;
   c.off_map_margin = 5.0f;

@@ -213,6 +213,13 @@ struct SearchConfig {
   // QueryHistory the search costs those past nodes as it costed them then and joins the
   // path to the best node of the query where that is cheapest (LazySearch::step).
   std::size_t relocalization_trace = 0;
+  // A candidate that stands out (OffMapRule::stands_out: its raw cost fits like the
+  // stream's own sure answers, and those lie beyond the best chance frame of the map)
+  // enters without relocalization_cost, in both searches, unless it is at the head's place
+  // (distinct_radius). The relocalization cost keeps a false match from hijacking a good
+  // path; a candidate that cannot be a chance frame needs no such guard. On the synthetic
+  // matrix it was what held the return to 5-6 queries; on weak streams it never applies.
+  bool standout_entry = false;
   static constexpr std::size_t kMaxRelocalizationTrace = 256;
   // Rows kept for the final path before the oldest is committed even if hypotheses still
   // disagree (bounds memory on an endless stream).

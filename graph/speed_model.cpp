@@ -143,6 +143,22 @@ float FitChart::margin(float off_map_margin) const {
   return static_cast<float>(off_map_margin * (1.0 + kLimit - deviation));
 }
 
+double FitChart::standout_z(std::size_t frames) const {
+  if (n_ < kMinSamples || frames < 2) return -INFINITY;
+  const double spread = std::max(std::sqrt(m2_ / n_), kMinSpread);
+  const double limit = mean_ + kStandoutLimit * spread;
+  const double chance = -std::sqrt(2.0 * std::log(static_cast<double>(frames)));
+  return limit < chance ? limit : -INFINITY;
+}
+
+bool OffMapRule::stands_out(float raw, const Background& bg, std::size_t frames,
+                            const SearchConfig& config) const {
+  if (!config.standout_entry || !bg.valid()) return false;
+  const double limit = fit_.standout_z(frames);
+  if (std::isinf(limit)) return false;
+  return (static_cast<double>(raw) - bg.mean) / bg.spread <= limit;
+}
+
 void FitChart::learn() {
   if (!fresh_) return;
   // Welford's running mean and variance.

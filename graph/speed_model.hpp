@@ -134,6 +134,18 @@ class FitChart {
   float decide(float path_margin, float raw, const Background& bg, bool real, float threshold,
                std::size_t patience);
   void reset() { *this = FitChart(); }
+  // The raw-cost z (against the query's background sample) under which a relocalization
+  // candidate fits like the stream's own sure answers: the learned fit's mean plus
+  // kStandoutLimit spreads. -inf (no candidate stands out) before kMinSamples sure
+  // answers, or when that limit does not lie beyond the best chance frame of a map of
+  // `frames` frames, -sqrt(2 ln frames) (the extreme of that many normals): on a stream
+  // whose own matches are weak (Nordland's LDB codes: -1.6 +- 0.7) no candidate stands out.
+  double standout_z(std::size_t frames) const;
+  // The band of the stream's own fit a standing-out candidate must lie in (two spreads,
+  // about 95% of a normal fit; the chart's kLimit, 4, is for telling a departure). With 4
+  // the synthetic matrix's band (-10.4 +- 1.5) reached past its chance extreme (-4.3) and
+  // no candidate stood out.
+  static constexpr double kStandoutLimit = 2;
 
  private:
   float z_ = 0, query_z_ = 0;
@@ -157,6 +169,10 @@ class OffMapRule {
   Decision decide(float path_margin, float raw, const Background& bg, bool real,
                   const SearchConfig& config);
   const FitChart& fit() const { return fit_; }
+  // Whether a candidate whose raw cost is `raw` stands out this query (FitChart::standout_z;
+  // never without SearchConfig::standout_entry): it then enters without relocalization_cost.
+  bool stands_out(float raw, const Background& bg, std::size_t frames,
+                  const SearchConfig& config) const;
   void reset() { *this = OffMapRule(); }
 
  private:

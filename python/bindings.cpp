@@ -138,7 +138,7 @@ PYBIND11_MODULE(_seqloc, m) {
 #define FIELD(f) s.def_readwrite(#f, &api::SearchSettings::f)
   FIELD(non_match_cost); FIELD(speeds); FIELD(speed_change_cost); FIELD(speed_entry_cost);
   FIELD(step_min); FIELD(step_max); FIELD(transition_penalty); FIELD(sigma); FIELD(normalisation);
-  FIELD(normalisation_window); FIELD(contrast_floor); FIELD(contrast_leave_one_out);
+  FIELD(normalisation_window); FIELD(contrast_floor); FIELD(contrast_leave_one_out); FIELD(standout_entry);
   FIELD(background_frames);
   FIELD(distinct_radius); FIELD(margin_window); FIELD(off_map_margin); FIELD(confidence_center);
   FIELD(confidence_slope); FIELD(decay); FIELD(expansion_rate); FIELD(max_nodes);

@@ -39,7 +39,7 @@ void expect_same(const seqloc::LocalizerConfig& a, const seqloc::LocalizerConfig
 #define SAME(f) EXPECT_EQ(x.f, y.f) << #f
   SAME(speed_change_cost); SAME(speed_entry_cost); SAME(step_min); SAME(step_max);
   SAME(transition_penalty); SAME(sigma); SAME(normalisation); SAME(normalisation_window);
-  SAME(contrast_floor); SAME(contrast_leave_one_out);
+  SAME(contrast_floor); SAME(contrast_leave_one_out); SAME(standout_entry);
   SAME(background_frames); SAME(distinct_radius); SAME(margin_window);
   SAME(off_map_margin); SAME(confidence_center); SAME(confidence_slope); SAME(decay);
   SAME(expansion_rate); SAME(max_nodes); SAME(hypothesis_radius); SAME(switch_cost);

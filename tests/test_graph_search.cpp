@@ -574,6 +574,53 @@ TEST_P(FarAhead, LeavingTheMapIsNoMatchWithinAFewQueries) {
   EXPECT_EQ(right_back, 30u);
 }
 
+// The fit chart's standout band: a candidate whose raw cost fits like the stream's own sure
+// answers (within kStandoutLimit learned spreads) stands out, but only where those answers
+// lie beyond the map's chance extreme, -sqrt(2 ln frames).
+TEST(FitChart, ACandidateStandsOutOnlyWhereTheStreamsMatchesCannotBeChance) {
+  SearchConfig cfg = default_search_config();
+  ASSERT_TRUE(cfg.standout_entry);
+  const Background bg{0.0, 1.0};  // raw costs are z values
+  auto learned = [&](float z, std::size_t answers) {
+    OffMapRule rule;
+    for (std::size_t q = 0; q < answers; ++q) rule.decide(INFINITY, z, bg, true, cfg);
+    return rule;
+  };
+  const OffMapRule clean = learned(-10.0f, 100);  // the fit -10, spread the floor 0.1
+  EXPECT_NEAR(clean.fit().standout_z(10000), -10.0 + FitChart::kStandoutLimit * 0.1, 1e-4);
+  EXPECT_TRUE(clean.stands_out(-9.9f, bg, 10000, cfg));
+  EXPECT_FALSE(clean.stands_out(-9.0f, bg, 10000, cfg));  // outside the band
+  EXPECT_FALSE(clean.stands_out(-4.5f, bg, 10000, cfg));  // the best chance frame's look
+  // Weak matches (Nordland's LDB fit, -1.6): within the chance extreme, nothing stands out.
+  EXPECT_TRUE(std::isinf(learned(-1.6f, 100).fit().standout_z(1200)));
+  EXPECT_FALSE(learned(-1.6f, 100).stands_out(-20.0f, bg, 1200, cfg));
+  // Before kMinSamples sure answers, or with the rule off: nothing.
+  EXPECT_FALSE(learned(-10.0f, 10).stands_out(-10.0f, bg, 10000, cfg));
+  SearchConfig off = cfg;
+  off.standout_entry = false;
+  EXPECT_FALSE(clean.stands_out(-10.0f, bg, 10000, off));
+}
+
+// Back on the map after the far-ahead world's detour: a candidate that stands out enters
+// without relocalization_cost and the return is answered sooner.
+TEST(GraphSearch, AStandingOutCandidateComesBackSooner) {
+  auto first_back = [](bool standout) {
+    TableCosts costs = far_ahead_world();
+    PlainLayout layout({300});
+    SearchConfig cfg = far_ahead_config();
+    cfg.standout_entry = standout;
+    LazySearch search(layout, cfg);
+    const auto a = test::run_lazy(costs, search, layout, nullptr, true);
+    for (std::size_t q = 160; q < a.size(); ++q)
+      if (a[q].real && a[q].match.frame == 250 + (q - 160)) return q;
+    return a.size();
+  };
+  const std::size_t with = first_back(true), without = first_back(false);
+  std::printf("first right answer after the return at 160: standing out %zu, not %zu\n", with, without);
+  EXPECT_LT(with, without);
+  EXPECT_LE(with, 162u);
+}
+
 INSTANTIATE_TEST_SUITE_P(GraphSearch, FarAhead, ::testing::Values(0.0f, 0.9f),
                          [](const auto& info) {
                            return info.param > 0 ? std::string("Gate") : std::string("Schedule");

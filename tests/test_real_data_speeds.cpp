@@ -213,9 +213,11 @@ TEST(RealData, SpeedModelOnTheCorridorKeepsTheDefaultsAccuracy) {
 
 // The synthetic 2000 x 10,000 similarity matrix of `seqloc synth matrix` (speed U(0.8, 1.2)
 // in segments, queries 800-999 off the map, then the path resumes at reference 6000).
-// Measured 1991 of 2000 right (196 of the 200 off-map queries "no match": the fit chart
-// hides from the 4th off-map query on; without it 1943 and 148), the first right answer 2
-// queries after the return. The target: 1990.
+// Measured 1993 of 2000 right (196 of the 200 off-map queries "no match": the fit chart
+// hides from the 4th off-map query on; without it 1943 and 148), the first right answer at
+// the return itself (query 1000): the true frame stands out and enters without
+// relocalization_cost (standout_entry; without it 1991, back at 1002). The target:
+// 1990.
 struct SyntheticRun {
   std::size_t right = 0, hidden_off = 0, first_back = 0;
 };
@@ -267,24 +269,24 @@ TEST(SyntheticMatrix, SpeedModelFollowsTheDriveAndItsReturn) {
 }
 
 // Another seed of the same generator, not looked at while the fit chart was built: measured
-// 1985 of 2000 right, 196 of 200 hidden (1939 and 151 without the chart), back at 1006 -
-// the return takes 6 queries here (a candidate enters relocalization_cost behind the path
-// that runs on through the background).
+// 1990 of 2000 right, 196 of 200 hidden, back at 1001. Without standout_entry 1985, back at
+// 1006: the candidate entered relocalization_cost behind the path that runs on through the
+// background.
 TEST(SyntheticMatrix, SpeedModelOnAnotherSeed) {
   SyntheticRun r;
   synthetic_run(3, &r);
   if (HasFatalFailure()) return;
-  EXPECT_GE(r.right, 1975u);
+  EXPECT_GE(r.right, 1985u);
   EXPECT_GE(r.hidden_off, 190u);
   EXPECT_GE(r.first_back, 1000u);
-  EXPECT_LE(r.first_back, 1010u);
+  EXPECT_LE(r.first_back, 1002u);  // the 3 queries
 }
 
 // The contrast with the frame left out of its own window (contrast_leave_one_out, off in
 // the default): counted in, the true frame's contrast cannot pass -sqrt(16) = -4 (measured
 // -3.4 here), against a path through the background's -1.5, and the return and the entry
-// into the detour take longer. Seed 2, measured: left out 1994 of 2000 right, back at 1003;
-// counted in 1983, back at 1006.
+// into the detour take longer. Seed 2, measured: left out 1996 of 2000 right, back at 1001;
+// counted in (the default) 1987, back at 1002.
 TEST(SyntheticMatrix, TheLeftOutContrastComesBackSooner) {
   SyntheticRun left_out, counted_in;
   synthetic_run(2, &counted_in);
@@ -296,9 +298,9 @@ TEST(SyntheticMatrix, TheLeftOutContrastComesBackSooner) {
   synthetic_run(2, &left_out, text);
   if (HasFatalFailure()) return;
   EXPECT_GE(left_out.right, 1990u);
-  EXPECT_GE(left_out.right, counted_in.right + 6);
-  EXPECT_LE(left_out.first_back, 1004u);
-  EXPECT_LE(left_out.first_back + 2, counted_in.first_back);
+  EXPECT_GE(left_out.right, counted_in.right + 5);
+  EXPECT_LE(left_out.first_back, 1002u);
+  EXPECT_LE(counted_in.first_back, 1002u);
 }
 
 }  // namespace

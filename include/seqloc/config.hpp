@@ -44,6 +44,7 @@ struct SearchSettings {
   int normalisation_window = 16;
   float contrast_floor = 1.0f;
   bool contrast_leave_one_out = false;
+  bool standout_entry = true;
   std::size_t background_frames = 64;
   int distinct_radius = 20;
   int margin_window = 100;

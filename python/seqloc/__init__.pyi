@@ -35,6 +35,7 @@ class SearchSettings:
     normalisation_window: int
     contrast_floor: float
     contrast_leave_one_out: bool
+    standout_entry: bool
     background_frames: int
     distinct_radius: int
     margin_window: int
