@@ -52,7 +52,8 @@ LazySearch::LazySearch(const ReferenceLayout& layout, SearchConfig config)
       config_((config.validate(), config)),
       states_(config_.speeds),
       background_(layout, config_.background_frames) {
-  for (std::uint32_t t = 0; t < layout_.sequence_count(); ++t) map_frames_ += layout_.sequence_length(t);
+  for (std::uint32_t t = 0; t < layout_.sequence_count(); ++t)
+    map_frames_ += layout_.sequence_length(t);
   if (layout_.sequence_count() == 0) throw Error("search: the map has no sequences");
   if (layout_.sequence_count() > 65535)
     throw Error("search: a map of more than 65535 sequences is not supported");
@@ -226,7 +227,8 @@ LazySearch::Backfill LazySearch::backfill(const QueryHistory& history, FrameRef 
   // The trace stops where no deeper junction can beat the best one so far. A traced node's
   // part of the incoming cost is at least `floor_e`: its local contrast is at least
   // -sqrt(n - 1) for a window of n values (one value below n - 1 equal ones; left out, the
-  // clamp -kLeaveOneOutBound sqrt(n - 1)), a hidden node's is m. So past age k, the junction at k' > k costs at least
+  // clamp -kLeaveOneOutBound sqrt(n - 1)), a hidden node's is m. So past age k, the junction
+  // at k' > k costs at least
   //   inc_k - floor_e S_k + (floor_e S_k' + d^k' (reloc + d (acc_k' + junction_)))
   // with S_k = d + ... + d^k; the last term's minimum over k' > k is taken once, backwards.
   // A wrong candidate's trace (costs about 0 against the head's -2 to -3 a query) stops after
