@@ -281,7 +281,8 @@ std::vector<DerivedStream> derived_streams(const EvalArgs& a, std::size_t querie
   if (!a.detour.empty()) {
     if (a.detour_images.empty())
       throw make_error("--detour", "needs --detour-images (the frames the map does not hold)");
-    out.push_back(detour_stream(queries, parse_detour(a.detour), detour_frames));
+    for (const DetourSpec& d : parse_detours(a.detour))
+      out.push_back(detour_stream(queries, d, detour_frames));
   } else if (!a.detour_images.empty()) {
     throw make_error("--detour-images", "given without --detour A:B");
   }
@@ -302,13 +303,41 @@ MethodOptions method_options(const EvalArgs& a, bool fabmap = true) {
   return o;
 }
 
+// The sequence detector's table of a stream's raw-cost rows (the return reference);
+// nullptr = the drive itself. An empty function: the reference is not measured.
+using DetectorTableOf = std::function<SequenceDetectorTable(const DerivedStream*)>;
+
+// Windows of the return reference's sequence detector: 1 .. 16 queries (on Nordland's LDB
+// costs the best window at a few percent of false alarms is 5-8).
+constexpr std::size_t kDetectorWindows = 16;
+
+bool has_return(const GroundTruth& t) {
+  for (std::size_t q = 1; q < t.queries(); ++q)
+    if (t.has_match(q) && !t.has_match(q - 1)) return true;
+  return false;
+}
+
+// The return reference of a stream's rows [first, rows.size()), each at its own off-map
+// false alarms, when the stream has a return and the table can be made.
+void set_references(std::vector<RobustnessRow>& rows, std::size_t first, const GroundTruth& t,
+                    const DerivedStream* s, const DetectorTableOf& table_of) {
+  if (!table_of || first == rows.size() || !has_return(t)) return;
+  const SequenceDetectorTable table = table_of(s);
+  for (std::size_t i = first; i < rows.size(); ++i) {
+    const double fa = std::isfinite(rows[i].off_map_no_match) ? 1.0 - rows[i].off_map_no_match : 0.0;
+    rows[i].reference = detector_reference(table, t, fa);
+  }
+}
+
 // Robustness rows of the drive itself ("plain", from the runs already made, for every method
 // that decides: graph, exact, graph-fabmap) and of each derived stream (graph and exact
-// re-run at the configured m: `run(method, stream)`).
+// re-run at the configured m: `run(method, stream)`), with the return reference where a
+// stream returns to the map (`table_of`).
 std::vector<RobustnessRow> robustness_rows(
     const std::vector<MethodRun>& runs, const GroundTruth& gt, const LocalizerConfig& cfg,
     const std::vector<DerivedStream>& streams,
-    const std::function<MethodRun(const std::string&, const DerivedStream&)>& run) {
+    const std::function<MethodRun(const std::string&, const DerivedStream&)>& run,
+    const DetectorTableOf& table_of) {
   std::vector<RobustnessRow> rows;
   const double m = cfg.search.non_match_cost;
   std::vector<std::string> searches;
@@ -316,8 +345,10 @@ std::vector<RobustnessRow> robustness_rows(
     if (r.decides) rows.push_back(robustness_row("plain", gt, r, m));  // graph-fabmap too
     if (eval_method(r.name).search) searches.push_back(r.name);
   }
+  set_references(rows, 0, gt, nullptr, table_of);
   for (const DerivedStream& s : streams) {
     const GroundTruth t = derive_truth(gt, s);
+    const std::size_t first = rows.size();
     for (const std::string& name : searches) {
       const auto t0 = std::chrono::steady_clock::now();
       rows.push_back(robustness_row(s.name, t, run(name, s), m, &s));
@@ -332,6 +363,15 @@ std::vector<RobustnessRow> robustness_rows(
                   detour.c_str(),
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
+    set_references(rows, first, t, &s, table_of);
+    for (std::size_t i = first; i < rows.size(); ++i)
+      if (!std::isnan(rows[i].reference.recover_mean))
+        std::printf("%-16s %-6s queries to recover %s; the sequence detector at its false alarms "
+                    "(%.4f): %.1f (window %zu)\n",
+                    s.name.c_str(), rows[i].method.c_str(),
+                    std::isfinite(rows[i].recovery.mean) ? fmt(rows[i].recovery.mean, 1).c_str() : "-",
+                    rows[i].reference.false_alarms, rows[i].reference.recover_mean,
+                    rows[i].reference.window);
   }
   return rows;
 }
@@ -484,9 +524,20 @@ void run_eval_matrix(const EvalArgs& a) {
   ctx.queries_with_truth = gt.queries_with_match();
   set_lazy_vs_exact(ctx, runs, reports);
   ctx.robustness =
-      robustness_rows(runs, gt, cfg, streams, [&](const std::string& m, const DerivedStream& s) {
-        return eval_method(m).run_matrix(derive_matrix(mat, detour.get(), s), cfg);
-      });
+      robustness_rows(
+          runs, gt, cfg, streams,
+          [&](const std::string& m, const DerivedStream& s) {
+            return eval_method(m).run_matrix(derive_matrix(mat, detour.get(), s), cfg);
+          },
+          [&](const DerivedStream* s) {
+            const MatrixCosts rows = s ? derive_matrix(mat, detour.get(), *s) : mat;
+            return sequence_detector_table(
+                rows.rows(), rows.cols(),
+                [&](std::size_t q, float* out) {
+                  std::copy(rows.row_values(q), rows.row_values(q) + rows.cols(), out);
+                },
+                kDetectorWindows, static_cast<std::size_t>(cfg.search.distinct_radius));
+          });
   write_outputs(
       a, ctx, gt, runs, reports, [](std::uint32_t) { return std::string("matrix"); }, mat.cols(),
       [&](std::size_t q, float* out) {
@@ -517,7 +568,7 @@ void run_eval(const EvalArgs& a) {
   const MethodOptions options = method_options(a);
   // Bad robustness options fail before the long work.
   if (!a.speeds.empty()) parse_speeds(a.speeds);
-  if (!a.detour.empty()) parse_detour(a.detour);
+  if (!a.detour.empty()) parse_detours(a.detour);
   if (!a.detour_images.empty() && a.detour.empty())
     throw make_error("--detour-images", "given without --detour A:B");
   if ((!a.speeds.empty() || !a.detour.empty()) &&
@@ -577,13 +628,30 @@ void run_eval(const EvalArgs& a) {
   ctx.queries = queries.rows();
   ctx.queries_with_truth = gt.queries_with_match();
   set_lazy_vs_exact(ctx, runs, reports);
-  ctx.robustness =
-      robustness_rows(runs, gt, cfg, streams, [&](const std::string& m, const DerivedStream& s) {
-        const DescriptorMatrix q = derive_queries(queries, detour.empty() ? nullptr : &detour, s);
-        return run_search_once(eval_method(m), map, q, cfg);
-      });
   DescriptorCosts costs({&map.sequence(0).descriptors()}, cfg.float_metric);
   const auto n0 = static_cast<std::uint32_t>(map.sequence(0).size());
+  // The return reference needs one sequence: its detector follows a single drive's frames.
+  DetectorTableOf table_of;
+  if (map.sequence_count() == 1)
+    table_of = [&](const DerivedStream* s) {
+      DescriptorMatrix derived;
+      if (s) derived = derive_queries(queries, detour.empty() ? nullptr : &detour, *s);
+      const DescriptorMatrix& q = s ? derived : queries;
+      return sequence_detector_table(
+          q.rows(), n0,
+          [&](std::size_t i, float* out) {
+            costs.set_query(q, i);
+            costs.costs(0, 0, n0, out);
+          },
+          kDetectorWindows, static_cast<std::size_t>(cfg.search.distinct_radius));
+    };
+  ctx.robustness = robustness_rows(
+      runs, gt, cfg, streams,
+      [&](const std::string& m, const DerivedStream& s) {
+        const DescriptorMatrix q = derive_queries(queries, detour.empty() ? nullptr : &detour, s);
+        return run_search_once(eval_method(m), map, q, cfg);
+      },
+      table_of);
   write_outputs(
       a, ctx, gt, runs, reports, [&](std::uint32_t s) { return map.sequence(s).name(); }, n0,
       [&](std::size_t q, float* out) {

@@ -1,8 +1,11 @@
 #include "eval/eval_robust.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
+#include <limits>
 #include <sstream>
 
 #include "io/error.hpp"
@@ -66,6 +69,17 @@ DetourSpec parse_detour(const std::string& text, const std::string& option) {
     throw make_error(option,
                      "'" + text + "': B must be greater than A (queries A .. B-1 are replaced)");
   return d;
+}
+
+std::vector<DetourSpec> parse_detours(const std::string& text, const std::string& option) {
+  if (text.empty() || text.front() == ',' || text.back() == ',')
+    throw make_error(option, "'" + text + "' is not A:B or a list A:B,C:D (0-based query "
+                             "indices, B exclusive)");
+  std::vector<DetourSpec> out;
+  std::string item;
+  std::stringstream ss(text);
+  while (std::getline(ss, item, ',')) out.push_back(parse_detour(item, option));
+  return out;
 }
 
 DerivedStream detour_stream(std::size_t queries, const DetourSpec& d, std::size_t detour_frames) {
@@ -175,6 +189,121 @@ Recovery recovery_counts(const GroundTruth& truth, const std::vector<Answer>& de
   return r;
 }
 
+SequenceDetectorTable sequence_detector_table(
+    std::size_t queries, std::size_t frames,
+    const std::function<void(std::size_t, float*)>& row_of, std::size_t windows,
+    std::size_t distinct) {
+  if (windows == 0 || frames == 0)
+    throw Error("sequence detector: needs at least one window and one map frame");
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  SequenceDetectorTable t;
+  t.queries = queries;
+  t.windows = windows;
+  t.best.assign(queries * windows, 0);
+  t.gap.assign(queries * windows, std::numeric_limits<float>::quiet_NaN());
+  std::vector<float> raw(frames);
+  std::vector<double> z(frames);
+  // sums[k - 1][r]: the window-k sum of z along the speed-1 sequence ending at frame r, at the
+  // previous query (prev) and at this one (cur); +inf where the window does not fit.
+  std::vector<std::vector<double>> prev(windows, std::vector<double>(frames, kInf)), cur = prev;
+  for (std::size_t q = 0; q < queries; ++q) {
+    row_of(q, raw.data());
+    double sum = 0, ss = 0;
+    for (std::size_t r = 0; r < frames; ++r) {
+      if (!std::isfinite(raw[r]))
+        throw Error("sequence detector: query " + std::to_string(q) + " has a non-finite cost at frame " +
+                    std::to_string(r));
+      sum += raw[r];
+    }
+    const double mean = sum / static_cast<double>(frames);
+    for (std::size_t r = 0; r < frames; ++r) ss += (raw[r] - mean) * (raw[r] - mean);
+    const double sd = std::sqrt(ss / static_cast<double>(frames));
+    for (std::size_t r = 0; r < frames; ++r) z[r] = sd > 0 ? (raw[r] - mean) / sd : 0.0;
+    for (std::size_t k = 1; k <= windows; ++k) {
+      std::vector<double>& c = cur[k - 1];
+      if (k == 1) {
+        c = z;
+      } else {
+        const std::vector<double>& p = prev[k - 2];
+        c[0] = kInf;
+        for (std::size_t r = 1; r < frames; ++r) c[r] = p[r - 1] + z[r];
+      }
+      if (k > q + 1 || k > frames) continue;
+      std::size_t at = 0;
+      for (std::size_t r = 1; r < frames; ++r)
+        if (c[r] < c[at]) at = r;
+      double second = kInf;
+      for (std::size_t r = 0; r < frames; ++r) {
+        const std::size_t d = r > at ? r - at : at - r;
+        if (d > distinct && c[r] < second) second = c[r];
+      }
+      t.best[q * windows + k - 1] = static_cast<std::uint32_t>(at);
+      t.gap[q * windows + k - 1] =
+          std::isinf(second) ? std::numeric_limits<float>::infinity()
+                             : static_cast<float>(second - c[at]);
+    }
+    std::swap(prev, cur);
+  }
+  return t;
+}
+
+DetectorReference detector_reference(const SequenceDetectorTable& table, const GroundTruth& truth,
+                                     double false_alarm_budget, std::uint32_t sequence) {
+  if (table.queries != truth.queries())
+    throw Error("sequence detector: a table of " + std::to_string(table.queries) +
+                " queries for a truth of " + std::to_string(truth.queries()));
+  DetectorReference best;
+  const std::size_t n = truth.queries(), w = table.windows;
+  std::vector<std::size_t> returns, off;
+  for (std::size_t q = 0; q < n; ++q) {
+    if (!truth.has_match(q)) off.push_back(q);
+    else if (q > 0 && !truth.has_match(q - 1)) returns.push_back(q);
+  }
+  if (returns.empty()) return best;
+  const double budget = std::clamp(false_alarm_budget, 0.0, 1.0);
+  const auto allowed =
+      static_cast<std::size_t>(std::floor(budget * static_cast<double>(off.size()) + 1e-9));
+  std::vector<float> g;
+  for (std::size_t k = 1; k <= w; ++k) {
+    // The lowest threshold that fires on at most `allowed` off-map queries: fire above the
+    // (allowed + 1)-th largest gap there (everywhere a window fits when that many fit).
+    g.clear();
+    for (std::size_t q : off) {
+      const float v = table.gap[q * w + k - 1];
+      if (!std::isnan(v)) g.push_back(v);
+    }
+    float cut = -std::numeric_limits<float>::infinity();
+    if (g.size() > allowed) {
+      std::nth_element(g.begin(), g.begin() + static_cast<std::ptrdiff_t>(allowed), g.end(),
+                       std::greater<float>());
+      cut = g[allowed];
+    }
+    auto fires = [&](std::size_t q) {
+      const float v = table.gap[q * w + k - 1];
+      return !std::isnan(v) && v > cut;
+    };
+    std::size_t alarms = 0;
+    for (std::size_t q : off) alarms += fires(q);
+    double sum = 0;
+    for (std::size_t b : returns) {
+      std::size_t j = b;
+      for (; j < n && truth.has_match(j); ++j)
+        if (fires(j) && truth.correct(j, FrameRef{sequence, table.best[j * w + k - 1]})) break;
+      sum += static_cast<double>(j - b);
+    }
+    const double mean = sum / static_cast<double>(returns.size());
+    if (std::isnan(best.recover_mean) || mean < best.recover_mean) {
+      best.recover_mean = mean;
+      best.window = k;
+      best.threshold = cut;
+      best.false_alarms =
+          off.empty() ? std::numeric_limits<double>::quiet_NaN()
+                      : static_cast<double>(alarms) / static_cast<double>(off.size());
+    }
+  }
+  return best;
+}
+
 RobustnessRow robustness_row(const std::string& stream, const GroundTruth& truth,
                              const MethodRun& run, double configured_m,
                              const DerivedStream* derived) {
@@ -240,14 +369,17 @@ std::string fmt(double v, int d = 3) {
 std::string robustness_csv(const std::vector<RobustnessRow>& rows) {
   std::ostringstream o;
   o << "stream,method,queries,off_map,on_map,accuracy,off_map_no_match,on_map_right,returns,"
-       "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision,detour_no_match\n";
+       "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision,detour_no_match,"
+       "reference_recover,reference_window\n";
   for (const RobustnessRow& r : rows) {
     const bool rec = r.recovery.returns > 0;
     o << r.stream << "," << r.method << "," << r.queries << "," << r.off_map << "," << r.on_map
       << "," << cell(r.accuracy) << "," << cell(r.off_map_no_match) << "," << cell(r.on_map_right)
       << "," << r.recovery.returns << "," << r.recovery.unrecovered << "," << cell(r.recovery.mean)
       << "," << (rec ? std::to_string(r.recovery.max) : "") << "," << cell(r.pr_auc) << ","
-      << cell(r.recall_at_full_precision) << "," << cell(r.detour_no_match) << "\n";
+      << cell(r.recall_at_full_precision) << "," << cell(r.detour_no_match) << ","
+      << cell(r.reference.recover_mean) << ","
+      << (std::isnan(r.reference.recover_mean) ? "" : std::to_string(r.reference.window)) << "\n";
   }
   return o.str();
 }
@@ -271,7 +403,13 @@ nlohmann::ordered_json robustness_json(const std::vector<RobustnessRow>& rows) {
                    {"recover_max", rec ? nlohmann::ordered_json(r.recovery.max) : nlohmann::ordered_json()},
                    {"pr_auc", r.pr_auc},
                    {"recall_at_100_precision", r.recall_at_full_precision},
-                   {"detour_no_match", r.detour_no_match}});
+                   {"detour_no_match", r.detour_no_match},
+                   {"reference_recover", r.reference.recover_mean},
+                   {"reference_window", std::isnan(r.reference.recover_mean)
+                                            ? nlohmann::ordered_json()
+                                            : nlohmann::ordered_json(r.reference.window)},
+                   {"reference_threshold", r.reference.threshold},
+                   {"reference_false_alarms", r.reference.false_alarms}});
   }
   return out;
 }
@@ -281,8 +419,9 @@ std::string robustness_markdown(const std::vector<RobustnessRow>& rows) {
   o << "## Robustness\n\n"
     << "| stream | method | queries | off map | accuracy | off-map answered no match | the "
        "detour's own: no match | on-map right | "
-       "returns | queries to recover (mean / max) | PR AUC | R@100%P |\n"
-    << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+       "returns | queries to recover (mean / max) | reference: queries to recover (window) | "
+       "PR AUC | R@100%P |\n"
+    << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const RobustnessRow& r : rows) {
     const bool rec = r.recovery.returns > 0;
     o << "| " << r.stream << " | " << r.method << " | " << r.queries << " | " << r.off_map << " | "
@@ -292,6 +431,10 @@ std::string robustness_markdown(const std::vector<RobustnessRow>& rows) {
       << (r.recovery.unrecovered ? " (" + std::to_string(r.recovery.unrecovered) + " unrecovered)"
                                  : "")
       << " | " << (rec ? fmt(r.recovery.mean, 1) + " / " + std::to_string(r.recovery.max) : "-")
+      << " | "
+      << (std::isnan(r.reference.recover_mean)
+              ? std::string("-")
+              : fmt(r.reference.recover_mean, 1) + " (" + std::to_string(r.reference.window) + ")")
       << " | " << fmt(r.pr_auc) << " | " << fmt(r.recall_at_full_precision) << " |\n";
   }
   o << "\nEach row is one query stream at the configured m (no sweep): \"speed s\" plays query "
@@ -302,7 +445,10 @@ std::string robustness_markdown(const std::vector<RobustnessRow>& rows) {
        "put in only); on-map right = real answers inside the truth / "
        "on-map queries; queries to recover = per return to the map, the queries from the first "
        "on-map one until the first right answer (0 = right at once; an unrecovered return "
-       "counts its stretch). PR scores a real answer 1 - confidence and a hidden one "
+       "counts its stretch); the reference: the same count for a plain sequence detector at the "
+       "row's own off-map false alarms (z-scored costs summed along speed-1 sequences of its "
+       "last k queries, answering where the lowest sum beats every other place by a "
+       "threshold; window k and threshold chosen in hindsight, docs/evaluation.md). PR scores a real answer 1 - confidence and a hidden one "
        "1 + confidence (lower = better).\n";
   return o.str();
 }

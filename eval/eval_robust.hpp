@@ -7,6 +7,8 @@
 // docs/evaluation.md gives the definitions. Plain computations: no I/O; bad input throws
 // seqloc::Error naming the option.
 #include <cstddef>
+#include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -52,6 +54,9 @@ struct DetourSpec {
 };
 // "A:B" with 0 <= A < B. Throws naming `option`.
 DetourSpec parse_detour(const std::string& text, const std::string& option = "--detour");
+// "A:B,C:D,...": one detour each (each its own stream). Throws naming `option`.
+std::vector<DetourSpec> parse_detours(const std::string& text,
+                                      const std::string& option = "--detour");
 // Throws when B exceeds the drive's `queries` or the detour source has fewer frames than
 // B - A (naming --detour / --detour-images).
 DerivedStream detour_stream(std::size_t queries, const DetourSpec& detour,
@@ -86,6 +91,44 @@ struct Recovery {
 // `decided`: per query the method's own answer (present = real, "no match" otherwise).
 Recovery recovery_counts(const GroundTruth& truth, const std::vector<Answer>& decided);
 
+// ---- a reference for the return --------------------------------------------------------
+// How soon a plain sequence detector tells the place after a return, at the method's own
+// false-alarm rate off the map: the yardstick of "queries to recover" (a return the
+// query's costs themselves cannot tell sooner is not the search's fault). Each query's raw
+// costs against the map's frames become z-scores over the row; the detector with window k
+// sums them along the speed-1 sequences of its last k queries and answers the frame where
+// the lowest sum ends, when that sum is lower than the lowest one ending more than
+// `distinct` frames away by at least a threshold. Over windows 1 .. `windows` and every
+// threshold, the reference is the smallest mean delay over the stream's returns (counted as
+// recovery_counts counts) of a detector that fires at no more than the given share of the
+// off-map queries. The window and threshold are chosen knowing the truth: a detector tuned
+// in hindsight, a lower yardstick than any online rule with the same false alarms at that
+// speed, not a bound for every method (one that knows where the drive left the map, or its
+// speed changes, may do better).
+struct SequenceDetectorTable {
+  std::size_t queries = 0, windows = 0;
+  // [q * windows + (k - 1)]: the best sum's end frame and the gap to the best distinct one
+  // (+inf when no distinct frame, NaN when the window does not fit: k > q + 1 or k > frames).
+  std::vector<std::uint32_t> best;
+  std::vector<float> gap;
+};
+// `row_of(q, out)` writes query q's raw costs against the `frames` frames (lower = better).
+// Throws on a non-finite cost (naming the query) or when windows or frames are 0.
+SequenceDetectorTable sequence_detector_table(
+    std::size_t queries, std::size_t frames,
+    const std::function<void(std::size_t, float*)>& row_of, std::size_t windows,
+    std::size_t distinct);
+struct DetectorReference {
+  double recover_mean = std::numeric_limits<double>::quiet_NaN();  // NaN: no return
+  std::size_t window = 0;
+  double threshold = std::numeric_limits<double>::quiet_NaN();
+  double false_alarms = std::numeric_limits<double>::quiet_NaN();  // its off-map share
+};
+// The reference for `truth` (frames of the map's sequence `sequence`) at a false-alarm
+// budget in [0, 1]. Throws when the table's query count is not the truth's.
+DetectorReference detector_reference(const SequenceDetectorTable& table, const GroundTruth& truth,
+                                     double false_alarm_budget, std::uint32_t sequence = 0);
+
 struct RobustnessRow {
   std::string stream, method;
   std::size_t queries = 0, off_map = 0, on_map = 0;  // off map = no truth
@@ -100,6 +143,9 @@ struct RobustnessRow {
   // whatever else of the stream is off the map (a map built from part of the drive); NaN
   // for a stream without a detour.
   double detour_no_match = std::numeric_limits<double>::quiet_NaN();
+  // The sequence detector's queries to recover at this row's off-map false alarms
+  // (1 - off_map_no_match); NaN when not measured (no return, or a map of several sequences).
+  DetectorReference reference;
 };
 // The row of one run of a method that decides (graph, exact); `derived`, when given, is the
 // stream the run answered (for detour_no_match). Throws when the run does not decide or its
@@ -110,8 +156,9 @@ RobustnessRow robustness_row(const std::string& stream, const GroundTruth& truth
 
 // robustness.csv: header
 //   stream,method,queries,off_map,on_map,accuracy,off_map_no_match,on_map_right,returns,
-//   unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision,detour_no_match
-// (empty cells where a share or the recovery is undefined).
+//   unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision,detour_no_match,
+//   reference_recover,reference_window
+// (empty cells where a share, the recovery or the reference is undefined).
 std::string robustness_csv(const std::vector<RobustnessRow>& rows);
 // A JSON array of objects with the same keys (null where undefined).
 nlohmann::ordered_json robustness_json(const std::vector<RobustnessRow>& rows);

@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 #include "eval/eval_report.hpp"
@@ -198,6 +199,160 @@ TEST(EvalRobust, QueriesToRecoverOnHandMadeAnswers) {
       std::string::npos);
 }
 
+TEST(EvalRobust, SeveralDetoursAreSeveralStreams) {
+  const auto ds = parse_detours("1:3,5:7");
+  ASSERT_EQ(ds.size(), 2u);
+  EXPECT_EQ(ds[0].first, 1u);
+  EXPECT_EQ(ds[1].end, 7u);
+  for (const std::string bad : {"1:3,", "1:3,,5:7", ",1:3", ""}) {
+    const std::string msg = test::error_message([&] { parse_detours(bad); });
+    EXPECT_NE(msg.find("--detour"), std::string::npos) << "'" << bad << "': " << msg;
+  }
+}
+
+// A deterministic matrix of raw costs: normal noise (Box-Muller on a linear congruential
+// generator), for planted low cells.
+std::vector<float> noise_rows(std::size_t queries, std::size_t frames, unsigned seed) {
+  std::vector<float> m(queries * frames);
+  unsigned x = seed;
+  auto uniform = [&] {
+    x = x * 1664525u + 1013904223u;
+    return (static_cast<double>((x >> 8) & 0xffff) + 0.5) / 65536.0;
+  };
+  for (float& v : m)
+    v = static_cast<float>(std::sqrt(-2.0 * std::log(uniform())) * std::cos(6.283185307 * uniform()));
+  return m;
+}
+
+// The plain version the incremental table is checked against: every window's sums written
+// out, z-scored row by row.
+struct Direct {
+  std::uint32_t best;
+  float gap;
+};
+Direct direct_window(const std::vector<float>& m, std::size_t frames, std::size_t q,
+                     std::size_t k, std::size_t distinct) {
+  auto z = [&](std::size_t row, std::size_t r) {
+    double mean = 0, ss = 0;
+    for (std::size_t j = 0; j < frames; ++j) mean += m[row * frames + j];
+    mean /= static_cast<double>(frames);
+    for (std::size_t j = 0; j < frames; ++j)
+      ss += (m[row * frames + j] - mean) * (m[row * frames + j] - mean);
+    return (m[row * frames + r] - mean) / std::sqrt(ss / static_cast<double>(frames));
+  };
+  std::vector<double> sums(frames, INFINITY);
+  for (std::size_t r = k - 1; r < frames; ++r) {
+    double s = 0;
+    for (std::size_t i = 0; i < k; ++i) s += z(q - i, r - i);
+    sums[r] = s;
+  }
+  std::size_t at = 0;
+  for (std::size_t r = 0; r < frames; ++r)
+    if (sums[r] < sums[at]) at = r;
+  double second = INFINITY;
+  for (std::size_t r = 0; r < frames; ++r)
+    if ((r > at ? r - at : at - r) > distinct) second = std::min(second, sums[r]);
+  return {static_cast<std::uint32_t>(at),
+          std::isinf(second) ? INFINITY : static_cast<float>(second - sums[at])};
+}
+
+SequenceDetectorTable table_of(const std::vector<float>& m, std::size_t queries,
+                               std::size_t frames, std::size_t windows, std::size_t distinct) {
+  return sequence_detector_table(
+      queries, frames,
+      [&](std::size_t q, float* out) {
+        std::copy(m.begin() + static_cast<std::ptrdiff_t>(q * frames),
+                  m.begin() + static_cast<std::ptrdiff_t>((q + 1) * frames), out);
+      },
+      windows, distinct);
+}
+
+TEST(SequenceDetector, TheTableEqualsTheSumsWrittenOut) {
+  const std::size_t queries = 14, frames = 40, windows = 5, distinct = 3;
+  const std::vector<float> m = noise_rows(queries, frames, 7);
+  const SequenceDetectorTable t = table_of(m, queries, frames, windows, distinct);
+  for (std::size_t q = 0; q < queries; ++q)
+    for (std::size_t k = 1; k <= windows; ++k) {
+      const float gap = t.gap[q * windows + k - 1];
+      if (k > q + 1) {
+        EXPECT_TRUE(std::isnan(gap)) << q << " " << k;  // the window does not fit
+        continue;
+      }
+      const Direct d = direct_window(m, frames, q, k, distinct);
+      EXPECT_EQ(t.best[q * windows + k - 1], d.best) << q << " " << k;
+      EXPECT_NEAR(gap, d.gap, 1e-4) << q << " " << k;
+    }
+  // A row that is not finite is named.
+  std::vector<float> bad = m;
+  bad[3 * frames + 5] = NAN;
+  const std::string msg =
+      test::error_message([&] { table_of(bad, queries, frames, windows, distinct); });
+  EXPECT_NE(msg.find("query 3"), std::string::npos) << msg;
+}
+
+TEST(SequenceDetector, TheReferenceIsTheBestWindowAtTheLowestThresholdWithinTheBudget) {
+  // On 0-19 (frames 10..29), off 20-39, back on 40-59 (frames 60..79) with weak cells: a
+  // single query hardly tells the place, a window of several does.
+  const std::size_t queries = 60, frames = 120, windows = 8, distinct = 5;
+  std::vector<float> m = noise_rows(queries, frames, 3);
+  GroundTruth gt;
+  gt.matches.resize(queries);
+  for (std::size_t q = 0; q < queries; ++q) {
+    if (q >= 20 && q < 40) continue;
+    const std::size_t fr = q < 20 ? 10 + q : 20 + q;
+    m[q * frames + fr] -= q < 20 ? 3.0f : 1.5f;
+    gt.matches[q] = {f(static_cast<std::uint32_t>(fr))};
+  }
+  const SequenceDetectorTable t = table_of(m, queries, frames, windows, distinct);
+  // The same choice by brute force: every window, every threshold (each off-map gap and -inf).
+  auto brute = [&](double budget) {
+    double best = INFINITY;
+    std::size_t best_k = 0;
+    for (std::size_t k = 1; k <= windows; ++k) {
+      std::vector<float> cuts{-INFINITY};
+      for (std::size_t q = 20; q < 40; ++q) cuts.push_back(t.gap[q * windows + k - 1]);
+      double here = INFINITY;
+      for (float cut : cuts) {
+        auto fires = [&](std::size_t q) {
+          const float v = t.gap[q * windows + k - 1];
+          return !std::isnan(v) && v > cut;
+        };
+        std::size_t alarms = 0;
+        for (std::size_t q = 20; q < 40; ++q) alarms += fires(q);
+        if (static_cast<double>(alarms) > budget * 20 + 1e-9) continue;
+        std::size_t j = 40;
+        while (j < queries && !(fires(j) && gt.correct(j, f(t.best[j * windows + k - 1])))) ++j;
+        here = std::min(here, static_cast<double>(j - 40));
+      }
+      if (here < best) best = here, best_k = k;
+    }
+    return std::make_pair(best, best_k);
+  };
+  for (double budget : {0.0, 0.05, 0.2, 1.0}) {
+    const DetectorReference r = detector_reference(t, gt, budget);
+    const auto [mean, k] = brute(budget);
+    EXPECT_DOUBLE_EQ(r.recover_mean, mean) << budget;
+    EXPECT_EQ(r.window, k) << budget;
+    EXPECT_LE(r.false_alarms, budget + 1e-9) << budget;
+  }
+  // A larger budget allows more detectors: never a later return. Without false alarms the
+  // weak return is still told within its stretch.
+  double last = INFINITY;
+  for (double budget : {0.0, 0.05, 0.1, 0.2, 0.5, 1.0}) {
+    const double here = detector_reference(t, gt, budget).recover_mean;
+    EXPECT_LE(here, last) << budget;
+    last = here;
+  }
+  EXPECT_LT(detector_reference(t, gt, 0.0).recover_mean, 20.0);
+  // No return, no reference; a table of another length is refused.
+  GroundTruth on = truth_by_alignment(queries, 0, frames, 1);
+  EXPECT_TRUE(std::isnan(detector_reference(t, on, 0.1).recover_mean));
+  GroundTruth shorter = gt;
+  shorter.matches.pop_back();
+  EXPECT_NE(test::error_message([&] { detector_reference(t, shorter, 0.1); }).find("queries"),
+            std::string::npos);
+}
+
 TEST(EvalRobust, RobustnessRowAndConfidenceScores) {
   // 6 queries: 0-1 on, 2-3 off, 4-5 on.
   GroundTruth gt;
@@ -239,10 +394,12 @@ TEST(EvalRobust, RobustnessRowAndConfidenceScores) {
   const std::string csv = robustness_csv({r});
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
             "stream,method,queries,off_map,on_map,accuracy,off_map_no_match,on_map_right,returns,"
-            "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision,detour_no_match");
+            "unrecovered,recover_mean,recover_max,pr_auc,recall_at_100_precision,detour_no_match,"
+            "reference_recover,reference_window");
   EXPECT_NE(csv.find("\ndetour 2:4,graph,6,2,4,0.5,0.5,0.5,1,0,1,1,"), std::string::npos) << csv;
   EXPECT_EQ(csv.back(), '\n');
-  EXPECT_EQ(csv[csv.size() - 2], ',') << "no stream given: the detour's share is empty";
+  EXPECT_EQ(csv.substr(csv.size() - 4), ",,,\n")
+      << "no stream given: the detour's share is empty (and no reference was measured)";
   EXPECT_TRUE(std::isnan(r.detour_no_match));
   // With the stream: the share among the queries the detour put in (2 and 3; query 2 is
   // hidden), not among every off-map query.
@@ -251,7 +408,7 @@ TEST(EvalRobust, RobustnessRowAndConfidenceScores) {
   stream.picks = {{false, 0}, {false, 1}, {true, 0}, {true, 1}, {false, 4}, {false, 5}};
   const RobustnessRow d = robustness_row("detour 2:4", gt, run, 1.5, &stream);
   EXPECT_DOUBLE_EQ(d.detour_no_match, 0.5);
-  EXPECT_NE(robustness_csv({d}).find(",0.5\n"), std::string::npos);
+  EXPECT_NE(robustness_csv({d}).find(",0.5,,\n"), std::string::npos);
   stream.picks[3].detour = false;  // only query 2 is the detour's: hidden
   EXPECT_DOUBLE_EQ(robustness_row("detour 2:4", gt, run, 1.5, &stream).detour_no_match, 1.0);
   stream.picks.pop_back();

@@ -77,8 +77,14 @@ void check_row(const Row& r, std::size_t queries, std::size_t off_map, std::size
     EXPECT_LE(num(r, "recover_mean"), num(r, "recover_max"));
     EXPECT_LE(num(r, "recover_max"), queries - off_map);
     EXPECT_LE(num(r, "unrecovered"), returns);
+    // The sequence detector's reference (single-sequence maps and matrices: all here).
+    EXPECT_GE(num(r, "reference_recover"), 0.0);
+    EXPECT_LE(num(r, "reference_recover"), queries - off_map);
+    EXPECT_GE(num(r, "reference_window"), 1.0);
+    EXPECT_LE(num(r, "reference_window"), 16.0);
   } else {
     EXPECT_EQ(r.at("recover_mean"), "");
+    EXPECT_EQ(r.at("reference_recover"), "");
   }
 }
 
@@ -103,10 +109,11 @@ TEST(EvalRobustCli, SyntheticMatrixSpeedsAndDetour) {
       "--config '" +
       kConfig + "' --sweep-points 3 ";
   const auto e =
-      run(common + "--speeds 2,0.5 --detour 200:240 --detour-images bg/similarity.npy --out ev");
+      run(common + "--speeds 2,0.5 --detour 200:240,250:270 --detour-images bg/similarity.npy "
+                   "--out ev");
   ASSERT_EQ(e.code, 0) << e.out;
   const auto rows = read_rows(dir.file("ev/robustness.csv"));
-  ASSERT_EQ(rows.size(), 8u);
+  ASSERT_EQ(rows.size(), 10u);
   for (const std::string mth : {"graph", "exact"}) {
     ASSERT_TRUE(rows.count("plain/" + mth)) << mth;
     check_row(rows.at("plain/" + mth), 300, 40, 1);
@@ -115,6 +122,10 @@ TEST(EvalRobustCli, SyntheticMatrixSpeedsAndDetour) {
     check_row(rows.at("speed 0.5/" + mth), 600, 80, 1);
     // The eval detour 200:240 adds a second stretch off the map and a second return.
     check_row(rows.at("detour 200:240/" + mth), 300, 80, 2);
+    check_row(rows.at("detour 250:270/" + mth), 300, 60, 2);
+    // The planted path stands far out of the background: a plain sequence detector tells
+    // the place at the return itself or one query after it.
+    EXPECT_LE(num(rows.at("plain/" + mth), "reference_recover"), 1.0) << mth;
   }
   const std::string json = test::slurp(dir.file("ev/report.json"));
   EXPECT_NE(json.find("\"robustness\": ["), std::string::npos);
@@ -127,6 +138,7 @@ TEST(EvalRobustCli, SyntheticMatrixSpeedsAndDetour) {
            {"--detour 240:200 --detour-images bg/similarity.npy", "--detour"},
            {"--detour 100:200 --detour-images bg/similarity.npy", "--detour-images"},
            {"--detour 100:120", "--detour-images"},
+           {"--detour 100:120, --detour-images bg/similarity.npy", "--detour"},
            {"--methods fi", "--methods"}}) {
     const auto bad = run(common + args + " --out bad");
     EXPECT_EQ(bad.code, 1) << args;
