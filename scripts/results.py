@@ -187,8 +187,20 @@ def calibration_words(c):
 
 ROBUST_HEADER = ("| stream | method | queries | off map | online accuracy | off-map answered "
                  "\"no match\" | the detour's own \"no match\" | on-map right | returns | "
-                 "queries to recover (mean / max) | "
-                 "PR AUC | R@100%P |\n|---|---|---|---|---|---|---|---|---|---|---|---|")
+                 "queries to recover (mean / max) | a sequence detector at its false alarms "
+                 "(window) | PR AUC | R@100%P |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+# Four detours of 200 queries on the map of summer 1-1200, each replaced by winter 1201-1400
+# (a part of the line the map does not hold): returns to the map at four places. 700:900 is
+# the issue's stream; the others check that its return is not a lucky place.
+DETOURS = "150:350,400:600,700:900,950:1150"
+
+
+def detour_words(stream):
+    """'detour 700:900' -> 'detour: queries 701-900 = winter 1201-1400'."""
+    a, b = stream.split(" ", 1)[1].split(":")
+    return "detour: queries %d-%s = winter 1201-%d" % (int(a) + 1, b, 1200 + int(b) - int(a))
 
 
 def robust_rows(report, label):
@@ -204,10 +216,12 @@ def robust_row(stream, r):
     rec = "-" if not r["returns"] else "%s / %d%s" % (
         fmt(r["recover_mean"], 1), r["recover_max"],
         " (%d unrecovered)" % r["unrecovered"] if r["unrecovered"] else "")
-    return "| %s | %s | %d | %d | %s | %s | %s | %s | %d | %s | %s | %s |" % (
+    ref = "-" if r.get("reference_recover") is None else "%s (%d)" % (
+        fmt(r["reference_recover"], 1), r["reference_window"])
+    return "| %s | %s | %d | %d | %s | %s | %s | %s | %d | %s | %s | %s | %s |" % (
         stream, r["method"], r["queries"], r["off_map"], fmt(r["accuracy"]),
         fmt(r["off_map_no_match"]), fmt(r.get("detour_no_match")), fmt(r["on_map_right"]),
-        r["returns"], rec,
+        r["returns"], rec, ref,
         fmt(r["pr_auc"]), fmt(r["recall_at_100_precision"]))
 
 
@@ -230,6 +244,15 @@ def robustness_words(rows):
         if rec:
             slow = max(rec, key=lambda x: x[1]["recover_max"])
             text += "; back on the map after at most %d queries (%s)" % (slow[1]["recover_max"], slow[0])
+            refs = [(r["recover_mean"], r["reference_recover"]) for _, r in rec
+                    if r.get("reference_recover") is not None]
+            if refs:
+                text += ("; where a plain sequence detector at the same false alarms is measured, "
+                         "it takes %s of the returns' queries against the search's %s, and the "
+                         "search is as soon or sooner on %d of %d" % (
+                             ", ".join(fmt(b, 0) for _, b in refs),
+                             ", ".join(fmt(m, 0) for m, _ in refs),
+                             sum(1 for m, b in refs if m <= b), len(refs)))
         out.append(text + ".")
     return out
 
@@ -355,13 +378,13 @@ def main():
         os.path.join(w, "build-map.log"))
     out = os.path.join(w, "eval")
     run(S + ["eval", "--map", mp, "--query", os.path.join(nord, "winter"), "--config", a.config,
-             "--gt", "align:1", "--methods", "graph,exact", "--no-sweep", "--detour", "700:900",
+             "--gt", "align:1", "--methods", "graph,exact", "--no-sweep", "--detour", DETOURS,
              "--detour-images", os.path.join(w, "winter_1201-1400.txt"), "--matrix-side", "500",
              "--matrix-jpeg", "--out", out], out + ".log")
     with open(os.path.join(out, "report.json")) as f:
         robust += robust_rows(json.load(f), lambda st: (
             "Nordland, map summer 1-1200, winter 1-1788" if st == "plain" else
-            "Nordland, map summer 1-1200, winter 1-1788, detour: queries 701-900 = winter 1201-1400"))
+            "Nordland, map summer 1-1200, winter 1-1788, " + detour_words(st)))
     step += 1
     w = os.path.join(a.work, "synth_matrix")
     print("[%d] robustness: synthetic 2000 x 10,000 similarity matrix" % step, flush=True)

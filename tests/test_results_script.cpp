@@ -44,17 +44,20 @@ TEST(ResultsScript, RegeneratesThePageFromSharedData) {
                         "| Nordland, map summer 1-1200, winter 1-1788 | graph | 1788 | 588 |",
                         "| synthetic matrix | graph | 2000 | 200 |"})
     EXPECT_NE(md.find(s), std::string::npos) << s;
-  // The detour's row carries the detour's own "no match" (12 columns, that one a number).
-  {
-    const std::string key = "| Nordland, map summer 1-1200, winter 1-1788, detour";
+  // Each of the four detours' rows (returns at four places) carries the detour's own "no
+  // match" and the sequence detector's queries to recover (13 columns, both numbers).
+  for (const char* d : {"queries 151-350", "queries 401-600", "queries 701-900",
+                        "queries 951-1150"}) {
+    const std::string key = std::string("| Nordland, map summer 1-1200, winter 1-1788, detour: ") + d;
     const std::size_t at = md.find(key);
-    ASSERT_NE(at, std::string::npos);
+    ASSERT_NE(at, std::string::npos) << d;
     const std::string line = md.substr(at, md.find('\n', at) - at);
     std::vector<std::string> cells;
     for (std::size_t a = 1, b; (b = line.find('|', a)) != std::string::npos; a = b + 1)
       cells.push_back(line.substr(a, b - a));
-    ASSERT_EQ(cells.size(), 12u) << line;
+    ASSERT_EQ(cells.size(), 13u) << line;
     EXPECT_NE(cells[6], " - ") << line;
+    EXPECT_NE(cells[10], " - ") << line;
   }
   // Both data sets: "the graph beats it" (exhaustive search), never "does NOT beat".
   std::size_t beats = 0;
