@@ -324,7 +324,8 @@ void set_references(std::vector<RobustnessRow>& rows, std::size_t first, const G
   if (!table_of || first == rows.size() || !has_return(t)) return;
   const SequenceDetectorTable table = table_of(s);
   for (std::size_t i = first; i < rows.size(); ++i) {
-    const double fa = std::isfinite(rows[i].off_map_no_match) ? 1.0 - rows[i].off_map_no_match : 0.0;
+    const double fa =
+        std::isfinite(rows[i].off_map_no_match) ? 1.0 - rows[i].off_map_no_match : 0.0;
     rows[i].reference = detector_reference(table, t, fa);
   }
 }
@@ -366,12 +367,13 @@ std::vector<RobustnessRow> robustness_rows(
     set_references(rows, first, t, &s, table_of);
     for (std::size_t i = first; i < rows.size(); ++i)
       if (!std::isnan(rows[i].reference.recover_mean))
-        std::printf("%-16s %-6s queries to recover %s; the sequence detector at its false alarms "
-                    "(%.4f): %.1f (window %zu)\n",
-                    s.name.c_str(), rows[i].method.c_str(),
-                    std::isfinite(rows[i].recovery.mean) ? fmt(rows[i].recovery.mean, 1).c_str() : "-",
-                    rows[i].reference.false_alarms, rows[i].reference.recover_mean,
-                    rows[i].reference.window);
+        std::printf(
+            "%-16s %-6s queries to recover %s; the sequence detector at its false alarms "
+            "(%.4f): %.1f (window %zu)\n",
+            s.name.c_str(), rows[i].method.c_str(),
+            std::isfinite(rows[i].recovery.mean) ? fmt(rows[i].recovery.mean, 1).c_str() : "-",
+            rows[i].reference.false_alarms, rows[i].reference.recover_mean,
+            rows[i].reference.window);
   }
   return rows;
 }
@@ -523,21 +525,22 @@ void run_eval_matrix(const EvalArgs& a) {
   ctx.queries = mat.rows();
   ctx.queries_with_truth = gt.queries_with_match();
   set_lazy_vs_exact(ctx, runs, reports);
-  ctx.robustness =
-      robustness_rows(
-          runs, gt, cfg, streams,
-          [&](const std::string& m, const DerivedStream& s) {
-            return eval_method(m).run_matrix(derive_matrix(mat, detour.get(), s), cfg);
-          },
-          [&](const DerivedStream* s) {
-            const MatrixCosts rows = s ? derive_matrix(mat, detour.get(), *s) : mat;
-            return sequence_detector_table(
-                rows.rows(), rows.cols(),
-                [&](std::size_t q, float* out) {
-                  std::copy(rows.row_values(q), rows.row_values(q) + rows.cols(), out);
-                },
-                kDetectorWindows, static_cast<std::size_t>(cfg.search.distinct_radius));
-          });
+  ctx.robustness = robustness_rows(
+      runs, gt, cfg, streams,
+      [&](const std::string& m, const DerivedStream& s) {
+        return eval_method(m).run_matrix(derive_matrix(mat, detour.get(), s), cfg);
+      },
+      [&](const DerivedStream* s) {
+        std::unique_ptr<MatrixCosts> derived;
+        if (s) derived = std::make_unique<MatrixCosts>(derive_matrix(mat, detour.get(), *s));
+        const MatrixCosts& rows = s ? *derived : mat;
+        return sequence_detector_table(
+            rows.rows(), rows.cols(),
+            [&](std::size_t q, float* out) {
+              std::copy(rows.row_values(q), rows.row_values(q) + rows.cols(), out);
+            },
+            kDetectorWindows, static_cast<std::size_t>(cfg.search.distinct_radius));
+      });
   write_outputs(
       a, ctx, gt, runs, reports, [](std::uint32_t) { return std::string("matrix"); }, mat.cols(),
       [&](std::size_t q, float* out) {

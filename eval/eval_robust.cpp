@@ -73,8 +73,9 @@ DetourSpec parse_detour(const std::string& text, const std::string& option) {
 
 std::vector<DetourSpec> parse_detours(const std::string& text, const std::string& option) {
   if (text.empty() || text.front() == ',' || text.back() == ',')
-    throw make_error(option, "'" + text + "' is not A:B or a list A:B,C:D (0-based query "
-                             "indices, B exclusive)");
+    throw make_error(option, "'" + text +
+                                 "' is not A:B or a list A:B,C:D (0-based query "
+                                 "indices, B exclusive)");
   std::vector<DetourSpec> out;
   std::string item;
   std::stringstream ss(text);
@@ -190,9 +191,8 @@ Recovery recovery_counts(const GroundTruth& truth, const std::vector<Answer>& de
 }
 
 SequenceDetectorTable sequence_detector_table(
-    std::size_t queries, std::size_t frames,
-    const std::function<void(std::size_t, float*)>& row_of, std::size_t windows,
-    std::size_t distinct) {
+    std::size_t queries, std::size_t frames, const std::function<void(std::size_t, float*)>& row_of,
+    std::size_t windows, std::size_t distinct) {
   if (windows == 0 || frames == 0)
     throw Error("sequence detector: needs at least one window and one map frame");
   constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -211,8 +211,8 @@ SequenceDetectorTable sequence_detector_table(
     double sum = 0, ss = 0;
     for (std::size_t r = 0; r < frames; ++r) {
       if (!std::isfinite(raw[r]))
-        throw Error("sequence detector: query " + std::to_string(q) + " has a non-finite cost at frame " +
-                    std::to_string(r));
+        throw Error("sequence detector: query " + std::to_string(q) +
+                    " has a non-finite cost at frame " + std::to_string(r));
       sum += raw[r];
     }
     const double mean = sum / static_cast<double>(frames);
@@ -238,9 +238,8 @@ SequenceDetectorTable sequence_detector_table(
         if (d > distinct && c[r] < second) second = c[r];
       }
       t.best[q * windows + k - 1] = static_cast<std::uint32_t>(at);
-      t.gap[q * windows + k - 1] =
-          std::isinf(second) ? std::numeric_limits<float>::infinity()
-                             : static_cast<float>(second - c[at]);
+      t.gap[q * windows + k - 1] = std::isinf(second) ? std::numeric_limits<float>::infinity()
+                                                      : static_cast<float>(second - c[at]);
     }
     std::swap(prev, cur);
   }
@@ -256,8 +255,10 @@ DetectorReference detector_reference(const SequenceDetectorTable& table, const G
   const std::size_t n = truth.queries(), w = table.windows;
   std::vector<std::size_t> returns, off;
   for (std::size_t q = 0; q < n; ++q) {
-    if (!truth.has_match(q)) off.push_back(q);
-    else if (q > 0 && !truth.has_match(q - 1)) returns.push_back(q);
+    if (!truth.has_match(q))
+      off.push_back(q);
+    else if (q > 0 && !truth.has_match(q - 1))
+      returns.push_back(q);
   }
   if (returns.empty()) return best;
   const double budget = std::clamp(false_alarm_budget, 0.0, 1.0);
@@ -296,9 +297,9 @@ DetectorReference detector_reference(const SequenceDetectorTable& table, const G
       best.recover_mean = mean;
       best.window = k;
       best.threshold = cut;
-      best.false_alarms =
-          off.empty() ? std::numeric_limits<double>::quiet_NaN()
-                      : static_cast<double>(alarms) / static_cast<double>(off.size());
+      best.false_alarms = off.empty()
+                              ? std::numeric_limits<double>::quiet_NaN()
+                              : static_cast<double>(alarms) / static_cast<double>(off.size());
     }
   }
   return best;
@@ -388,28 +389,29 @@ nlohmann::ordered_json robustness_json(const std::vector<RobustnessRow>& rows) {
   nlohmann::ordered_json out = nlohmann::ordered_json::array();
   for (const RobustnessRow& r : rows) {
     const bool rec = r.recovery.returns > 0;
-    out.push_back({{"stream", r.stream},
-                   {"method", r.method},
-                   {"queries", r.queries},
-                   {"off_map", r.off_map},
-                   {"on_map", r.on_map},
-                   {"configured_m", r.configured_m},
-                   {"accuracy", r.accuracy},
-                   {"off_map_no_match", r.off_map_no_match},  // NaN is written as null
-                   {"on_map_right", r.on_map_right},
-                   {"returns", r.recovery.returns},
-                   {"unrecovered", r.recovery.unrecovered},
-                   {"recover_mean", r.recovery.mean},
-                   {"recover_max", rec ? nlohmann::ordered_json(r.recovery.max) : nlohmann::ordered_json()},
-                   {"pr_auc", r.pr_auc},
-                   {"recall_at_100_precision", r.recall_at_full_precision},
-                   {"detour_no_match", r.detour_no_match},
-                   {"reference_recover", r.reference.recover_mean},
-                   {"reference_window", std::isnan(r.reference.recover_mean)
-                                            ? nlohmann::ordered_json()
-                                            : nlohmann::ordered_json(r.reference.window)},
-                   {"reference_threshold", r.reference.threshold},
-                   {"reference_false_alarms", r.reference.false_alarms}});
+    out.push_back(
+        {{"stream", r.stream},
+         {"method", r.method},
+         {"queries", r.queries},
+         {"off_map", r.off_map},
+         {"on_map", r.on_map},
+         {"configured_m", r.configured_m},
+         {"accuracy", r.accuracy},
+         {"off_map_no_match", r.off_map_no_match},  // NaN is written as null
+         {"on_map_right", r.on_map_right},
+         {"returns", r.recovery.returns},
+         {"unrecovered", r.recovery.unrecovered},
+         {"recover_mean", r.recovery.mean},
+         {"recover_max", rec ? nlohmann::ordered_json(r.recovery.max) : nlohmann::ordered_json()},
+         {"pr_auc", r.pr_auc},
+         {"recall_at_100_precision", r.recall_at_full_precision},
+         {"detour_no_match", r.detour_no_match},
+         {"reference_recover", r.reference.recover_mean},
+         {"reference_window", std::isnan(r.reference.recover_mean)
+                                  ? nlohmann::ordered_json()
+                                  : nlohmann::ordered_json(r.reference.window)},
+         {"reference_threshold", r.reference.threshold},
+         {"reference_false_alarms", r.reference.false_alarms}});
   }
   return out;
 }
@@ -426,8 +428,7 @@ std::string robustness_markdown(const std::vector<RobustnessRow>& rows) {
     const bool rec = r.recovery.returns > 0;
     o << "| " << r.stream << " | " << r.method << " | " << r.queries << " | " << r.off_map << " | "
       << fmt(r.accuracy) << " | " << fmt(r.off_map_no_match) << " | " << fmt(r.detour_no_match)
-      << " | " << fmt(r.on_map_right)
-      << " | " << r.recovery.returns
+      << " | " << fmt(r.on_map_right) << " | " << r.recovery.returns
       << (r.recovery.unrecovered ? " (" + std::to_string(r.recovery.unrecovered) + " unrecovered)"
                                  : "")
       << " | " << (rec ? fmt(r.recovery.mean, 1) + " / " + std::to_string(r.recovery.max) : "-")
@@ -448,7 +449,8 @@ std::string robustness_markdown(const std::vector<RobustnessRow>& rows) {
        "counts its stretch); the reference: the same count for a plain sequence detector at the "
        "row's own off-map false alarms (z-scored costs summed along speed-1 sequences of its "
        "last k queries, answering where the lowest sum beats every other place by a "
-       "threshold; window k and threshold chosen in hindsight, docs/evaluation.md). PR scores a real answer 1 - confidence and a hidden one "
+       "threshold; window k and threshold chosen in hindsight, docs/evaluation.md). PR scores a "
+       "real answer 1 - confidence and a hidden one "
        "1 + confidence (lower = better).\n";
   return o.str();
 }

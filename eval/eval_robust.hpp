@@ -115,9 +115,8 @@ struct SequenceDetectorTable {
 // `row_of(q, out)` writes query q's raw costs against the `frames` frames (lower = better).
 // Throws on a non-finite cost (naming the query) or when windows or frames are 0.
 SequenceDetectorTable sequence_detector_table(
-    std::size_t queries, std::size_t frames,
-    const std::function<void(std::size_t, float*)>& row_of, std::size_t windows,
-    std::size_t distinct);
+    std::size_t queries, std::size_t frames, const std::function<void(std::size_t, float*)>& row_of,
+    std::size_t windows, std::size_t distinct);
 struct DetectorReference {
   double recover_mean = std::numeric_limits<double>::quiet_NaN();  // NaN: no return
   std::size_t window = 0;

@@ -220,7 +220,8 @@ std::vector<float> noise_rows(std::size_t queries, std::size_t frames, unsigned 
     return (static_cast<double>((x >> 8) & 0xffff) + 0.5) / 65536.0;
   };
   for (float& v : m)
-    v = static_cast<float>(std::sqrt(-2.0 * std::log(uniform())) * std::cos(6.283185307 * uniform()));
+    v = static_cast<float>(std::sqrt(-2.0 * std::log(uniform())) *
+                           std::cos(6.283185307 * uniform()));
   return m;
 }
 
@@ -230,8 +231,8 @@ struct Direct {
   std::uint32_t best;
   float gap;
 };
-Direct direct_window(const std::vector<float>& m, std::size_t frames, std::size_t q,
-                     std::size_t k, std::size_t distinct) {
+Direct direct_window(const std::vector<float>& m, std::size_t frames, std::size_t q, std::size_t k,
+                     std::size_t distinct) {
   auto z = [&](std::size_t row, std::size_t r) {
     double mean = 0, ss = 0;
     for (std::size_t j = 0; j < frames; ++j) mean += m[row * frames + j];
@@ -256,8 +257,8 @@ Direct direct_window(const std::vector<float>& m, std::size_t frames, std::size_
           std::isinf(second) ? INFINITY : static_cast<float>(second - sums[at])};
 }
 
-SequenceDetectorTable table_of(const std::vector<float>& m, std::size_t queries,
-                               std::size_t frames, std::size_t windows, std::size_t distinct) {
+SequenceDetectorTable table_of(const std::vector<float>& m, std::size_t queries, std::size_t frames,
+                               std::size_t windows, std::size_t distinct) {
   return sequence_detector_table(
       queries, frames,
       [&](std::size_t q, float* out) {

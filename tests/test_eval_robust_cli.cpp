@@ -108,9 +108,9 @@ TEST(EvalRobustCli, SyntheticMatrixSpeedsAndDetour) {
       "eval --matrix sm/similarity.npy --matrix-values similarity --gt sm/truth.csv "
       "--config '" +
       kConfig + "' --sweep-points 3 ";
-  const auto e =
-      run(common + "--speeds 2,0.5 --detour 200:240,250:270 --detour-images bg/similarity.npy "
-                   "--out ev");
+  const auto e = run(common +
+                     "--speeds 2,0.5 --detour 200:240,250:270 --detour-images bg/similarity.npy "
+                     "--out ev");
   ASSERT_EQ(e.code, 0) << e.out;
   const auto rows = read_rows(dir.file("ev/robustness.csv"));
   ASSERT_EQ(rows.size(), 10u);

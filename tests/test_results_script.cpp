@@ -46,9 +46,10 @@ TEST(ResultsScript, RegeneratesThePageFromSharedData) {
     EXPECT_NE(md.find(s), std::string::npos) << s;
   // Each of the four detours' rows (returns at four places) carries the detour's own "no
   // match" and the sequence detector's queries to recover (13 columns, both numbers).
-  for (const char* d : {"queries 151-350", "queries 401-600", "queries 701-900",
-                        "queries 951-1150"}) {
-    const std::string key = std::string("| Nordland, map summer 1-1200, winter 1-1788, detour: ") + d;
+  for (const char* d :
+       {"queries 151-350", "queries 401-600", "queries 701-900", "queries 951-1150"}) {
+    const std::string key =
+        std::string("| Nordland, map summer 1-1200, winter 1-1788, detour: ") + d;
     const std::size_t at = md.find(key);
     ASSERT_NE(at, std::string::npos) << d;
     const std::string line = md.substr(at, md.find('\n', at) - at);
