@@ -124,11 +124,12 @@ QueryAnswer ExactSearch::step(const QueryCosts& costs) {
       // A frame that stands out enters free (the lazy search's rule, OffMapRule::stands_out).
       const float base = config_.decay * acc_[best_];
       const float extra = was_lost_ ? 0.0f : config_.relocalization_cost * sigma;
+      // The limit once a query (not once a frame); -inf where no frame can stand out.
+      const double limit = extra > 0 ? off_map_.standout_limit(total_, config_) : -INFINITY;
       for (std::size_t g = 0; g < total_; ++g) {
         const bool enters_free =
-            extra > 0 &&
-            distinct_place(layout_, refs_[best_ / ns_], refs_[g], config_.distinct_radius) &&
-            off_map_.stands_out(raw_[g], bg, total_, config_);
+            OffMapRule::stands_out(raw_[g], bg, limit) &&
+            distinct_place(layout_, refs_[best_ / ns_], refs_[g], config_.distinct_radius);
         const float reloc = base + (enters_free ? 0.0f : extra);
         for (const std::uint16_t st : states_.entries())
           relax(g * ns_ + st, reloc + entry_cost(st), reloc - base + entry_cost(st), best_, true);

@@ -151,12 +151,18 @@ double FitChart::standout_z(std::size_t frames) const {
   return limit < chance ? limit : -INFINITY;
 }
 
+double OffMapRule::standout_limit(std::size_t frames, const SearchConfig& config) const {
+  return config.standout_entry ? fit_.standout_z(frames) : -INFINITY;
+}
+
+bool OffMapRule::stands_out(float raw, const Background& bg, double limit) {
+  if (std::isinf(limit) || !bg.valid()) return false;
+  return (static_cast<double>(raw) - bg.mean) / bg.spread <= limit;
+}
+
 bool OffMapRule::stands_out(float raw, const Background& bg, std::size_t frames,
                             const SearchConfig& config) const {
-  if (!config.standout_entry || !bg.valid()) return false;
-  const double limit = fit_.standout_z(frames);
-  if (std::isinf(limit)) return false;
-  return (static_cast<double>(raw) - bg.mean) / bg.spread <= limit;
+  return stands_out(raw, bg, standout_limit(frames, config));
 }
 
 void FitChart::learn() {

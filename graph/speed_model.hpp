@@ -173,6 +173,11 @@ class OffMapRule {
   // never without SearchConfig::standout_entry): it then enters without relocalization_cost.
   bool stands_out(float raw, const Background& bg, std::size_t frames,
                   const SearchConfig& config) const;
+  // The same test split for a loop over many candidates of one query: the z limit once
+  // (-inf when no candidate can stand out: standout_entry off, or FitChart::standout_z says
+  // none), then each raw cost against it.
+  double standout_limit(std::size_t frames, const SearchConfig& config) const;
+  static bool stands_out(float raw, const Background& bg, double limit);
   void reset() { *this = OffMapRule(); }
 
  private:
